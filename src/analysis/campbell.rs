@@ -1,0 +1,187 @@
+//! Campbell diagram: modes over a speed sweep, tracked from speed to speed
+//! by the modal assurance criterion, with each shaft's 1x line, the mesh
+//! line and the critical speeds where a tracked mode crosses them.
+
+use super::modal::{ModalOptions, Mode, Whirl};
+use crate::assembly::Assembly;
+use faer::c64;
+use serde::Serialize;
+use std::f64::consts::PI;
+
+/// Below this MAC a mode is not the continuation of a track.
+pub const MAC_THRESHOLD: f64 = 0.5;
+
+/// One tracked mode's value at one speed.
+#[derive(Debug, Clone, Serialize)]
+pub struct TrackPoint {
+    pub speed_index: usize,
+    pub speed_rad_s: f64,
+    pub damped_frequency_hz: f64,
+    pub natural_frequency_hz: f64,
+    pub damping_ratio: f64,
+    pub log_decrement: f64,
+    pub whirl: Whirl,
+    pub whirl_index: f64,
+    /// MAC with the track's previous point (1 at its first point).
+    pub mac: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Track {
+    /// 1-based track number, in order of first appearance and frequency.
+    pub id: usize,
+    pub points: Vec<TrackPoint>,
+}
+
+/// A reference line `f = ratio · Ω / 2π`.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReferenceLine {
+    pub name: String,
+    /// Frequency per unit input speed [Hz per rad/s] times 2π, i.e. the order.
+    pub order: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct CriticalSpeed {
+    pub track: usize,
+    pub line: String,
+    pub speed_rad_s: f64,
+    pub speed_rpm: f64,
+    pub frequency_hz: f64,
+    pub whirl: Whirl,
+    pub log_decrement: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Campbell {
+    pub speeds_rad_s: Vec<f64>,
+    pub lines: Vec<ReferenceLine>,
+    pub tracks: Vec<Track>,
+    pub critical_speeds: Vec<CriticalSpeed>,
+}
+
+fn mac(a: &[c64], b: &[c64]) -> f64 {
+    let ab: c64 = a.iter().zip(b).map(|(x, y)| x.conj() * y).sum();
+    let aa: f64 = a.iter().map(|x| x.norm_sqr()).sum();
+    let bb: f64 = b.iter().map(|x| x.norm_sqr()).sum();
+    ab.norm_sqr() / (aa * bb)
+}
+
+impl Assembly {
+    /// The reference lines: each shaft's 1x line `|η_s| Ω` and each mesh's
+    /// tooth-pass line `z₁ Ω` (orders relative to the input speed).
+    pub fn reference_lines(&self) -> Vec<ReferenceLine> {
+        let mut lines: Vec<ReferenceLine> = self
+            .model
+            .shafts
+            .iter()
+            .zip(&self.topology.speed_ratio)
+            .map(|(s, eta)| ReferenceLine { name: format!("1x {}", s.name), order: eta.abs() })
+            .collect();
+        for m in &self.meshes {
+            let eta = self.topology.eta_of_node(m.driver_node).abs();
+            let name = if self.meshes.len() == 1 { "mesh".to_string() } else { format!("mesh n{}-n{}", m.driver_node, m.driven_node) };
+            lines.push(ReferenceLine { name, order: eta * m.geometry.z1 as f64 });
+        }
+        lines
+    }
+
+    /// Campbell diagram over `speeds` [rad/s].
+    pub fn campbell(&self, speeds: &[f64], opts: &ModalOptions) -> Result<Campbell, String> {
+        let mut tracks: Vec<Track> = Vec::new();
+        // Last shape of each track still alive at the previous speed.
+        let mut alive: Vec<(usize, Vec<c64>)> = Vec::new();
+        for (k, &w) in speeds.iter().enumerate() {
+            let res = self.modal(w, opts)?;
+            let modes: Vec<Mode> = res.modes;
+            let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+            for (a, (_, sa)) in alive.iter().enumerate() {
+                for (b, mb) in modes.iter().enumerate() {
+                    pairs.push((mac(sa, &mb.shape), a, b));
+                }
+            }
+            pairs.sort_by(|x, y| y.0.partial_cmp(&x.0).unwrap());
+            let mut track_of_mode: Vec<Option<(usize, f64)>> = vec![None; modes.len()];
+            let mut used = vec![false; alive.len()];
+            for (value, a, b) in pairs {
+                if value < MAC_THRESHOLD {
+                    break;
+                }
+                if !used[a] && track_of_mode[b].is_none() {
+                    used[a] = true;
+                    track_of_mode[b] = Some((alive[a].0, value));
+                }
+            }
+            let mut next_alive = Vec::new();
+            for (b, md) in modes.into_iter().enumerate() {
+                let (t, value) = match track_of_mode[b] {
+                    Some(tv) => tv,
+                    None => {
+                        tracks.push(Track { id: tracks.len() + 1, points: Vec::new() });
+                        (tracks.len() - 1, 1.0)
+                    }
+                };
+                tracks[t].points.push(TrackPoint {
+                    speed_index: k,
+                    speed_rad_s: w,
+                    damped_frequency_hz: md.damped_frequency_hz,
+                    natural_frequency_hz: md.natural_frequency_hz,
+                    damping_ratio: md.damping_ratio,
+                    log_decrement: md.log_decrement,
+                    whirl: md.whirl,
+                    whirl_index: md.whirl_index,
+                    mac: value,
+                });
+                next_alive.push((t, md.shape));
+            }
+            alive = next_alive;
+        }
+        let lines = self.reference_lines();
+        let critical_speeds = critical_speeds(&tracks, &lines);
+        Ok(Campbell { speeds_rad_s: speeds.to_vec(), lines, tracks, critical_speeds })
+    }
+}
+
+/// Crossings of each track's damped frequency with each reference line,
+/// linearly interpolated between consecutive sweep points.
+fn critical_speeds(tracks: &[Track], lines: &[ReferenceLine]) -> Vec<CriticalSpeed> {
+    let mut out = Vec::new();
+    for t in tracks {
+        for line in lines {
+            let f_line = |w: f64| line.order * w / (2.0 * PI);
+            for pair in t.points.windows(2) {
+                let (a, b) = (&pair[0], &pair[1]);
+                if b.speed_index != a.speed_index + 1 {
+                    continue;
+                }
+                let ga = a.damped_frequency_hz - f_line(a.speed_rad_s);
+                let gb = b.damped_frequency_hz - f_line(b.speed_rad_s);
+                if ga > 0.0 && gb <= 0.0 || ga < 0.0 && gb >= 0.0 {
+                    let s = ga / (ga - gb);
+                    let w = a.speed_rad_s + s * (b.speed_rad_s - a.speed_rad_s);
+                    let near = if s < 0.5 { a } else { b };
+                    out.push(CriticalSpeed {
+                        track: t.id,
+                        line: line.name.clone(),
+                        speed_rad_s: w,
+                        speed_rpm: w * 60.0 / (2.0 * PI),
+                        frequency_hz: f_line(w),
+                        whirl: near.whirl,
+                        log_decrement: near.log_decrement,
+                    });
+                }
+            }
+        }
+    }
+    out.sort_by(|a, b| a.speed_rad_s.partial_cmp(&b.speed_rad_s).unwrap());
+    out
+}
+
+/// `n` speeds from `a` to `b` inclusive.
+pub fn linspace(a: f64, b: f64, n: usize) -> Vec<f64> {
+    match n {
+        0 => vec![],
+        1 => vec![a],
+        _ => (0..n).map(|i| a + (b - a) * i as f64 / (n - 1) as f64).collect(),
+    }
+}

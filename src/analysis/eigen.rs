@@ -1,0 +1,185 @@
+//! Eigensolvers for the quadratic problem `(λ²M + λD + K) q = 0`, written as
+//! the generalised first-order pencil of SPEC §7,
+//! `[[0, I], [-K, -D]] z = λ [[I, 0], [0, M]] z`, `z = [q; λq]`.
+//!
+//! Both solvers work on the scaled pencil (`q = S q̃`, `S = diag(M_ii^-½)`,
+//! time scaled by `ω_ref`) so that M̃ has a unit diagonal and the eigenvalues
+//! are O(1): unscaled, the default model's pencil loses about 7 digits.
+//!
+//! - [`dense`]: all 2n eigenvalues by faer's dense real eigensolver; the test
+//!   oracle.
+//! - [`shift_invert_arnoldi`]: the `nev` eigenvalues nearest a real shift σ,
+//!   from a Krylov space of `(A - σB)⁻¹B` with full reorthogonalisation, the
+//!   space grown until every wanted Ritz pair has converged. No Rust crate
+//!   offers a sparse non-symmetric eigensolver, so this small one is ours.
+
+use faer::linalg::solvers::{PartialPivLu, Solve};
+use faer::{c64, Mat};
+
+/// An eigenpair in physical units: λ [rad/s] and the displacement part of
+/// its eigenvector (length n, unnormalised).
+#[derive(Debug, Clone)]
+pub struct EigenPair {
+    pub lambda: c64,
+    pub shape: Vec<c64>,
+}
+
+/// The scaled pencil.
+pub struct ScaledPencil {
+    n: usize,
+    scale: Vec<f64>,
+    omega_ref: f64,
+    m: Mat<f64>,
+    k: Mat<f64>,
+    d: Mat<f64>,
+}
+
+impl ScaledPencil {
+    /// `omega_ref` [rad/s] sets the time scale; any value near the modes of
+    /// interest works.
+    pub fn new(m: &Mat<f64>, k: &Mat<f64>, d: &Mat<f64>, omega_ref: f64) -> ScaledPencil {
+        let n = m.nrows();
+        let scale: Vec<f64> = (0..n).map(|i| 1.0 / m[(i, i)].sqrt()).collect();
+        let w = omega_ref;
+        let ms = Mat::from_fn(n, n, |i, j| scale[i] * m[(i, j)] * scale[j]);
+        let ks = Mat::from_fn(n, n, |i, j| scale[i] * k[(i, j)] * scale[j] / (w * w));
+        let ds = Mat::from_fn(n, n, |i, j| scale[i] * d[(i, j)] * scale[j] / w);
+        ScaledPencil { n, scale, omega_ref, m: ms, k: ks, d: ds }
+    }
+
+    fn unscale(&self, lambda: c64, z1: impl Fn(usize) -> c64) -> EigenPair {
+        EigenPair {
+            lambda: lambda * self.omega_ref,
+            shape: (0..self.n).map(|i| z1(i) * self.scale[i]).collect(),
+        }
+    }
+}
+
+/// All eigenpairs of the pencil (dense, O(n³)).
+pub fn dense(p: &ScaledPencil) -> Result<Vec<EigenPair>, String> {
+    let n = p.n;
+    let lu = p.m.partial_piv_lu();
+    let mk = lu.solve(&p.k);
+    let md = lu.solve(&p.d);
+    let a = Mat::from_fn(2 * n, 2 * n, |i, j| match (i < n, j < n) {
+        (true, true) => 0.0,
+        (true, false) => {
+            if j - n == i {
+                1.0
+            } else {
+                0.0
+            }
+        }
+        (false, true) => -mk[(i - n, j)],
+        (false, false) => -md[(i - n, j - n)],
+    });
+    let evd = a.eigen().map_err(|e| format!("dense eigensolver failed: {e:?}"))?;
+    let s = evd.S().column_vector();
+    let u = evd.U();
+    Ok((0..2 * n).map(|c| p.unscale(s[c], |i| u[(i, c)])).collect())
+}
+
+/// Outcome of the Arnoldi solve, with what it cost.
+pub struct ArnoldiResult {
+    pub pairs: Vec<EigenPair>,
+    /// Final Krylov dimension.
+    pub krylov_dim: usize,
+}
+
+/// The `nev` eigenpairs nearest the real shift `sigma` [rad/s], each with
+/// relative Ritz residual below `tol`.
+pub fn shift_invert_arnoldi(p: &ScaledPencil, sigma: f64, nev: usize, tol: f64) -> Result<ArnoldiResult, String> {
+    let n = p.n;
+    let n2 = 2 * n;
+    let nev = nev.min(n2);
+    let s = sigma / p.omega_ref;
+    // (A - σB) z = B v  ⇔  z1 = -Q⁻¹(M v2 + (D + σM) v1), z2 = v1 + σ z1,
+    // with Q = K + σD + σ²M.
+    let q = Mat::from_fn(n, n, |i, j| p.k[(i, j)] + s * p.d[(i, j)] + s * s * p.m[(i, j)]);
+    let dsm = Mat::from_fn(n, n, |i, j| p.d[(i, j)] + s * p.m[(i, j)]);
+    let lu: PartialPivLu<f64> = q.partial_piv_lu();
+    let apply = |v: &[f64], out: &mut [f64]| {
+        let v1 = faer::MatRef::from_column_major_slice(&v[..n], n, 1);
+        let v2 = faer::MatRef::from_column_major_slice(&v[n..], n, 1);
+        let mut rhs = &p.m * v2 + &dsm * v1;
+        lu.solve_in_place(&mut rhs);
+        for i in 0..n {
+            let z1 = -rhs[(i, 0)];
+            out[i] = z1;
+            out[n + i] = v[i] + s * z1;
+        }
+    };
+
+    let mut m_dim = (2 * nev + 20).min(n2);
+    loop {
+        // Arnoldi basis V (n2 × (m+1)) and Hessenberg H ((m+1) × m).
+        let mut v = Mat::<f64>::zeros(n2, m_dim + 1);
+        let mut h = Mat::<f64>::zeros(m_dim + 1, m_dim);
+        // Deterministic, generic start vector (no eigenvector is orthogonal to it).
+        let mut start: Vec<f64> = (0..n2).map(|i| 1.0 + ((i * 7919 % 104729) as f64 / 104729.0)).collect();
+        let norm = start.iter().map(|x| x * x).sum::<f64>().sqrt();
+        start.iter_mut().for_each(|x| *x /= norm);
+        for i in 0..n2 {
+            v[(i, 0)] = start[i];
+        }
+        let mut w = vec![0.0; n2];
+        let mut breakdown = m_dim;
+        for j in 0..m_dim {
+            let vj: Vec<f64> = (0..n2).map(|i| v[(i, j)]).collect();
+            apply(&vj, &mut w);
+            // Classical Gram–Schmidt, twice (CGS2): orthogonal to round-off.
+            for _ in 0..2 {
+                let basis = v.as_ref().subcols(0, j + 1);
+                let wm = faer::MatRef::from_column_major_slice(&w, n2, 1);
+                let coef = basis.transpose() * wm;
+                let proj = basis * &coef;
+                for i in 0..n2 {
+                    w[i] -= proj[(i, 0)];
+                }
+                for r in 0..=j {
+                    h[(r, j)] += coef[(r, 0)];
+                }
+            }
+            let beta = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+            h[(j + 1, j)] = beta;
+            if beta < 1e-14 {
+                breakdown = j + 1; // invariant subspace found: Ritz values exact
+                break;
+            }
+            for i in 0..n2 {
+                v[(i, j + 1)] = w[i] / beta;
+            }
+        }
+        let m_used = breakdown;
+        let hm = h.as_ref().submatrix(0, 0, m_used, m_used).to_owned();
+        let evd = hm.eigen().map_err(|e| format!("Hessenberg eigensolver failed: {e:?}"))?;
+        let mu = evd.S().column_vector();
+        let y = evd.U();
+        let h_next = if m_used < m_dim { 0.0 } else { h[(m_used, m_used - 1)] };
+        let mut order: Vec<usize> = (0..m_used).collect();
+        order.sort_by(|&a, &b| mu[b].norm().partial_cmp(&mu[a].norm()).unwrap());
+        let wanted = &order[..nev.min(m_used)];
+        let converged = wanted.iter().all(|&c| {
+            let ynorm = (0..m_used).map(|r| y[(r, c)].norm_sqr()).sum::<f64>().sqrt();
+            h_next * y[(m_used - 1, c)].norm() / ynorm <= tol * mu[c].norm()
+        });
+        if converged || m_dim >= n2 || m_used < m_dim {
+            if !converged && m_used == m_dim {
+                return Err(format!("Arnoldi did not converge for {nev} eigenvalues at Krylov dimension {m_dim}"));
+            }
+            let basis = v.as_ref().subcols(0, m_used);
+            let pairs = wanted
+                .iter()
+                .map(|&c| {
+                    let yr = Mat::from_fn(m_used, 1, |r, _| y[(r, c)].re);
+                    let yi = Mat::from_fn(m_used, 1, |r, _| y[(r, c)].im);
+                    let (zr, zi) = (basis * &yr, basis * &yi);
+                    let lambda = c64::new(s, 0.0) + c64::new(1.0, 0.0) / mu[c];
+                    p.unscale(lambda, |i| c64::new(zr[(i, 0)], zi[(i, 0)]))
+                })
+                .collect();
+            return Ok(ArnoldiResult { pairs, krylov_dim: m_used });
+        }
+        m_dim = (m_dim * 2).min(n2);
+    }
+}

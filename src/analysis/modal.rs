@@ -1,0 +1,189 @@
+//! Modal analysis at one input speed (paper §3.1, SPEC §7): damped and
+//! undamped natural frequencies, damping ratios, log decrements and whirl
+//! labels of the multi-shaft system with each shaft's gyroscopic matrix
+//! scaled by its signed speed ratio.
+
+use super::eigen::{self, EigenPair, ScaledPencil};
+use crate::assembly::{dof_index, Assembly};
+use crate::elements::dof;
+use faer::c64;
+use serde::Serialize;
+use std::f64::consts::PI;
+
+/// Eigenvalues with |λ| below this [rad/s] are rigid-body modes and dropped.
+pub const RIGID_BODY_LIMIT: f64 = 0.1;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Whirl {
+    Forward,
+    Backward,
+    Mixed,
+    Torsional,
+}
+
+impl Whirl {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Whirl::Forward => "forward",
+            Whirl::Backward => "backward",
+            Whirl::Mixed => "mixed",
+            Whirl::Torsional => "torsional",
+        }
+    }
+}
+
+/// Which eigensolver to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Solver {
+    /// Shift-invert Arnoldi for the lowest modes (fast; sweeps).
+    Arnoldi,
+    /// Dense solve of the whole pencil (the oracle).
+    Dense,
+}
+
+#[derive(Debug, Clone, Copy)]
+pub struct ModalOptions {
+    /// Number of modes to report (lowest by damped frequency).
+    pub n_modes: usize,
+    pub solver: Solver,
+}
+
+impl Default for ModalOptions {
+    fn default() -> Self {
+        ModalOptions { n_modes: 30, solver: Solver::Arnoldi }
+    }
+}
+
+/// One vibration mode (an eigenvalue with Im λ > 0).
+#[derive(Debug, Clone, Serialize)]
+pub struct Mode {
+    /// 1-based, in order of damped frequency.
+    pub number: usize,
+    pub eigenvalue_re_1_s: f64,
+    pub eigenvalue_im_rad_s: f64,
+    pub damped_frequency_hz: f64,
+    pub natural_frequency_hz: f64,
+    pub damping_ratio: f64,
+    pub log_decrement: f64,
+    pub whirl: Whirl,
+    /// Whirl index I of SPEC §7: +1 pure forward, -1 pure backward.
+    pub whirl_index: f64,
+    /// Share of the modal kinetic energy qᴴMq carried by θz.
+    pub torsional_energy_fraction: f64,
+    /// Share of qᴴMq in each shaft, in model order.
+    pub shaft_energy_fraction: Vec<f64>,
+    /// Displacement part of the eigenvector, unit 2-norm (not serialised).
+    #[serde(skip)]
+    pub shape: Vec<c64>,
+}
+
+/// Modes at one speed.
+#[derive(Debug, Clone, Serialize)]
+pub struct ModalResult {
+    pub speed_rad_s: f64,
+    pub modes: Vec<Mode>,
+    /// Real (overdamped) eigenvalues [1/s], rigid-body ones excluded.
+    pub overdamped_eigenvalues_1_s: Vec<f64>,
+}
+
+/// Reference time scale of the scaled pencil [rad/s].
+const OMEGA_REF: f64 = 1000.0;
+/// Arnoldi shift [rad/s]: just left of the origin so a free rigid-body mode
+/// (e.g. a shaft decoupled from its torsional support) cannot make the
+/// shifted matrix singular.
+const SHIFT: f64 = -1.0;
+
+impl Assembly {
+    /// Eigenpairs of the system at input speed `omega` [rad/s].
+    pub fn eigenpairs(&self, omega: f64, opts: &ModalOptions) -> Result<Vec<EigenPair>, String> {
+        let sys = self.dense_at(omega);
+        let pencil = ScaledPencil::new(&sys.m, &sys.k, &sys.d, OMEGA_REF);
+        match opts.solver {
+            Solver::Dense => eigen::dense(&pencil),
+            // Pairs plus room for overdamped and rigid-body eigenvalues.
+            Solver::Arnoldi => Ok(eigen::shift_invert_arnoldi(&pencil, SHIFT, 2 * opts.n_modes + 10, 1e-12)?.pairs),
+        }
+    }
+
+    /// Modal analysis at input speed `omega` [rad/s].
+    pub fn modal(&self, omega: f64, opts: &ModalOptions) -> Result<ModalResult, String> {
+        if !omega.is_finite() {
+            return Err(format!("speed must be finite, got {omega} rad/s"));
+        }
+        let pairs = self.eigenpairs(omega, opts)?;
+        let m = self.mass.to_dense();
+        let mut modes = Vec::new();
+        let mut overdamped = Vec::new();
+        for p in pairs {
+            let l = p.lambda;
+            if l.norm() < RIGID_BODY_LIMIT {
+                continue;
+            }
+            if l.im.abs() <= 1e-9 * l.norm() {
+                overdamped.push(l.re);
+            } else if l.im > 0.0 {
+                modes.push(self.describe(l, p.shape, &m));
+            }
+        }
+        modes.sort_by(|a, b| a.damped_frequency_hz.partial_cmp(&b.damped_frequency_hz).unwrap());
+        modes.truncate(opts.n_modes);
+        for (i, md) in modes.iter_mut().enumerate() {
+            md.number = i + 1;
+        }
+        overdamped.sort_by(|a, b| b.partial_cmp(a).unwrap());
+        Ok(ModalResult { speed_rad_s: omega, modes, overdamped_eigenvalues_1_s: overdamped })
+    }
+
+    fn describe(&self, l: c64, mut shape: Vec<c64>, m: &faer::Mat<f64>) -> Mode {
+        let norm = shape.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
+        shape.iter_mut().for_each(|z| *z /= norm);
+        let n = self.n_dof;
+        // Per-DOF share of qᴴMq: Re(conj(q_i) (Mq)_i).
+        let energy: Vec<f64> = (0..n)
+            .map(|i| {
+                let mq: c64 = (0..n).map(|j| shape[j] * m[(i, j)]).sum();
+                (shape[i].conj() * mq).re
+            })
+            .collect();
+        let total: f64 = energy.iter().sum();
+        let torsional: f64 = (1..=self.topology.n_nodes).map(|nd| energy[dof_index(nd, dof::TZ)]).sum::<f64>() / total;
+        let mut per_shaft = vec![0.0; self.model.shafts.len()];
+        for nd in 1..=self.topology.n_nodes {
+            let s = self.topology.shaft_of(nd);
+            per_shaft[s] += (0..5).map(|d| energy[dof_index(nd, d)]).sum::<f64>() / total;
+        }
+        let (mut num, mut den) = (0.0, 0.0);
+        for nd in 1..=self.topology.n_nodes {
+            let x = shape[dof_index(nd, dof::X)];
+            let y = shape[dof_index(nd, dof::Y)];
+            num += 2.0 * self.topology.eta_of_node(nd).signum() * (x * y.conj()).im;
+            den += x.norm_sqr() + y.norm_sqr();
+        }
+        let whirl_index = if den > 0.0 { num / den } else { 0.0 };
+        let whirl = if torsional > 0.5 {
+            Whirl::Torsional
+        } else if whirl_index > 0.5 {
+            Whirl::Forward
+        } else if whirl_index < -0.5 {
+            Whirl::Backward
+        } else {
+            Whirl::Mixed
+        };
+        let zeta = -l.re / l.norm();
+        Mode {
+            number: 0,
+            eigenvalue_re_1_s: l.re,
+            eigenvalue_im_rad_s: l.im,
+            damped_frequency_hz: l.im / (2.0 * PI),
+            natural_frequency_hz: l.norm() / (2.0 * PI),
+            damping_ratio: zeta,
+            log_decrement: 2.0 * PI * zeta / (1.0 - zeta * zeta).sqrt(),
+            whirl,
+            whirl_index,
+            torsional_energy_fraction: torsional,
+            shaft_energy_fraction: per_shaft,
+            shape,
+        }
+    }
+}

@@ -1,0 +1,266 @@
+//! Global assembly: places every element's matrices at its nodes' DOFs.
+//!
+//! Invariants of an [`Assembly`]:
+//! - global DOF of `(node, d)` is `5 (node - 1) + d`, `d` in `[x, y, θx, θy, θz]`;
+//! - `mass`, `stiffness` are symmetric; `gyroscopic` is skew-symmetric and
+//!   already scaled per node by its shaft's signed speed ratio η, so the
+//!   equation of motion at input speed Ω is
+//!   `M q'' + (C + Ω G) q' + (K + K_b + Σ k h hᵀ) q = F`;
+//! - `stiffness` and `damping` hold shafts, bodies and torsional supports
+//!   only: bearings (whose coefficients may depend on the operating point)
+//!   and meshes (whose stiffness varies in time) are kept apart.
+
+use crate::elements::bearing::BearingCoefficients;
+use crate::elements::disk::RigidDisk;
+use crate::elements::gear::{CaiStiffness, MeshVector, PairGeometry};
+use crate::elements::shaft::ShaftElement;
+use crate::elements::{dof, Mat10, Mat5};
+use crate::model::{Hand, Model, ModelError, Topology};
+use faer::sparse::{SparseColMat, Triplet};
+use faer::Mat;
+use std::collections::BTreeMap;
+
+pub const DOF_PER_NODE: usize = 5;
+
+/// Global index of DOF `d` of the 1-based `node`.
+pub fn dof_index(node: usize, d: usize) -> usize {
+    DOF_PER_NODE * (node - 1) + d
+}
+
+/// Accumulates entries (summing duplicates) into a sparse matrix.
+#[derive(Default)]
+struct Builder {
+    entries: BTreeMap<(usize, usize), f64>,
+}
+
+impl Builder {
+    fn add(&mut self, i: usize, j: usize, v: f64) {
+        if v != 0.0 {
+            *self.entries.entry((j, i)).or_insert(0.0) += v;
+        }
+    }
+    fn add_block<const N: usize>(&mut self, dofs: &[usize; N], m: &nalgebra::SMatrix<f64, N, N>, scale: f64) {
+        for a in 0..N {
+            for b in 0..N {
+                self.add(dofs[a], dofs[b], scale * m[(a, b)]);
+            }
+        }
+    }
+    fn build(self, n: usize) -> SparseColMat<usize, f64> {
+        let t: Vec<_> = self.entries.into_iter().map(|((j, i), v)| Triplet::new(i, j, v)).collect();
+        SparseColMat::try_new_from_triplets(n, n, &t).expect("indices are within the DOF count")
+    }
+}
+
+/// A bearing site: its node and its linear coefficients.
+#[derive(Debug, Clone, Copy)]
+pub struct BearingSite {
+    pub node: usize,
+    pub linear: BearingCoefficients,
+}
+
+/// A gear mesh in the global system.
+#[derive(Debug, Clone)]
+pub struct MeshCoupling {
+    pub driver_node: usize,
+    pub driven_node: usize,
+    pub geometry: PairGeometry,
+    pub cai: CaiStiffness,
+    /// Angle from driver to driven centre in the XY plane [rad].
+    pub sigma: f64,
+    pub hand: Hand,
+    /// h on the loaded flank for non-negative input torque.
+    pub h: MeshVector,
+    /// The stiffness the modal analyses use [N/m]: the Cai mean, or the
+    /// model's constant override.
+    pub k_mean: f64,
+    /// Set when the model overrides Cai with a constant stiffness.
+    pub constant_stiffness: Option<f64>,
+    pub damping: f64,
+}
+
+impl MeshCoupling {
+    /// The 10 global DOFs of the mesh, driver node first.
+    pub fn dofs(&self) -> [usize; 10] {
+        let mut d = [0; 10];
+        for k in 0..5 {
+            d[k] = dof_index(self.driver_node, k);
+            d[5 + k] = dof_index(self.driven_node, k);
+        }
+        d
+    }
+    /// h as a 10-vector over [`Self::dofs`].
+    pub fn h10(&self) -> [f64; 10] {
+        let mut v = [0.0; 10];
+        v[..5].copy_from_slice(&self.h.driver);
+        v[5..].copy_from_slice(&self.h.driven);
+        v
+    }
+    /// Mesh stiffness [N/m] at driver rotation `phi1` [rad].
+    pub fn stiffness_at_angle(&self, phi1: f64) -> f64 {
+        self.constant_stiffness.unwrap_or_else(|| self.cai.at_angle(phi1))
+    }
+}
+
+/// The assembled model.
+pub struct Assembly {
+    pub model: Model,
+    pub topology: Topology,
+    pub n_dof: usize,
+    pub mass: SparseColMat<usize, f64>,
+    pub stiffness: SparseColMat<usize, f64>,
+    pub damping: SparseColMat<usize, f64>,
+    pub gyroscopic: SparseColMat<usize, f64>,
+    pub bearings: Vec<BearingSite>,
+    pub meshes: Vec<MeshCoupling>,
+}
+
+/// Dense matrices at one operating point, for the modal analyses.
+pub struct DenseSystem {
+    pub m: Mat<f64>,
+    pub k: Mat<f64>,
+    /// `C + Ω G` at the operating point's speed.
+    pub d: Mat<f64>,
+}
+
+impl Assembly {
+    /// Validates and assembles `model`.
+    pub fn new(model: &Model) -> Result<Assembly, ModelError> {
+        let topology = model.validate()?;
+        let n_dof = DOF_PER_NODE * topology.n_nodes;
+        let (mut mb, mut kb, mut cb, mut gb) = (Builder::default(), Builder::default(), Builder::default(), Builder::default());
+
+        for (s, shaft) in model.shafts.iter().enumerate() {
+            let eta = topology.speed_ratio[s];
+            let mut node = topology.shaft_nodes[s].0;
+            let (alpha, beta) = shaft.rayleigh_damping.map_or((0.0, 0.0), |r| (r.alpha_1_s, r.beta_s));
+            for group in &shaft.elements {
+                let e = ShaftElement::new(group.length_m, group.outer_diameter_m, group.inner_diameter_m, shaft.material);
+                let (me, ke, ge): (Mat10, Mat10, Mat10) = (e.mass(), e.stiffness(), e.gyroscopic());
+                for _ in 0..group.count {
+                    let mut dofs = [0; 10];
+                    for k in 0..5 {
+                        dofs[k] = dof_index(node, k);
+                        dofs[5 + k] = dof_index(node + 1, k);
+                    }
+                    mb.add_block(&dofs, &me, 1.0);
+                    kb.add_block(&dofs, &ke, 1.0);
+                    gb.add_block(&dofs, &ge, eta);
+                    if alpha != 0.0 || beta != 0.0 {
+                        cb.add_block(&dofs, &(me * alpha + ke * beta), 1.0);
+                    }
+                    node += 1;
+                }
+            }
+        }
+        let node_dofs = |n: usize| -> [usize; 5] { std::array::from_fn(|k| dof_index(n, k)) };
+        let mut add_body = |node: usize, body: RigidDisk| {
+            let eta = topology.eta_of_node(node);
+            let (m5, g5): (Mat5, Mat5) = (body.mass_matrix(), body.gyroscopic());
+            mb.add_block(&node_dofs(node), &m5, 1.0);
+            gb.add_block(&node_dofs(node), &g5, eta);
+        };
+        for d in &model.disks {
+            add_body(d.node, RigidDisk::annulus(d.outer_diameter_m, d.bore_diameter_m, d.width_m, d.density_kg_m3));
+        }
+        for g in &model.gears {
+            add_body(g.node, RigidDisk::annulus(g.pitch_diameter_m, g.bore_diameter_m, g.face_width_m, g.density_kg_m3));
+        }
+        for t in &model.torsional_supports {
+            let i = dof_index(t.node, dof::TZ);
+            kb.add(i, i, t.stiffness_n_m_rad);
+            cb.add(i, i, t.damping_n_m_s_rad);
+        }
+        let bearings = model.bearings.iter().map(|b| BearingSite { node: b.node, linear: b.linear.coefficients() }).collect();
+
+        let gear_at = |node: usize| model.gears.iter().find(|g| g.node == node).expect("validated: a gear on each mesh node");
+        let meshes = model
+            .meshes
+            .iter()
+            .map(|m| {
+                let geometry = PairGeometry::new(gear_at(m.driver_node), gear_at(m.driven_node));
+                let cai = CaiStiffness::new(&geometry);
+                let (a, b) = (&model.shafts[topology.shaft_of(m.driver_node)], &model.shafts[topology.shaft_of(m.driven_node)]);
+                let sigma = (b.axis_y_m - a.axis_y_m).atan2(b.axis_x_m - a.axis_x_m);
+                let hand = match m.driver_hand {
+                    Hand::Right => 1.0,
+                    Hand::Left => -1.0,
+                };
+                MeshCoupling {
+                    driver_node: m.driver_node,
+                    driven_node: m.driven_node,
+                    h: MeshVector::new(&geometry, sigma, 1.0, hand),
+                    geometry,
+                    k_mean: m.constant_stiffness_n_m.unwrap_or_else(|| cai.mean()),
+                    constant_stiffness: m.constant_stiffness_n_m,
+                    cai,
+                    sigma,
+                    hand: m.driver_hand,
+                    damping: m.damping_n_s_m,
+                }
+            })
+            .collect();
+
+        Ok(Assembly {
+            model: model.clone(),
+            topology,
+            n_dof,
+            mass: mb.build(n_dof),
+            stiffness: kb.build(n_dof),
+            damping: cb.build(n_dof),
+            gyroscopic: gb.build(n_dof),
+            bearings,
+            meshes,
+        })
+    }
+
+    /// Dense `M`, `K` and `C + Ω G` at input speed `omega` with the linear
+    /// bearing coefficients and each mesh at its mean (or constant) stiffness.
+    pub fn dense_at(&self, omega: f64) -> DenseSystem {
+        let m = self.mass.to_dense();
+        let mut k = self.stiffness.to_dense();
+        let mut d = self.damping.to_dense();
+        let g = self.gyroscopic.to_dense();
+        for i in 0..self.n_dof {
+            for j in 0..self.n_dof {
+                d[(i, j)] += omega * g[(i, j)];
+            }
+        }
+        for b in &self.bearings {
+            let ix = [dof_index(b.node, dof::X), dof_index(b.node, dof::Y)];
+            for r in 0..2 {
+                for c in 0..2 {
+                    k[(ix[r], ix[c])] += b.linear.k[(r, c)];
+                    d[(ix[r], ix[c])] += b.linear.c[(r, c)];
+                }
+            }
+        }
+        for mesh in &self.meshes {
+            let (dofs, h) = (mesh.dofs(), mesh.h10());
+            for r in 0..10 {
+                for c in 0..10 {
+                    k[(dofs[r], dofs[c])] += mesh.k_mean * h[r] * h[c];
+                    d[(dofs[r], dofs[c])] += mesh.damping * h[r] * h[c];
+                }
+            }
+        }
+        DenseSystem { m, k, d }
+    }
+
+    /// Consistent gravity load `-g M e_y` [N, N·m].
+    pub fn gravity_force(&self) -> Vec<f64> {
+        let mut ey = vec![0.0; self.n_dof];
+        for n in 1..=self.topology.n_nodes {
+            ey[dof_index(n, dof::Y)] = 1.0;
+        }
+        let m = self.mass.to_dense();
+        let g = self.model.gravity_m_s2;
+        let f = (0..self.n_dof).map(|i| -g * (0..self.n_dof).map(|j| m[(i, j)] * ey[j]).sum::<f64>()).collect();
+        f
+    }
+
+    /// Signed speed ratio of each global DOF's shaft, for whirl labels.
+    pub fn node_eta(&self, node: usize) -> f64 {
+        self.topology.eta_of_node(node)
+    }
+}

@@ -1,0 +1,177 @@
+//! The model description: what a JSON model file holds, field for field.
+//!
+//! Every quantity is SI and every field name carries its unit, so a file is
+//! unambiguous without the documentation. Unknown fields are refused
+//! (`deny_unknown_fields`) so a typo never silently falls back to a default.
+//! Node numbers are global and 1-based: shaft 1 owns nodes `1..=n1`, shaft 2
+//! the next `n2` nodes, and so on, in file order.
+
+use serde::{Deserialize, Serialize};
+
+/// A whole drivetrain: shafts, the bodies and supports on their nodes, and
+/// the gear meshes that couple the shafts.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Model {
+    /// Free text naming the model in reports.
+    pub name: String,
+    /// Gravitational acceleration along -Y [m/s²]; 0 switches gravity off.
+    pub gravity_m_s2: f64,
+    /// Node whose θz receives the input torque. Its shaft is the input shaft
+    /// (speed ratio +1); every other shaft's ratio follows from the meshes.
+    pub input_node: usize,
+    pub shafts: Vec<Shaft>,
+    #[serde(default)]
+    pub disks: Vec<Disk>,
+    #[serde(default)]
+    pub gears: Vec<Gear>,
+    #[serde(default)]
+    pub bearings: Vec<Bearing>,
+    #[serde(default)]
+    pub torsional_supports: Vec<TorsionalSupport>,
+    #[serde(default)]
+    pub meshes: Vec<Mesh>,
+    #[serde(default)]
+    pub unbalances: Vec<Unbalance>,
+}
+
+/// Isotropic linear-elastic material.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Material {
+    pub youngs_modulus_pa: f64,
+    pub poisson_ratio: f64,
+    pub density_kg_m3: f64,
+}
+
+/// A shaft: a chain of Timoshenko elements along +Z, its axis at (X, Y).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Shaft {
+    pub name: String,
+    /// Axis position in the XY plane [m].
+    pub axis_x_m: f64,
+    pub axis_y_m: f64,
+    /// Z of the shaft's first node [m].
+    pub z_start_m: f64,
+    pub material: Material,
+    /// Element groups in order from the first node; each group repeats one
+    /// section `count` times.
+    pub elements: Vec<ElementGroup>,
+    /// Rayleigh material damping `C = αM + βK` of this shaft (default none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rayleigh_damping: Option<RayleighDamping>,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ElementGroup {
+    pub count: usize,
+    pub length_m: f64,
+    pub outer_diameter_m: f64,
+    #[serde(default)]
+    pub inner_diameter_m: f64,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RayleighDamping {
+    /// Mass-proportional coefficient α [1/s].
+    pub alpha_1_s: f64,
+    /// Stiffness-proportional coefficient β [s].
+    pub beta_s: f64,
+}
+
+/// A rigid disk (annulus of given width) on one node.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Disk {
+    pub node: usize,
+    pub outer_diameter_m: f64,
+    /// Bore; normally the shaft diameter so the shaft's mass is not counted twice.
+    pub bore_diameter_m: f64,
+    pub width_m: f64,
+    pub density_kg_m3: f64,
+}
+
+/// A helical gear on one node. Its body is a rigid disk whose outer diameter
+/// is the pitch diameter (paper Eq. 9) and whose width is the face width.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Gear {
+    pub node: usize,
+    pub teeth: u32,
+    pub pitch_diameter_m: f64,
+    pub face_width_m: f64,
+    pub normal_pressure_angle_rad: f64,
+    pub helix_angle_rad: f64,
+    pub bore_diameter_m: f64,
+    pub density_kg_m3: f64,
+}
+
+/// A radial bearing on one node; the force on the shaft is `-K q - C q'`.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Bearing {
+    pub node: usize,
+    /// Linear (roller) coefficients, paper Table 2.
+    pub linear: LinearBearing,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LinearBearing {
+    pub kxx_n_m: f64,
+    pub kxy_n_m: f64,
+    pub kyx_n_m: f64,
+    pub kyy_n_m: f64,
+    pub cxx_n_s_m: f64,
+    pub cxy_n_s_m: f64,
+    pub cyx_n_s_m: f64,
+    pub cyy_n_s_m: f64,
+}
+
+/// A torsional spring and damper from a node's θz to ground (e.g. the generator).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TorsionalSupport {
+    pub node: usize,
+    pub stiffness_n_m_rad: f64,
+    pub damping_n_m_s_rad: f64,
+}
+
+/// Right- or left-hand helix of the driving gear.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Hand {
+    #[default]
+    Right,
+    Left,
+}
+
+/// A helical mesh between two gears on different shafts.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Mesh {
+    pub driver_node: usize,
+    pub driven_node: usize,
+    #[serde(default)]
+    pub driver_hand: Hand,
+    /// Mesh damping along the line of action [N·s/m] (default 0).
+    #[serde(default)]
+    pub damping_n_s_m: f64,
+    /// A constant stiffness [N/m] instead of Cai's time-varying one; 0
+    /// decouples the shafts.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub constant_stiffness_n_m: Option<f64>,
+}
+
+/// A static unbalance `U = m·e` on a disk or gear node, at a phase angle.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Unbalance {
+    pub node: usize,
+    pub magnitude_kg_m: f64,
+    #[serde(default)]
+    pub phase_rad: f64,
+}
