@@ -259,8 +259,10 @@ impl Assembly {
         f
     }
 
-    /// Signed speed ratio of each global DOF's shaft, for whirl labels.
-    pub fn node_eta(&self, node: usize) -> f64 {
-        self.topology.eta_of_node(node)
+    /// Total mass [kg]: `e_xᵀ M e_x`, the mass a rigid x translation moves.
+    pub fn total_mass(&self) -> f64 {
+        let m = self.mass.to_dense();
+        let xs: Vec<usize> = (1..=self.topology.n_nodes).map(|n| dof_index(n, dof::X)).collect();
+        xs.iter().map(|&i| xs.iter().map(|&j| m[(i, j)]).sum::<f64>()).sum()
     }
 }

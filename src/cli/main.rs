@@ -1,1 +1,104 @@
-fn main(){}
+//! `drivetrain`: the command-line tool for the analyses (SPEC §10).
+
+mod commands;
+mod output;
+mod plot;
+
+use clap::{Args, Parser, Subcommand};
+use output::Format;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "drivetrain",
+    version = concat!(env!("CARGO_PKG_VERSION"), " (", env!("DRIVETRAIN_GIT_REV"), ")"),
+    about = "Finite-element analyses of a multi-shaft helical-geared drivetrain (SI units; speeds in rad/s unless --rpm)"
+)]
+struct Cli {
+    #[command(flatten)]
+    common: Common,
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// Options every subcommand takes.
+#[derive(Args, Clone)]
+pub struct Common {
+    /// Model file (JSON, SI units); default: the embedded paper model.
+    #[arg(long, global = true, value_name = "FILE")]
+    model: Option<PathBuf>,
+    /// Output format on stdout.
+    #[arg(long, global = true, value_enum, default_value = "table")]
+    format: Format,
+    /// Also draw a figure (.png or .svg).
+    #[arg(long, global = true, value_name = "FILE")]
+    plot: Option<PathBuf>,
+    /// Speeds on the command line are in rpm instead of rad/s.
+    #[arg(long, global = true)]
+    rpm: bool,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Summary of the model; --dump writes it as JSON (a start for a custom model).
+    Model {
+        #[arg(long)]
+        dump: bool,
+    },
+    /// Natural frequencies, damping, log decrements and whirl at one speed.
+    Modal {
+        /// Input-shaft speed.
+        #[arg(long, allow_negative_numbers = true)]
+        speed: f64,
+        /// Number of modes (lowest by damped frequency).
+        #[arg(long, default_value_t = 30)]
+        modes: usize,
+        /// Eigensolver: shift-invert Arnoldi (fast) or the dense oracle.
+        #[arg(long, value_enum, default_value = "arnoldi")]
+        solver: commands::SolverArg,
+    },
+    /// Campbell diagram over a speed range, with critical speeds.
+    Campbell {
+        /// A:B:N — N speeds from A to B inclusive.
+        #[arg(long, default_value = "0:1000:101")]
+        speeds: String,
+        #[arg(long, default_value_t = 30)]
+        modes: usize,
+    },
+    /// Cai time-varying mesh stiffness, contact ratios and mesh frequency.
+    MeshStiffness {
+        /// Input-shaft speed (sets the time axis and mesh frequency).
+        #[arg(long, default_value_t = 100.0)]
+        speed: f64,
+        /// Which mesh, 1-based in model order.
+        #[arg(long, default_value_t = 1)]
+        mesh: usize,
+        /// Samples per mesh period in the CSV and the plot.
+        #[arg(long, default_value_t = 400)]
+        samples: usize,
+    },
+}
+
+fn main() -> ExitCode {
+    // Matrices here are small (hundreds of DOFs): threads cost more than they
+    // give, and one core is what the performance targets assume.
+    faer::set_global_parallelism(faer::Par::Seq);
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Model { dump } => commands::model::run(&cli.common, dump),
+        Command::Modal { speed, modes, solver } => commands::modal::run(&cli.common, speed, modes, solver),
+        Command::Campbell { speeds, modes } => commands::campbell::run(&cli.common, &speeds, modes),
+        Command::MeshStiffness { speed, mesh, samples } => commands::mesh_stiffness::run(&cli.common, speed, mesh, samples),
+    };
+    match result {
+        Ok(text) => {
+            print!("{text}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -59,17 +59,24 @@ impl CaiStiffness {
         }
     }
 
-    /// Stiffness of tooth pair `i` (0-based) at contact position `s` [m];
-    /// zero while that pair is out of contact.
-    pub fn pair_stiffness(&self, s: f64, i: usize) -> f64 {
+    /// Stiffness [N/m] of one tooth pair at its own position `xi` [m] along
+    /// the line of contact, measured from where it enters; zero outside
+    /// `0 ≤ ξ ≤ ε_γ P_bt`.
+    pub fn single_pair(&self, xi: f64) -> f64 {
         let p = self.base_pitch;
-        let xbar = s.rem_euclid(p) + (self.pairs - 1 - i) as f64 * p;
         let length = self.contact_ratio_total * p;
-        if !(0.0..=length).contains(&xbar) {
+        if !(0.0..=length).contains(&xi) {
             return 0.0;
         }
-        let x = (xbar - 0.5 * length) / (1.125 * self.contact_ratio_transverse * p);
+        let x = (xi - 0.5 * length) / (1.125 * self.contact_ratio_transverse * p);
         self.k_peak * (self.c_a * x.abs().powi(3)).exp()
+    }
+
+    /// Stiffness of contact slot `i` (0-based, Eq. 16) at contact position
+    /// `s` [m]: the pair that entered `N-1-i` pitches before the current one.
+    pub fn pair_stiffness(&self, s: f64, i: usize) -> f64 {
+        let p = self.base_pitch;
+        self.single_pair(s.rem_euclid(p) + (self.pairs - 1 - i) as f64 * p)
     }
 
     /// Total mesh stiffness [N/m] at contact position `s` [m] (Eq. 15).

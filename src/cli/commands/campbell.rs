@@ -1,0 +1,155 @@
+//! `drivetrain campbell`: tracked modes over a speed sweep, reference lines,
+//! critical speeds and the Campbell diagram figure.
+
+use super::{json, load, speeds_arg, RPM_PER_RAD_S};
+use crate::output::{num, Format, Table};
+use crate::plot::{self, Chart, Series};
+use crate::Common;
+use drivetrain::analysis::campbell::Campbell;
+use drivetrain::analysis::modal::{ModalOptions, Whirl};
+use std::f64::consts::PI;
+
+pub fn run(c: &Common, speeds: &str, n_modes: usize) -> Result<String, String> {
+    let asm = load(c)?;
+    let speeds = speeds_arg(c, speeds)?;
+    if n_modes == 0 {
+        return Err("--modes = 0: ask for at least one mode".into());
+    }
+    let camp = asm.campbell(&speeds, &ModalOptions { n_modes, ..Default::default() })?;
+    if let Some(path) = &c.plot {
+        plot::draw(&chart(&camp, c.rpm, &asm.model.name), path)?;
+    }
+    match c.format {
+        Format::Json => Ok(json(&camp)),
+        Format::Csv => {
+            let mut t = Table::new(&[
+                "speed_rad_s",
+                "speed_rpm",
+                "track",
+                "damped_frequency_hz",
+                "natural_frequency_hz",
+                "damping_ratio",
+                "log_decrement",
+                "whirl",
+                "whirl_index",
+                "mac",
+            ]);
+            for tr in &camp.tracks {
+                for p in &tr.points {
+                    t.push(vec![
+                        num(p.speed_rad_s, 6),
+                        num(p.speed_rad_s * RPM_PER_RAD_S, 4),
+                        tr.id.to_string(),
+                        num(p.damped_frequency_hz, 6),
+                        num(p.natural_frequency_hz, 6),
+                        format!("{:.6e}", p.damping_ratio),
+                        format!("{:.6e}", p.log_decrement),
+                        p.whirl.as_str().into(),
+                        num(p.whirl_index, 4),
+                        num(p.mac, 4),
+                    ]);
+                }
+            }
+            Ok(t.to_csv())
+        }
+        Format::Table => {
+            let mut out = format!(
+                "Campbell diagram: {} speeds from {:.3} to {:.3} rad/s, {} modes per speed, {} tracks\n\n",
+                speeds.len(),
+                speeds[0],
+                speeds[speeds.len() - 1],
+                n_modes,
+                camp.tracks.len()
+            );
+            let mut cs = Table::new(&["speed_rad_s", "speed_rpm", "frequency_hz", "line", "track", "whirl", "log_dec"]);
+            for k in &camp.critical_speeds {
+                cs.push(vec![
+                    num(k.speed_rad_s, 3),
+                    num(k.speed_rpm, 1),
+                    num(k.frequency_hz, 3),
+                    k.line.clone(),
+                    k.track.to_string(),
+                    k.whirl.as_str().into(),
+                    format!("{:.3e}", k.log_decrement),
+                ]);
+            }
+            out += "Critical speeds (tracked mode crossing a reference line)\n";
+            out += &cs.to_text();
+            let mut tt = Table::new(&["track", "first_speed_rad_s", "first_freq_hz", "last_speed_rad_s", "last_freq_hz", "whirl_at_last"]);
+            for tr in &camp.tracks {
+                let (a, b) = (&tr.points[0], &tr.points[tr.points.len() - 1]);
+                tt.push(vec![
+                    tr.id.to_string(),
+                    num(a.speed_rad_s, 3),
+                    num(a.damped_frequency_hz, 3),
+                    num(b.speed_rad_s, 3),
+                    num(b.damped_frequency_hz, 3),
+                    b.whirl.as_str().into(),
+                ]);
+            }
+            out += "\nTracks\n";
+            out += &tt.to_text();
+            Ok(out)
+        }
+    }
+}
+
+fn whirl_style(w: Whirl) -> (plotters::style::RGBColor, &'static str) {
+    match w {
+        Whirl::Forward => (plot::BLUE_, "forward whirl"),
+        Whirl::Backward => (plot::RED_, "backward whirl"),
+        Whirl::Mixed => (plot::GREY_, "mixed / planar"),
+        Whirl::Torsional => (plot::GREEN_, "torsional"),
+    }
+}
+
+/// Frequency against speed; each tracked mode drawn in runs coloured by
+/// whirl, reference lines dashed, critical speeds as black dots.
+pub fn chart(camp: &Campbell, rpm: bool, title: &str) -> Chart {
+    let xs = |w: f64| if rpm { w * RPM_PER_RAD_S } else { w };
+    let (w0, w1) = (camp.speeds_rad_s[0], camp.speeds_rad_s[camp.speeds_rad_s.len() - 1]);
+    let f_max = camp.tracks.iter().flat_map(|t| t.points.iter().map(|p| p.damped_frequency_hz)).fold(1.0, f64::max) * 1.05;
+    let mut series = Vec::new();
+    let mut seen: Vec<&str> = Vec::new();
+    for t in &camp.tracks {
+        // Split the track where the whirl changes or a speed is skipped,
+        // joining the runs so the curve stays continuous.
+        let mut start = 0;
+        for i in 1..=t.points.len() {
+            let end_run = i == t.points.len() || t.points[i].whirl != t.points[start].whirl || t.points[i].speed_index != t.points[i - 1].speed_index + 1;
+            if end_run {
+                let (color, label) = whirl_style(t.points[start].whirl);
+                let hi = if i < t.points.len() && t.points[i].speed_index == t.points[i - 1].speed_index + 1 { i + 1 } else { i };
+                let pts: Vec<(f64, f64)> = t.points[start..hi].iter().map(|p| (xs(p.speed_rad_s), p.damped_frequency_hz)).collect();
+                let legend = if seen.contains(&label) { None } else { seen.push(label); Some(label.to_string()) };
+                series.push(Series::line(legend, pts, color, 2));
+                start = i;
+            }
+        }
+    }
+    for (i, l) in camp.lines.iter().enumerate() {
+        let color = if i == 0 { plot::BLACK_ } else { [plot::PURPLE_, plot::ORANGE_, plot::GREY_][(i - 1) % 3] };
+        let f = |w: f64| l.order * w / (2.0 * PI);
+        // Clip to the frequency window so the dash pattern stays visible.
+        let w_top = if l.order > 0.0 { (f_max * 2.0 * PI / l.order).min(w1) } else { w1 };
+        series.push(Series::dashed(Some(format!("{} ({:.4}x)", l.name, l.order)), vec![(xs(w0), f(w0)), (xs(w_top), f(w_top))], color, 2));
+    }
+    if !camp.critical_speeds.is_empty() {
+        series.push(Series::markers(
+            Some("critical speeds".into()),
+            camp.critical_speeds.iter().map(|k| (xs(k.speed_rad_s), k.frequency_hz)).collect(),
+            plot::BLACK_,
+            5,
+        ));
+    }
+    Chart {
+        title: format!("Campbell diagram — {title}"),
+        x_label: if rpm { "Input shaft speed [rpm]".into() } else { "Input shaft speed [rad/s]".into() },
+        y_label: "Damped natural frequency [Hz]".into(),
+        x_range: (xs(w0), xs(w1)),
+        y_range: (0.0, f_max),
+        log_y: false,
+        series,
+        legend_upper_left: true,
+    }
+}

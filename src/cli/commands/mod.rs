@@ -1,0 +1,79 @@
+//! One file per subcommand; shared argument handling here.
+
+pub mod campbell;
+pub mod mesh_stiffness;
+pub mod modal;
+pub mod model;
+
+use crate::Common;
+use drivetrain::analysis::campbell::linspace;
+use drivetrain::analysis::modal::Solver;
+use drivetrain::assembly::Assembly;
+use drivetrain::model::Model;
+use std::f64::consts::PI;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum SolverArg {
+    Arnoldi,
+    Dense,
+}
+
+impl From<SolverArg> for Solver {
+    fn from(s: SolverArg) -> Solver {
+        match s {
+            SolverArg::Arnoldi => Solver::Arnoldi,
+            SolverArg::Dense => Solver::Dense,
+        }
+    }
+}
+
+pub const RPM_PER_RAD_S: f64 = 60.0 / (2.0 * PI);
+
+/// The model the user named, or the embedded default.
+pub fn load_model(c: &Common) -> Result<Model, String> {
+    match &c.model {
+        None => Ok(Model::paper_default()),
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| format!("cannot read model file {}: {e}", p.display()))?;
+            Model::from_json(&text).map_err(|e| format!("{}: {e}", p.display()))
+        }
+    }
+}
+
+pub fn load(c: &Common) -> Result<Assembly, String> {
+    let model = load_model(c)?;
+    Assembly::new(&model).map_err(|e| match &c.model {
+        Some(p) => format!("{}: {e}", p.display()),
+        None => e.to_string(),
+    })
+}
+
+/// A command-line speed in rad/s (converted from rpm with --rpm).
+pub fn speed_arg(c: &Common, name: &str, v: f64) -> Result<f64, String> {
+    if !v.is_finite() {
+        return Err(format!("--{name} = {v}: must be a finite number"));
+    }
+    Ok(if c.rpm { v / RPM_PER_RAD_S } else { v })
+}
+
+/// `A:B:N` → N speeds in rad/s from A to B inclusive.
+pub fn speeds_arg(c: &Common, s: &str) -> Result<Vec<f64>, String> {
+    let parts: Vec<&str> = s.split(':').collect();
+    let bad = || format!("--speeds = {s:?}: expected A:B:N (N speeds from A to B inclusive, N >= 1)");
+    if parts.len() != 3 {
+        return Err(bad());
+    }
+    let a: f64 = parts[0].trim().parse().map_err(|_| bad())?;
+    let b: f64 = parts[1].trim().parse().map_err(|_| bad())?;
+    let n: usize = parts[2].trim().parse().map_err(|_| bad())?;
+    if n == 0 || !a.is_finite() || !b.is_finite() {
+        return Err(bad());
+    }
+    let (a, b) = (speed_arg(c, "speeds", a)?, speed_arg(c, "speeds", b)?);
+    Ok(linspace(a, b, n))
+}
+
+/// Wraps a serialisable value as pretty JSON with a trailing newline.
+pub fn json<T: serde::Serialize>(v: &T) -> String {
+    serde_json::to_string_pretty(v).expect("serialisable") + "\n"
+}

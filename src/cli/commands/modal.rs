@@ -1,0 +1,48 @@
+//! `drivetrain modal`: the modes at one speed.
+
+use super::{json, load, speed_arg, SolverArg, RPM_PER_RAD_S};
+use crate::output::{num, Format, Table};
+use crate::Common;
+use drivetrain::analysis::modal::ModalOptions;
+
+pub fn run(c: &Common, speed: f64, n_modes: usize, solver: SolverArg) -> Result<String, String> {
+    let asm = load(c)?;
+    let w = speed_arg(c, "speed", speed)?;
+    if n_modes == 0 {
+        return Err("--modes = 0: ask for at least one mode".into());
+    }
+    let res = asm.modal(w, &ModalOptions { n_modes, solver: solver.into() })?;
+    if c.plot.is_some() {
+        return Err("modal has no plot; use `campbell --plot`".into());
+    }
+    if c.format == Format::Json {
+        return Ok(json(&res));
+    }
+    let shafts: Vec<String> = asm.model.shafts.iter().map(|s| format!("energy_{}", s.name)).collect();
+    let mut head = vec!["mode", "damped_freq_hz", "natural_freq_hz", "damping_ratio", "log_dec", "whirl", "whirl_index", "torsional_energy"];
+    head.extend(shafts.iter().map(|s| s.as_str()));
+    let mut t = Table::new(&head);
+    for m in &res.modes {
+        let mut row = vec![
+            m.number.to_string(),
+            num(m.damped_frequency_hz, 4),
+            num(m.natural_frequency_hz, 4),
+            format!("{:.3e}", m.damping_ratio),
+            format!("{:.3e}", m.log_decrement),
+            m.whirl.as_str().into(),
+            num(m.whirl_index, 3),
+            num(m.torsional_energy_fraction, 3),
+        ];
+        row.extend(m.shaft_energy_fraction.iter().map(|e| num(*e, 3)));
+        t.push(row);
+    }
+    let mut out = String::new();
+    if c.format == Format::Table {
+        out += &format!("Modes at {:.4} rad/s ({:.2} rpm) of the input shaft\n", w, w * RPM_PER_RAD_S);
+    }
+    out += &t.render(c.format);
+    if c.format == Format::Table && !res.overdamped_eigenvalues_1_s.is_empty() {
+        out += &format!("overdamped (real) eigenvalues [1/s]: {:?}\n", res.overdamped_eigenvalues_1_s);
+    }
+    Ok(out)
+}

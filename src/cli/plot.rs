@@ -1,0 +1,167 @@
+//! One generic x–y line chart, drawn to PNG or SVG by the file extension.
+//! Every figure the CLI makes is a [`Chart`]; the font is DejaVu Sans from
+//! the `dejavu` crate, so PNGs render identically on a machine without fonts.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::Path;
+use std::sync::Once;
+
+#[derive(Clone, Copy, PartialEq)]
+pub enum Stroke {
+    Solid,
+    Dashed,
+    /// Markers only (circles of the given width as radius).
+    Markers,
+}
+
+pub struct Series {
+    /// Legend entry; `None` keeps the series out of the legend.
+    pub legend: Option<String>,
+    pub points: Vec<(f64, f64)>,
+    pub color: RGBColor,
+    pub width: u32,
+    pub stroke: Stroke,
+}
+
+impl Series {
+    pub fn line(legend: Option<String>, points: Vec<(f64, f64)>, color: RGBColor, width: u32) -> Series {
+        Series { legend, points, color, width, stroke: Stroke::Solid }
+    }
+    pub fn dashed(legend: Option<String>, points: Vec<(f64, f64)>, color: RGBColor, width: u32) -> Series {
+        Series { legend, points, color, width, stroke: Stroke::Dashed }
+    }
+    pub fn markers(legend: Option<String>, points: Vec<(f64, f64)>, color: RGBColor, radius: u32) -> Series {
+        Series { legend, points, color, width: radius, stroke: Stroke::Markers }
+    }
+}
+
+pub struct Chart {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub x_range: (f64, f64),
+    pub y_range: (f64, f64),
+    pub log_y: bool,
+    pub series: Vec<Series>,
+    /// Where the legend goes.
+    pub legend_upper_left: bool,
+}
+
+pub const BLUE_: RGBColor = RGBColor(31, 119, 180);
+pub const RED_: RGBColor = RGBColor(214, 39, 40);
+pub const GREEN_: RGBColor = RGBColor(44, 160, 44);
+pub const GREY_: RGBColor = RGBColor(127, 127, 127);
+pub const ORANGE_: RGBColor = RGBColor(255, 127, 14);
+pub const PURPLE_: RGBColor = RGBColor(148, 103, 189);
+pub const BLACK_: RGBColor = RGBColor(0, 0, 0);
+
+fn register_fonts() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Bold, dejavu::sans::bold());
+    });
+}
+
+/// Draws `chart` to `path` (`.png` or `.svg`), 1200×750 px.
+pub fn draw(chart: &Chart, path: &Path) -> Result<(), String> {
+    register_fonts();
+    let size = (1200, 750);
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let res = match ext.as_str() {
+        "png" => draw_on(chart, BitMapBackend::new(path, size).into_drawing_area()),
+        "svg" => draw_on(chart, SVGBackend::new(path, size).into_drawing_area()),
+        _ => return Err(format!("plot file {}: extension must be .png or .svg", path.display())),
+    };
+    res.map_err(|e| format!("plot {}: {e}", path.display()))
+}
+
+fn draw_on<DB: DrawingBackend>(chart: &Chart, root: DrawingArea<DB, Shift>) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let (x0, x1) = chart.x_range;
+    let (y0, y1) = chart.y_range;
+    let mut builder = ChartBuilder::on(&root);
+    builder
+        .caption(&chart.title, ("sans-serif", 26))
+        .margin(20)
+        .x_label_area_size(60)
+        .y_label_area_size(100);
+    if chart.log_y {
+        let c_ = builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).map_err(e)?;
+        let mut c = c_;
+        c.configure_mesh()
+            .x_desc(&chart.x_label)
+            .y_desc(&chart.y_label)
+            .label_style(("sans-serif", 17))
+            .axis_desc_style(("sans-serif", 20))
+            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .draw()
+            .map_err(e)?;
+        series_on(c, chart).map_err(e)?;
+    } else {
+        let c_ = builder.build_cartesian_2d(x0..x1, y0..y1).map_err(e)?;
+        let span = (y1 - y0).abs().max((y0.abs()).max(y1.abs()));
+        let mut c = c_;
+        c.configure_mesh()
+            .x_desc(&chart.x_label)
+            .y_desc(&chart.y_label)
+            .label_style(("sans-serif", 17))
+            .axis_desc_style(("sans-serif", 20))
+            .y_label_formatter(&|v| tick(*v, span))
+            .x_label_formatter(&|v| tick(*v, (x1 - x0).abs().max(x0.abs().max(x1.abs()))))
+            .draw()
+            .map_err(e)?;
+        series_on(c, chart).map_err(e)?;
+    }
+    root.present().map_err(e)?;
+    Ok(())
+}
+
+/// Tick label: plain for moderate magnitudes, scientific otherwise.
+fn tick(v: f64, span: f64) -> String {
+    if span >= 1e5 || (span < 1e-2 && span > 0.0) {
+        format!("{v:.2e}")
+    } else if span >= 100.0 {
+        format!("{v:.0}")
+    } else {
+        format!("{v:.2}")
+    }
+}
+
+fn series_on<'a, DB: DrawingBackend + 'a, X, Y>(mut c: ChartContext<'a, DB, Cartesian2d<X, Y>>, chart: &Chart) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>>
+where
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    for s in &chart.series {
+        let style = ShapeStyle::from(&s.color).stroke_width(s.width);
+        let pts = s.points.iter().copied();
+        let anno = match s.stroke {
+            Stroke::Solid => c.draw_series(LineSeries::new(pts, style))?,
+            Stroke::Dashed => c.draw_series(DashedLineSeries::new(pts, 10, 6, style))?,
+            Stroke::Markers => c.draw_series(pts.map(|p| Circle::new(p, s.width, style.filled())))?,
+        };
+        if let Some(name) = &s.legend {
+            let st = ShapeStyle::from(&s.color).stroke_width(s.width.max(2));
+            if s.stroke == Stroke::Markers {
+                anno.label(name.clone()).legend(move |(x, y)| Circle::new((x + 10, y), 5, st.filled()));
+            } else {
+                anno.label(name.clone()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 25, y)], st));
+            }
+        }
+    }
+    if chart.series.iter().all(|s| s.legend.is_none()) {
+        return Ok(());
+    }
+    c.configure_series_labels()
+        .position(if chart.legend_upper_left { SeriesLabelPosition::UpperLeft } else { SeriesLabelPosition::UpperRight })
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 17))
+        .draw()
+}
