@@ -110,21 +110,24 @@ pub fn shift_invert_arnoldi(p: &ScaledPencil, sigma: f64, nev: usize, tol: f64) 
         }
     };
 
-    let mut m_dim = (2 * nev + 20).min(n2);
+    // One Arnoldi process, extended until the wanted Ritz pairs converge;
+    // convergence is checked at 2·nev columns (enough for the default
+    // model), then every `step` columns.
+    let step = 20;
+    let mut v = Mat::<f64>::zeros(n2, n2 + 1);
+    let mut h = Mat::<f64>::zeros(n2 + 1, n2);
+    // Deterministic, generic start vector (no eigenvector is orthogonal to it).
+    let start: Vec<f64> = (0..n2).map(|i| 1.0 + ((i * 7919 % 104729) as f64 / 104729.0)).collect();
+    let norm = start.iter().map(|x| x * x).sum::<f64>().sqrt();
+    for i in 0..n2 {
+        v[(i, 0)] = start[i] / norm;
+    }
+    let mut w = vec![0.0; n2];
+    let mut j = 0;
+    let mut check_at = (2 * nev).min(n2);
     loop {
-        // Arnoldi basis V (n2 × (m+1)) and Hessenberg H ((m+1) × m).
-        let mut v = Mat::<f64>::zeros(n2, m_dim + 1);
-        let mut h = Mat::<f64>::zeros(m_dim + 1, m_dim);
-        // Deterministic, generic start vector (no eigenvector is orthogonal to it).
-        let mut start: Vec<f64> = (0..n2).map(|i| 1.0 + ((i * 7919 % 104729) as f64 / 104729.0)).collect();
-        let norm = start.iter().map(|x| x * x).sum::<f64>().sqrt();
-        start.iter_mut().for_each(|x| *x /= norm);
-        for i in 0..n2 {
-            v[(i, 0)] = start[i];
-        }
-        let mut w = vec![0.0; n2];
-        let mut breakdown = m_dim;
-        for j in 0..m_dim {
+        let mut exhausted = false;
+        while j < check_at {
             let vj: Vec<f64> = (0..n2).map(|i| v[(i, j)]).collect();
             apply(&vj, &mut w);
             // Classical Gram–Schmidt, twice (CGS2): orthogonal to round-off.
@@ -142,30 +145,32 @@ pub fn shift_invert_arnoldi(p: &ScaledPencil, sigma: f64, nev: usize, tol: f64) 
             }
             let beta = w.iter().map(|x| x * x).sum::<f64>().sqrt();
             h[(j + 1, j)] = beta;
+            j += 1;
             if beta < 1e-14 {
-                breakdown = j + 1; // invariant subspace found: Ritz values exact
+                exhausted = true; // invariant subspace: its Ritz values are exact
                 break;
             }
             for i in 0..n2 {
-                v[(i, j + 1)] = w[i] / beta;
+                v[(i, j)] = w[i] / beta;
             }
         }
-        let m_used = breakdown;
+        let m_used = j;
         let hm = h.as_ref().submatrix(0, 0, m_used, m_used).to_owned();
         let evd = hm.eigen().map_err(|e| format!("Hessenberg eigensolver failed: {e:?}"))?;
         let mu = evd.S().column_vector();
         let y = evd.U();
-        let h_next = if m_used < m_dim { 0.0 } else { h[(m_used, m_used - 1)] };
+        let h_next = if exhausted { 0.0 } else { h[(m_used, m_used - 1)] };
         let mut order: Vec<usize> = (0..m_used).collect();
         order.sort_by(|&a, &b| mu[b].norm().partial_cmp(&mu[a].norm()).unwrap());
         let wanted = &order[..nev.min(m_used)];
-        let converged = wanted.iter().all(|&c| {
-            let ynorm = (0..m_used).map(|r| y[(r, c)].norm_sqr()).sum::<f64>().sqrt();
-            h_next * y[(m_used - 1, c)].norm() / ynorm <= tol * mu[c].norm()
-        });
-        if converged || m_dim >= n2 || m_used < m_dim {
-            if !converged && m_used == m_dim {
-                return Err(format!("Arnoldi did not converge for {nev} eigenvalues at Krylov dimension {m_dim}"));
+        let converged = exhausted
+            || wanted.iter().all(|&c| {
+                let ynorm = (0..m_used).map(|r| y[(r, c)].norm_sqr()).sum::<f64>().sqrt();
+                h_next * y[(m_used - 1, c)].norm() / ynorm <= tol * mu[c].norm()
+            });
+        if converged || m_used >= n2 {
+            if !converged {
+                return Err(format!("Arnoldi did not converge for {nev} eigenvalues at Krylov dimension {m_used}"));
             }
             let basis = v.as_ref().subcols(0, m_used);
             let pairs = wanted
@@ -180,6 +185,6 @@ pub fn shift_invert_arnoldi(p: &ScaledPencil, sigma: f64, nev: usize, tol: f64) 
                 .collect();
             return Ok(ArnoldiResult { pairs, krylov_dim: m_used });
         }
-        m_dim = (m_dim * 2).min(n2);
+        check_at = (check_at + step).min(n2);
     }
 }

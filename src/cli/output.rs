@@ -71,3 +71,8 @@ pub fn num(v: f64, digits: usize) -> String {
 pub fn sci(v: f64) -> String {
     format!("{v:.6e}")
 }
+
+/// Shortest representation that round-trips exactly, for CSV.
+pub fn exact(v: f64) -> String {
+    format!("{v:e}")
+}

@@ -230,14 +230,7 @@ impl Model {
             if sa == sb {
                 return Err(err(format!("{p}.driven_node"), m.driven_node, "both gears of a mesh are on the same shaft"));
             }
-            let (mna, mnb) = (normal_module(ga), normal_module(gb));
-            if (mna - mnb).abs() > 1e-6 * mna {
-                return Err(err(
-                    format!("{p}.driven_node"),
-                    m.driven_node,
-                    format!("gears of different normal module cannot mesh: {:.6} mm vs {:.6} mm", mna * 1e3, mnb * 1e3),
-                ));
-            }
+            // Angles first: the module comparison is meaningless across helix angles.
             if (ga.helix_angle_rad - gb.helix_angle_rad).abs() > 1e-9 {
                 return Err(err(
                     format!("{p}.driven_node"),
@@ -253,6 +246,14 @@ impl Model {
                         "gears of different normal pressure angle cannot mesh: {} rad vs {} rad",
                         ga.normal_pressure_angle_rad, gb.normal_pressure_angle_rad
                     ),
+                ));
+            }
+            let (mna, mnb) = (normal_module(ga), normal_module(gb));
+            if (mna - mnb).abs() > 1e-6 * mna {
+                return Err(err(
+                    format!("{p}.driven_node"),
+                    m.driven_node,
+                    format!("gears of different normal module cannot mesh: {:.6} mm vs {:.6} mm", mna * 1e3, mnb * 1e3),
                 ));
             }
             let (a, b) = (&self.shafts[sa], &self.shafts[sb]);

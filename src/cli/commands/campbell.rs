@@ -2,7 +2,7 @@
 //! critical speeds and the Campbell diagram figure.
 
 use super::{json, load, speeds_arg, RPM_PER_RAD_S};
-use crate::output::{num, Format, Table};
+use crate::output::{exact, num, Format, Table};
 use crate::plot::{self, Chart, Series};
 use crate::Common;
 use drivetrain::analysis::campbell::Campbell;
@@ -37,16 +37,16 @@ pub fn run(c: &Common, speeds: &str, n_modes: usize) -> Result<String, String> {
             for tr in &camp.tracks {
                 for p in &tr.points {
                     t.push(vec![
-                        num(p.speed_rad_s, 6),
-                        num(p.speed_rad_s * RPM_PER_RAD_S, 4),
+                        exact(p.speed_rad_s),
+                        exact(p.speed_rad_s * RPM_PER_RAD_S),
                         tr.id.to_string(),
-                        num(p.damped_frequency_hz, 6),
-                        num(p.natural_frequency_hz, 6),
-                        format!("{:.6e}", p.damping_ratio),
-                        format!("{:.6e}", p.log_decrement),
+                        exact(p.damped_frequency_hz),
+                        exact(p.natural_frequency_hz),
+                        exact(p.damping_ratio),
+                        exact(p.log_decrement),
                         p.whirl.as_str().into(),
-                        num(p.whirl_index, 4),
-                        num(p.mac, 4),
+                        exact(p.whirl_index),
+                        exact(p.mac),
                     ]);
                 }
             }

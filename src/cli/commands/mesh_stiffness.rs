@@ -3,7 +3,7 @@
 //! (the paper's Figure 6).
 
 use super::{json, load, speed_arg};
-use crate::output::{num, sci, Format, Table};
+use crate::output::{exact, num, sci, Format, Table};
 use crate::plot::{self, Chart, Series};
 use crate::Common;
 use serde_json::json as j;
@@ -98,8 +98,8 @@ pub fn run(c: &Common, speed: f64, mesh: usize, samples: usize) -> Result<String
             let mut t = Table::new(&head.iter().map(|s| s.as_str()).collect::<Vec<_>>());
             for &tt in &times {
                 let s = cai.base_radius1 * phi(tt);
-                let mut row = vec![sci(tt), sci(phi(tt)), sci(s), sci(cai.at_position(s))];
-                row.extend((0..cai.pairs).map(|p| sci(cai.pair_stiffness(s, p))));
+                let mut row = vec![exact(tt), exact(phi(tt)), exact(s), exact(cai.at_position(s))];
+                row.extend((0..cai.pairs).map(|p| exact(cai.pair_stiffness(s, p))));
                 t.push(row);
             }
             Ok(t.to_csv())

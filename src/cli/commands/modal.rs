@@ -1,7 +1,7 @@
 //! `drivetrain modal`: the modes at one speed.
 
 use super::{json, load, speed_arg, SolverArg, RPM_PER_RAD_S};
-use crate::output::{num, Format, Table};
+use crate::output::{exact, num, Format, Table};
 use crate::Common;
 use drivetrain::analysis::modal::ModalOptions;
 
@@ -18,22 +18,26 @@ pub fn run(c: &Common, speed: f64, n_modes: usize, solver: SolverArg) -> Result<
     if c.format == Format::Json {
         return Ok(json(&res));
     }
-    let shafts: Vec<String> = asm.model.shafts.iter().map(|s| format!("energy_{}", s.name)).collect();
-    let mut head = vec!["mode", "damped_freq_hz", "natural_freq_hz", "damping_ratio", "log_dec", "whirl", "whirl_index", "torsional_energy"];
+    let shafts: Vec<String> = asm.model.shafts.iter().map(|s| format!("energy_fraction_{}", s.name)).collect();
+    let mut head = vec!["mode", "damped_freq_hz", "natural_freq_hz", "damping_ratio", "log_dec", "whirl", "whirl_index", "torsional_energy_fraction"];
     head.extend(shafts.iter().map(|s| s.as_str()));
     let mut t = Table::new(&head);
+    // CSV keeps every digit; the table rounds for reading.
+    let csv = c.format == Format::Csv;
+    let f = |v: f64, d: usize| if csv { exact(v) } else { num(v, d) };
+    let e = |v: f64| if csv { exact(v) } else { format!("{v:.3e}") };
     for m in &res.modes {
         let mut row = vec![
             m.number.to_string(),
-            num(m.damped_frequency_hz, 4),
-            num(m.natural_frequency_hz, 4),
-            format!("{:.3e}", m.damping_ratio),
-            format!("{:.3e}", m.log_decrement),
+            f(m.damped_frequency_hz, 4),
+            f(m.natural_frequency_hz, 4),
+            e(m.damping_ratio),
+            e(m.log_decrement),
             m.whirl.as_str().into(),
-            num(m.whirl_index, 3),
-            num(m.torsional_energy_fraction, 3),
+            f(m.whirl_index, 3),
+            f(m.torsional_energy_fraction, 3),
         ];
-        row.extend(m.shaft_energy_fraction.iter().map(|e| num(*e, 3)));
+        row.extend(m.shaft_energy_fraction.iter().map(|x| f(*x, 3)));
         t.push(row);
     }
     let mut out = String::new();
