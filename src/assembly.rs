@@ -39,7 +39,12 @@ impl Builder {
             *self.entries.entry((j, i)).or_insert(0.0) += v;
         }
     }
-    fn add_block<const N: usize>(&mut self, dofs: &[usize; N], m: &nalgebra::SMatrix<f64, N, N>, scale: f64) {
+    fn add_block<const N: usize>(
+        &mut self,
+        dofs: &[usize; N],
+        m: &nalgebra::SMatrix<f64, N, N>,
+        scale: f64,
+    ) {
         for a in 0..N {
             for b in 0..N {
                 self.add(dofs[a], dofs[b], scale * m[(a, b)]);
@@ -47,7 +52,11 @@ impl Builder {
         }
     }
     fn build(self, n: usize) -> SparseColMat<usize, f64> {
-        let t: Vec<_> = self.entries.into_iter().map(|((j, i), v)| Triplet::new(i, j, v)).collect();
+        let t: Vec<_> = self
+            .entries
+            .into_iter()
+            .map(|((j, i), v)| Triplet::new(i, j, v))
+            .collect();
         SparseColMat::try_new_from_triplets(n, n, &t).expect("indices are within the DOF count")
     }
 }
@@ -98,7 +107,8 @@ impl MeshCoupling {
     }
     /// Mesh stiffness [N/m] at driver rotation `phi1` [rad].
     pub fn stiffness_at_angle(&self, phi1: f64) -> f64 {
-        self.constant_stiffness.unwrap_or_else(|| self.cai.at_angle(phi1))
+        self.constant_stiffness
+            .unwrap_or_else(|| self.cai.at_angle(phi1))
     }
 }
 
@@ -128,14 +138,26 @@ impl Assembly {
     pub fn new(model: &Model) -> Result<Assembly, ModelError> {
         let topology = model.validate()?;
         let n_dof = DOF_PER_NODE * topology.n_nodes;
-        let (mut mb, mut kb, mut cb, mut gb) = (Builder::default(), Builder::default(), Builder::default(), Builder::default());
+        let (mut mb, mut kb, mut cb, mut gb) = (
+            Builder::default(),
+            Builder::default(),
+            Builder::default(),
+            Builder::default(),
+        );
 
         for (s, shaft) in model.shafts.iter().enumerate() {
             let eta = topology.speed_ratio[s];
             let mut node = topology.shaft_nodes[s].0;
-            let (alpha, beta) = shaft.rayleigh_damping.map_or((0.0, 0.0), |r| (r.alpha_1_s, r.beta_s));
+            let (alpha, beta) = shaft
+                .rayleigh_damping
+                .map_or((0.0, 0.0), |r| (r.alpha_1_s, r.beta_s));
             for group in &shaft.elements {
-                let e = ShaftElement::new(group.length_m, group.outer_diameter_m, group.inner_diameter_m, shaft.material);
+                let e = ShaftElement::new(
+                    group.length_m,
+                    group.outer_diameter_m,
+                    group.inner_diameter_m,
+                    shaft.material,
+                );
                 let (me, ke, ge): (Mat10, Mat10, Mat10) = (e.mass(), e.stiffness(), e.gyroscopic());
                 for _ in 0..group.count {
                     let mut dofs = [0; 10];
@@ -161,26 +183,58 @@ impl Assembly {
             gb.add_block(&node_dofs(node), &g5, eta);
         };
         for d in &model.disks {
-            add_body(d.node, RigidDisk::annulus(d.outer_diameter_m, d.bore_diameter_m, d.width_m, d.density_kg_m3));
+            add_body(
+                d.node,
+                RigidDisk::annulus(
+                    d.outer_diameter_m,
+                    d.bore_diameter_m,
+                    d.width_m,
+                    d.density_kg_m3,
+                ),
+            );
         }
         for g in &model.gears {
-            add_body(g.node, RigidDisk::annulus(g.pitch_diameter_m, g.bore_diameter_m, g.face_width_m, g.density_kg_m3));
+            add_body(
+                g.node,
+                RigidDisk::annulus(
+                    g.pitch_diameter_m,
+                    g.bore_diameter_m,
+                    g.face_width_m,
+                    g.density_kg_m3,
+                ),
+            );
         }
         for t in &model.torsional_supports {
             let i = dof_index(t.node, dof::TZ);
             kb.add(i, i, t.stiffness_n_m_rad);
             cb.add(i, i, t.damping_n_m_s_rad);
         }
-        let bearings = model.bearings.iter().map(|b| BearingSite { node: b.node, linear: b.linear.coefficients() }).collect();
+        let bearings = model
+            .bearings
+            .iter()
+            .map(|b| BearingSite {
+                node: b.node,
+                linear: b.linear.coefficients(),
+            })
+            .collect();
 
-        let gear_at = |node: usize| model.gears.iter().find(|g| g.node == node).expect("validated: a gear on each mesh node");
+        let gear_at = |node: usize| {
+            model
+                .gears
+                .iter()
+                .find(|g| g.node == node)
+                .expect("validated: a gear on each mesh node")
+        };
         let meshes = model
             .meshes
             .iter()
             .map(|m| {
                 let geometry = PairGeometry::new(gear_at(m.driver_node), gear_at(m.driven_node));
                 let cai = CaiStiffness::new(&geometry);
-                let (a, b) = (&model.shafts[topology.shaft_of(m.driver_node)], &model.shafts[topology.shaft_of(m.driven_node)]);
+                let (a, b) = (
+                    &model.shafts[topology.shaft_of(m.driver_node)],
+                    &model.shafts[topology.shaft_of(m.driven_node)],
+                );
                 let sigma = (b.axis_y_m - a.axis_y_m).atan2(b.axis_x_m - a.axis_x_m);
                 let hand = match m.driver_hand {
                     Hand::Right => 1.0,
@@ -255,14 +309,20 @@ impl Assembly {
         }
         let m = self.mass.to_dense();
         let g = self.model.gravity_m_s2;
-        let f = (0..self.n_dof).map(|i| -g * (0..self.n_dof).map(|j| m[(i, j)] * ey[j]).sum::<f64>()).collect();
+        let f = (0..self.n_dof)
+            .map(|i| -g * (0..self.n_dof).map(|j| m[(i, j)] * ey[j]).sum::<f64>())
+            .collect();
         f
     }
 
     /// Total mass [kg]: `e_xᵀ M e_x`, the mass a rigid x translation moves.
     pub fn total_mass(&self) -> f64 {
         let m = self.mass.to_dense();
-        let xs: Vec<usize> = (1..=self.topology.n_nodes).map(|n| dof_index(n, dof::X)).collect();
-        xs.iter().map(|&i| xs.iter().map(|&j| m[(i, j)]).sum::<f64>()).sum()
+        let xs: Vec<usize> = (1..=self.topology.n_nodes)
+            .map(|n| dof_index(n, dof::X))
+            .collect();
+        xs.iter()
+            .map(|&i| xs.iter().map(|&j| m[(i, j)]).sum::<f64>())
+            .sum()
     }
 }

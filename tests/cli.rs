@@ -5,12 +5,19 @@ use serde_json::Value;
 use std::process::{Command, Output};
 
 fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_drivetrain")).args(args).output().expect("binary runs")
+    Command::new(env!("CARGO_BIN_EXE_drivetrain"))
+        .args(args)
+        .output()
+        .expect("binary runs")
 }
 
 fn ok_json(args: &[&str]) -> Value {
     let out = run(args);
-    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).expect("valid JSON")
 }
 
@@ -49,7 +56,11 @@ fn mesh_stiffness_json_reports_the_required_fields() {
         assert!(v[k].is_f64(), "missing {k}");
     }
     assert!((v["mesh_frequency_hz"].as_f64().unwrap() - 795.7747).abs() < 1e-3);
-    let (kmin, kmean, kmax) = (v["k_min_n_per_m"].as_f64().unwrap(), v["k_mean_n_per_m"].as_f64().unwrap(), v["k_max_n_per_m"].as_f64().unwrap());
+    let (kmin, kmean, kmax) = (
+        v["k_min_n_per_m"].as_f64().unwrap(),
+        v["k_mean_n_per_m"].as_f64().unwrap(),
+        v["k_max_n_per_m"].as_f64().unwrap(),
+    );
     assert!(kmin < kmean && kmean < kmax);
 }
 
@@ -59,7 +70,9 @@ fn mesh_stiffness_csv_covers_two_periods_with_units() {
     let text = String::from_utf8(out.stdout).unwrap();
     let mut lines = text.lines();
     assert_eq!(lines.next().unwrap(), "time_s,driver_angle_rad,contact_position_m,k_total_n_per_m,k_pair1_n_per_m,k_pair2_n_per_m,k_pair3_n_per_m");
-    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|c| c.parse().unwrap()).collect()).collect();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|c| c.parse().unwrap()).collect())
+        .collect();
     assert_eq!(rows.len(), 101);
     let t_end = rows.last().unwrap()[0];
     assert!((t_end - 2.0 / 795.7747154594767).abs() < 1e-12);
@@ -70,7 +83,14 @@ fn mesh_stiffness_csv_covers_two_periods_with_units() {
 #[test]
 fn modal_json_and_rpm_agree() {
     let a = ok_json(&["modal", "--speed", "100", "--format", "json"]);
-    let b = ok_json(&["modal", "--speed", &format!("{}", 100.0 * 60.0 / (2.0 * std::f64::consts::PI)), "--rpm", "--format", "json"]);
+    let b = ok_json(&[
+        "modal",
+        "--speed",
+        &format!("{}", 100.0 * 60.0 / (2.0 * std::f64::consts::PI)),
+        "--rpm",
+        "--format",
+        "json",
+    ]);
     let modes = a["modes"].as_array().unwrap();
     assert_eq!(modes.len(), 30);
     let f1 = modes[0]["damped_frequency_hz"].as_f64().unwrap();
@@ -84,8 +104,22 @@ fn modal_json_and_rpm_agree() {
 fn campbell_csv_and_plots() {
     let png = tmp("campbell.png");
     let svg = tmp("mesh.svg");
-    let out = run(&["campbell", "--speeds", "0:300:4", "--modes", "8", "--format", "csv", "--plot", png.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = run(&[
+        "campbell",
+        "--speeds",
+        "0:300:4",
+        "--modes",
+        "8",
+        "--format",
+        "csv",
+        "--plot",
+        png.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.starts_with("speed_rad_s,speed_rpm,track,damped_frequency_hz,"));
     assert_eq!(text.lines().count(), 1 + 4 * 8);
@@ -100,16 +134,33 @@ fn campbell_csv_and_plots() {
 
 #[test]
 fn campbell_json_lists_lines_and_critical_speeds() {
-    let v = ok_json(&["campbell", "--speeds", "0:400:9", "--modes", "6", "--format", "json"]);
-    let lines: Vec<&str> = v["lines"].as_array().unwrap().iter().map(|l| l["name"].as_str().unwrap()).collect();
+    let v = ok_json(&[
+        "campbell", "--speeds", "0:400:9", "--modes", "6", "--format", "json",
+    ]);
+    let lines: Vec<&str> = v["lines"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l["name"].as_str().unwrap())
+        .collect();
     assert_eq!(lines, vec!["1x input", "1x output", "mesh"]);
     let cs = v["critical_speeds"].as_array().unwrap();
     assert!(!cs.is_empty());
     for c in cs {
         // A crossing lies on its line: f = order·Ω/2π.
-        let order = v["lines"].as_array().unwrap().iter().find(|l| l["name"] == c["line"]).unwrap()["order"].as_f64().unwrap();
+        let order = v["lines"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|l| l["name"] == c["line"])
+            .unwrap()["order"]
+            .as_f64()
+            .unwrap();
         let w = c["speed_rad_s"].as_f64().unwrap();
-        assert!((c["frequency_hz"].as_f64().unwrap() - order * w / (2.0 * std::f64::consts::PI)).abs() < 1e-9);
+        assert!(
+            (c["frequency_hz"].as_f64().unwrap() - order * w / (2.0 * std::f64::consts::PI)).abs()
+                < 1e-9
+        );
     }
 }
 
@@ -119,9 +170,21 @@ fn bad_arguments_fail_with_a_message() {
         (vec!["campbell", "--speeds", "0:100"], "--speeds"),
         (vec!["campbell", "--speeds", "0:100:0"], "--speeds"),
         (vec!["modal", "--speed", "100", "--modes", "0"], "--modes"),
-        (vec!["modal", "--speed", "100", "--model", "/nonexistent/model.json"], "/nonexistent/model.json"),
+        (
+            vec![
+                "modal",
+                "--speed",
+                "100",
+                "--model",
+                "/nonexistent/model.json",
+            ],
+            "/nonexistent/model.json",
+        ),
         (vec!["mesh-stiffness", "--mesh", "2"], "--mesh = 2"),
-        (vec!["mesh-stiffness", "--plot", "/tmp/x.jpg"], ".png or .svg"),
+        (
+            vec!["mesh-stiffness", "--plot", "/tmp/x.jpg"],
+            ".png or .svg",
+        ),
     ] {
         let out = run(&args);
         assert_eq!(out.status.code(), Some(2), "{args:?}");
@@ -139,5 +202,8 @@ fn invalid_model_file_names_field_and_value() {
     let out = run(&["modal", "--speed", "0", "--model", p.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("disks[0].outer_diameter_m") && err.contains("-0.25"), "{err}");
+    assert!(
+        err.contains("disks[0].outer_diameter_m") && err.contains("-0.25"),
+        "{err}"
+    );
 }

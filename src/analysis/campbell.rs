@@ -76,12 +76,22 @@ impl Assembly {
             .shafts
             .iter()
             .zip(&self.topology.speed_ratio)
-            .map(|(s, eta)| ReferenceLine { name: format!("1x {}", s.name), order: eta.abs() })
+            .map(|(s, eta)| ReferenceLine {
+                name: format!("1x {}", s.name),
+                order: eta.abs(),
+            })
             .collect();
         for m in &self.meshes {
             let eta = self.topology.eta_of_node(m.driver_node).abs();
-            let name = if self.meshes.len() == 1 { "mesh".to_string() } else { format!("mesh n{}-n{}", m.driver_node, m.driven_node) };
-            lines.push(ReferenceLine { name, order: eta * m.geometry.z1 as f64 });
+            let name = if self.meshes.len() == 1 {
+                "mesh".to_string()
+            } else {
+                format!("mesh n{}-n{}", m.driver_node, m.driven_node)
+            };
+            lines.push(ReferenceLine {
+                name,
+                order: eta * m.geometry.z1 as f64,
+            });
         }
         lines
     }
@@ -117,7 +127,10 @@ impl Assembly {
                 let (t, value) = match track_of_mode[b] {
                     Some(tv) => tv,
                     None => {
-                        tracks.push(Track { id: tracks.len() + 1, points: Vec::new() });
+                        tracks.push(Track {
+                            id: tracks.len() + 1,
+                            points: Vec::new(),
+                        });
                         (tracks.len() - 1, 1.0)
                     }
                 };
@@ -138,7 +151,12 @@ impl Assembly {
         }
         let lines = self.reference_lines();
         let critical_speeds = critical_speeds(&tracks, &lines);
-        Ok(Campbell { speeds_rad_s: speeds.to_vec(), lines, tracks, critical_speeds })
+        Ok(Campbell {
+            speeds_rad_s: speeds.to_vec(),
+            lines,
+            tracks,
+            critical_speeds,
+        })
     }
 }
 
@@ -182,6 +200,8 @@ pub fn linspace(a: f64, b: f64, n: usize) -> Vec<f64> {
     match n {
         0 => vec![],
         1 => vec![a],
-        _ => (0..n).map(|i| a + (b - a) * i as f64 / (n - 1) as f64).collect(),
+        _ => (0..n)
+            .map(|i| a + (b - a) * i as f64 / (n - 1) as f64)
+            .collect(),
     }
 }

@@ -51,7 +51,10 @@ pub struct ModalOptions {
 
 impl Default for ModalOptions {
     fn default() -> Self {
-        ModalOptions { n_modes: 30, solver: Solver::Arnoldi }
+        ModalOptions {
+            n_modes: 30,
+            solver: Solver::Arnoldi,
+        }
     }
 }
 
@@ -67,7 +70,8 @@ pub struct Mode {
     pub damping_ratio: f64,
     pub log_decrement: f64,
     pub whirl: Whirl,
-    /// Whirl index I of SPEC §7: +1 pure forward, -1 pure backward.
+    /// Whirl index I of SPEC §7 relative to the actual spin, sgn(η_s Ω):
+    /// +1 pure forward, -1 pure backward.
     pub whirl_index: f64,
     /// Share of the modal kinetic energy qᴴMq carried by θz.
     pub torsional_energy_fraction: f64,
@@ -102,7 +106,12 @@ impl Assembly {
         match opts.solver {
             Solver::Dense => eigen::dense(&pencil),
             // Pairs plus room for overdamped and rigid-body eigenvalues.
-            Solver::Arnoldi => Ok(eigen::shift_invert_arnoldi(&pencil, SHIFT, 2 * opts.n_modes + 10, 1e-12)?.pairs),
+            Solver::Arnoldi => {
+                Ok(
+                    eigen::shift_invert_arnoldi(&pencil, SHIFT, 2 * opts.n_modes + 10, 1e-12)?
+                        .pairs,
+                )
+            }
         }
     }
 
@@ -123,19 +132,27 @@ impl Assembly {
             if l.im.abs() <= 1e-9 * l.norm() {
                 overdamped.push(l.re);
             } else if l.im > 0.0 {
-                modes.push(self.describe(l, p.shape, &m));
+                modes.push(self.describe(omega, l, p.shape, &m));
             }
         }
-        modes.sort_by(|a, b| a.damped_frequency_hz.partial_cmp(&b.damped_frequency_hz).unwrap());
+        modes.sort_by(|a, b| {
+            a.damped_frequency_hz
+                .partial_cmp(&b.damped_frequency_hz)
+                .unwrap()
+        });
         modes.truncate(opts.n_modes);
         for (i, md) in modes.iter_mut().enumerate() {
             md.number = i + 1;
         }
         overdamped.sort_by(|a, b| b.partial_cmp(a).unwrap());
-        Ok(ModalResult { speed_rad_s: omega, modes, overdamped_eigenvalues_1_s: overdamped })
+        Ok(ModalResult {
+            speed_rad_s: omega,
+            modes,
+            overdamped_eigenvalues_1_s: overdamped,
+        })
     }
 
-    fn describe(&self, l: c64, mut shape: Vec<c64>, m: &faer::Mat<f64>) -> Mode {
+    fn describe(&self, omega: f64, l: c64, mut shape: Vec<c64>, m: &faer::Mat<f64>) -> Mode {
         let norm = shape.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
         shape.iter_mut().for_each(|z| *z /= norm);
         let n = self.n_dof;
@@ -147,17 +164,23 @@ impl Assembly {
             })
             .collect();
         let total: f64 = energy.iter().sum();
-        let torsional: f64 = (1..=self.topology.n_nodes).map(|nd| energy[dof_index(nd, dof::TZ)]).sum::<f64>() / total;
+        let torsional: f64 = (1..=self.topology.n_nodes)
+            .map(|nd| energy[dof_index(nd, dof::TZ)])
+            .sum::<f64>()
+            / total;
         let mut per_shaft = vec![0.0; self.model.shafts.len()];
         for nd in 1..=self.topology.n_nodes {
             let s = self.topology.shaft_of(nd);
             per_shaft[s] += (0..5).map(|d| energy[dof_index(nd, d)]).sum::<f64>() / total;
         }
+        // Whirl relative to each shaft's actual spin direction, sgn(η_s Ω);
+        // at Ω = 0 (label meaningless anyway) the sign of η_s.
+        let spin = if omega < 0.0 { -1.0 } else { 1.0 };
         let (mut num, mut den) = (0.0, 0.0);
         for nd in 1..=self.topology.n_nodes {
             let x = shape[dof_index(nd, dof::X)];
             let y = shape[dof_index(nd, dof::Y)];
-            num += 2.0 * self.topology.eta_of_node(nd).signum() * (x * y.conj()).im;
+            num += 2.0 * spin * self.topology.eta_of_node(nd).signum() * (x * y.conj()).im;
             den += x.norm_sqr() + y.norm_sqr();
         }
         let whirl_index = if den > 0.0 { num / den } else { 0.0 };

@@ -87,9 +87,17 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Model { dump } => commands::model::run(&cli.common, dump),
-        Command::Modal { speed, modes, solver } => commands::modal::run(&cli.common, speed, modes, solver),
+        Command::Modal {
+            speed,
+            modes,
+            solver,
+        } => commands::modal::run(&cli.common, speed, modes, solver),
         Command::Campbell { speeds, modes } => commands::campbell::run(&cli.common, &speeds, modes),
-        Command::MeshStiffness { speed, mesh, samples } => commands::mesh_stiffness::run(&cli.common, speed, mesh, samples),
+        Command::MeshStiffness {
+            speed,
+            mesh,
+            samples,
+        } => commands::mesh_stiffness::run(&cli.common, speed, mesh, samples),
     };
     match result {
         Ok(text) => {

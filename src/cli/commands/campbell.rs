@@ -15,7 +15,13 @@ pub fn run(c: &Common, speeds: &str, n_modes: usize) -> Result<String, String> {
     if n_modes == 0 {
         return Err("--modes = 0: ask for at least one mode".into());
     }
-    let camp = asm.campbell(&speeds, &ModalOptions { n_modes, ..Default::default() })?;
+    let camp = asm.campbell(
+        &speeds,
+        &ModalOptions {
+            n_modes,
+            ..Default::default()
+        },
+    )?;
     if let Some(path) = &c.plot {
         plot::draw(&chart(&camp, c.rpm, &asm.model.name), path)?;
     }
@@ -61,7 +67,15 @@ pub fn run(c: &Common, speeds: &str, n_modes: usize) -> Result<String, String> {
                 n_modes,
                 camp.tracks.len()
             );
-            let mut cs = Table::new(&["speed_rad_s", "speed_rpm", "frequency_hz", "line", "track", "whirl", "log_dec"]);
+            let mut cs = Table::new(&[
+                "speed_rad_s",
+                "speed_rpm",
+                "frequency_hz",
+                "line",
+                "track",
+                "whirl",
+                "log_dec",
+            ]);
             for k in &camp.critical_speeds {
                 cs.push(vec![
                     num(k.speed_rad_s, 3),
@@ -75,7 +89,14 @@ pub fn run(c: &Common, speeds: &str, n_modes: usize) -> Result<String, String> {
             }
             out += "Critical speeds (tracked mode crossing a reference line)\n";
             out += &cs.to_text();
-            let mut tt = Table::new(&["track", "first_speed_rad_s", "first_freq_hz", "last_speed_rad_s", "last_freq_hz", "whirl_at_last"]);
+            let mut tt = Table::new(&[
+                "track",
+                "first_speed_rad_s",
+                "first_freq_hz",
+                "last_speed_rad_s",
+                "last_freq_hz",
+                "whirl_at_last",
+            ]);
             for tr in &camp.tracks {
                 let (a, b) = (&tr.points[0], &tr.points[tr.points.len() - 1]);
                 tt.push(vec![
@@ -107,8 +128,16 @@ fn whirl_style(w: Whirl) -> (plotters::style::RGBColor, &'static str) {
 /// whirl, reference lines dashed, critical speeds as black dots.
 pub fn chart(camp: &Campbell, rpm: bool, title: &str) -> Chart {
     let xs = |w: f64| if rpm { w * RPM_PER_RAD_S } else { w };
-    let (w0, w1) = (camp.speeds_rad_s[0], camp.speeds_rad_s[camp.speeds_rad_s.len() - 1]);
-    let f_max = camp.tracks.iter().flat_map(|t| t.points.iter().map(|p| p.damped_frequency_hz)).fold(1.0, f64::max) * 1.05;
+    let (w0, w1) = (
+        camp.speeds_rad_s[0],
+        camp.speeds_rad_s[camp.speeds_rad_s.len() - 1],
+    );
+    let f_max = camp
+        .tracks
+        .iter()
+        .flat_map(|t| t.points.iter().map(|p| p.damped_frequency_hz))
+        .fold(1.0, f64::max)
+        * 1.05;
     let mut series = Vec::new();
     let mut seen: Vec<&str> = Vec::new();
     for t in &camp.tracks {
@@ -116,35 +145,71 @@ pub fn chart(camp: &Campbell, rpm: bool, title: &str) -> Chart {
         // joining the runs so the curve stays continuous.
         let mut start = 0;
         for i in 1..=t.points.len() {
-            let end_run = i == t.points.len() || t.points[i].whirl != t.points[start].whirl || t.points[i].speed_index != t.points[i - 1].speed_index + 1;
+            let end_run = i == t.points.len()
+                || t.points[i].whirl != t.points[start].whirl
+                || t.points[i].speed_index != t.points[i - 1].speed_index + 1;
             if end_run {
                 let (color, label) = whirl_style(t.points[start].whirl);
-                let hi = if i < t.points.len() && t.points[i].speed_index == t.points[i - 1].speed_index + 1 { i + 1 } else { i };
-                let pts: Vec<(f64, f64)> = t.points[start..hi].iter().map(|p| (xs(p.speed_rad_s), p.damped_frequency_hz)).collect();
-                let legend = if seen.contains(&label) { None } else { seen.push(label); Some(label.to_string()) };
+                let hi = if i < t.points.len()
+                    && t.points[i].speed_index == t.points[i - 1].speed_index + 1
+                {
+                    i + 1
+                } else {
+                    i
+                };
+                let pts: Vec<(f64, f64)> = t.points[start..hi]
+                    .iter()
+                    .map(|p| (xs(p.speed_rad_s), p.damped_frequency_hz))
+                    .collect();
+                let legend = if seen.contains(&label) {
+                    None
+                } else {
+                    seen.push(label);
+                    Some(label.to_string())
+                };
                 series.push(Series::line(legend, pts, color, 2));
                 start = i;
             }
         }
     }
     for (i, l) in camp.lines.iter().enumerate() {
-        let color = if i == 0 { plot::BLACK_ } else { [plot::PURPLE_, plot::ORANGE_, plot::GREY_][(i - 1) % 3] };
+        let color = if i == 0 {
+            plot::BLACK_
+        } else {
+            [plot::PURPLE_, plot::ORANGE_, plot::GREY_][(i - 1) % 3]
+        };
         let f = |w: f64| l.order * w / (2.0 * PI);
         // Clip to the frequency window so the dash pattern stays visible.
-        let w_top = if l.order > 0.0 { (f_max * 2.0 * PI / l.order).min(w1) } else { w1 };
-        series.push(Series::dashed(Some(format!("{} ({:.4}x)", l.name, l.order)), vec![(xs(w0), f(w0)), (xs(w_top), f(w_top))], color, 2));
+        let w_top = if l.order > 0.0 {
+            (f_max * 2.0 * PI / l.order).min(w1)
+        } else {
+            w1
+        };
+        series.push(Series::dashed(
+            Some(format!("{} ({:.4}x)", l.name, l.order)),
+            vec![(xs(w0), f(w0)), (xs(w_top), f(w_top))],
+            color,
+            2,
+        ));
     }
     if !camp.critical_speeds.is_empty() {
         series.push(Series::markers(
             Some("critical speeds".into()),
-            camp.critical_speeds.iter().map(|k| (xs(k.speed_rad_s), k.frequency_hz)).collect(),
+            camp.critical_speeds
+                .iter()
+                .map(|k| (xs(k.speed_rad_s), k.frequency_hz))
+                .collect(),
             plot::BLACK_,
             5,
         ));
     }
     Chart {
         title: format!("Campbell diagram — {title}"),
-        x_label: if rpm { "Input shaft speed [rpm]".into() } else { "Input shaft speed [rad/s]".into() },
+        x_label: if rpm {
+            "Input shaft speed [rpm]".into()
+        } else {
+            "Input shaft speed [rad/s]".into()
+        },
         y_label: "Damped natural frequency [Hz]".into(),
         x_range: (xs(w0), xs(w1)),
         y_range: (0.0, f_max),

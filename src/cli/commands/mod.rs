@@ -34,7 +34,8 @@ pub fn load_model(c: &Common) -> Result<Model, String> {
     match &c.model {
         None => Ok(Model::paper_default()),
         Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|e| format!("cannot read model file {}: {e}", p.display()))?;
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| format!("cannot read model file {}: {e}", p.display()))?;
             Model::from_json(&text).map_err(|e| format!("{}: {e}", p.display()))
         }
     }
@@ -59,7 +60,8 @@ pub fn speed_arg(c: &Common, name: &str, v: f64) -> Result<f64, String> {
 /// `A:B:N` → N speeds in rad/s from A to B inclusive.
 pub fn speeds_arg(c: &Common, s: &str) -> Result<Vec<f64>, String> {
     let parts: Vec<&str> = s.split(':').collect();
-    let bad = || format!("--speeds = {s:?}: expected A:B:N (N speeds from A to B inclusive, N >= 1)");
+    let bad =
+        || format!("--speeds = {s:?}: expected A:B:N (N speeds from A to B inclusive, N >= 1)");
     if parts.len() != 3 {
         return Err(bad());
     }

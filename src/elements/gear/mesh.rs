@@ -14,7 +14,11 @@ pub struct MeshVector {
 }
 
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 impl MeshVector {
@@ -52,13 +56,27 @@ impl MeshVector {
         let (cb, sb) = (g.base_helix_angle.cos(), g.base_helix_angle.sin());
         let (ri, rj) = (g.base_radius1, g.base_radius2);
         MeshVector {
-            driver: [cb * psi.sin(), cb * psi.cos(), ri * sb * psi.sin(), ri * sb * psi.cos(), ri * cb],
-            driven: [-cb * psi.sin(), -cb * psi.cos(), rj * sb * psi.sin(), rj * sb * psi.cos(), rj * cb],
+            driver: [
+                cb * psi.sin(),
+                cb * psi.cos(),
+                ri * sb * psi.sin(),
+                ri * sb * psi.cos(),
+                ri * cb,
+            ],
+            driven: [
+                -cb * psi.sin(),
+                -cb * psi.cos(),
+                rj * sb * psi.sin(),
+                rj * sb * psi.cos(),
+                rj * cb,
+            ],
         }
     }
 
     /// δ = hᵀq for the two nodes' displacements.
     pub fn deflection(&self, qi: &[f64; 5], qj: &[f64; 5]) -> f64 {
-        (0..5).map(|k| self.driver[k] * qi[k] + self.driven[k] * qj[k]).sum()
+        (0..5)
+            .map(|k| self.driver[k] * qi[k] + self.driven[k] * qj[k])
+            .sum()
     }
 }
