@@ -88,6 +88,18 @@ pub fn dense(p: &ScaledPencil) -> Result<Vec<EigenPair>, String> {
     Ok((0..2 * n).map(|c| p.unscale(s[c], |i| u[(i, c)])).collect())
 }
 
+/// Nonzeros of each row of a dense matrix, as (column, value).
+fn sparse_rows(a: &Mat<f64>) -> Vec<Vec<(usize, f64)>> {
+    (0..a.nrows())
+        .map(|i| {
+            (0..a.ncols())
+                .filter(|&j| a[(i, j)] != 0.0)
+                .map(|j| (j, a[(i, j)]))
+                .collect()
+        })
+        .collect()
+}
+
 /// Outcome of the Arnoldi solve, with what it cost.
 pub struct ArnoldiResult {
     pub pairs: Vec<EigenPair>,
@@ -114,10 +126,15 @@ pub fn shift_invert_arnoldi(
     });
     let dsm = Mat::from_fn(n, n, |i, j| p.d[(i, j)] + s * p.m[(i, j)]);
     let lu: PartialPivLu<f64> = q.partial_piv_lu();
+    // M and D + σM are banded per shaft: sparse rows make the two matrix–
+    // vector products per step cheap next to the LU solve.
+    let m_rows = sparse_rows(&p.m);
+    let d_rows = sparse_rows(&dsm);
     let apply = |v: &[f64], out: &mut [f64]| {
-        let v1 = faer::MatRef::from_column_major_slice(&v[..n], n, 1);
-        let v2 = faer::MatRef::from_column_major_slice(&v[n..], n, 1);
-        let mut rhs = &p.m * v2 + &dsm * v1;
+        let mut rhs = Mat::<f64>::from_fn(n, 1, |i, _| {
+            m_rows[i].iter().map(|&(j, a)| a * v[n + j]).sum::<f64>()
+                + d_rows[i].iter().map(|&(j, a)| a * v[j]).sum::<f64>()
+        });
         lu.solve_in_place(&mut rhs);
         for i in 0..n {
             let z1 = -rhs[(i, 0)];

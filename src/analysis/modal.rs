@@ -121,7 +121,6 @@ impl Assembly {
             return Err(format!("speed must be finite, got {omega} rad/s"));
         }
         let pairs = self.eigenpairs(omega, opts)?;
-        let m = self.mass.to_dense();
         let mut modes = Vec::new();
         let mut overdamped = Vec::new();
         for p in pairs {
@@ -132,7 +131,7 @@ impl Assembly {
             if l.im.abs() <= 1e-9 * l.norm() {
                 overdamped.push(l.re);
             } else if l.im > 0.0 {
-                modes.push(self.describe(omega, l, p.shape, &m));
+                modes.push(self.describe(omega, l, p.shape));
             }
         }
         modes.sort_by(|a, b| {
@@ -152,17 +151,23 @@ impl Assembly {
         })
     }
 
-    fn describe(&self, omega: f64, l: c64, mut shape: Vec<c64>, m: &faer::Mat<f64>) -> Mode {
+    fn describe(&self, omega: f64, l: c64, mut shape: Vec<c64>) -> Mode {
         let norm = shape.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
         shape.iter_mut().for_each(|z| *z /= norm);
         let n = self.n_dof;
         // Per-DOF share of qᴴMq: Re(conj(q_i) (Mq)_i).
-        let energy: Vec<f64> = (0..n)
-            .map(|i| {
-                let mq: c64 = (0..n).map(|j| shape[j] * m[(i, j)]).sum();
-                (shape[i].conj() * mq).re
-            })
-            .collect();
+        let mut mq = vec![c64::new(0.0, 0.0); n];
+        for j in 0..n {
+            for (&i, &v) in self
+                .mass
+                .row_idx_of_col_raw(j)
+                .iter()
+                .zip(self.mass.val_of_col(j))
+            {
+                mq[i] += shape[j] * v;
+            }
+        }
+        let energy: Vec<f64> = (0..n).map(|i| (shape[i].conj() * mq[i]).re).collect();
         let total: f64 = energy.iter().sum();
         let torsional: f64 = (1..=self.topology.n_nodes)
             .map(|nd| energy[dof_index(nd, dof::TZ)])
