@@ -22,20 +22,14 @@ fn main() {
         best = best.min(t.elapsed().as_secs_f64());
         tracks = c.tracks.len();
     }
-    println!("campbell: 101 speeds x {} modes, {tracks} tracks: {best:.3} s ({:.1} ms per speed), target < 5 s", opts.n_modes, best * 1e3 / 101.0);
+    println!(
+        "campbell: 101 speeds x {} modes, {tracks} tracks: {best:.3} s ({:.1} ms per speed), target < 5 s",
+        opts.n_modes,
+        best * 1e3 / 101.0
+    );
     let t = Instant::now();
     for &w in &speeds[..5] {
-        asm.modal(
-            w,
-            &ModalOptions {
-                solver: Solver::Dense,
-                ..opts
-            },
-        )
-        .unwrap();
+        asm.modal(w, &ModalOptions { solver: Solver::Dense, ..opts }).unwrap();
     }
-    println!(
-        "dense oracle: {:.1} ms per speed",
-        t.elapsed().as_secs_f64() * 1e3 / 5.0
-    );
+    println!("dense oracle: {:.1} ms per speed", t.elapsed().as_secs_f64() * 1e3 / 5.0);
 }

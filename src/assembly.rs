@@ -10,12 +10,12 @@
 //!   only: bearings (whose coefficients may depend on the operating point)
 //!   and meshes (whose stiffness varies in time) are kept apart.
 
-use crate::elements::bearing::BearingCoefficients;
+use crate::elements::bearing::{BearingCoefficients, BearingKind};
 use crate::elements::disk::RigidDisk;
 use crate::elements::gear::{CaiStiffness, MeshVector, PairGeometry};
 use crate::elements::shaft::ShaftElement;
 use crate::elements::{dof, Mat10, Mat5};
-use crate::model::{Hand, Model, ModelError, Topology};
+use crate::model::{Hand, JournalBearing, Model, ModelError, Topology};
 use faer::sparse::{SparseColMat, Triplet};
 use faer::Mat;
 use std::collections::BTreeMap;
@@ -39,12 +39,7 @@ impl Builder {
             *self.entries.entry((j, i)).or_insert(0.0) += v;
         }
     }
-    fn add_block<const N: usize>(
-        &mut self,
-        dofs: &[usize; N],
-        m: &nalgebra::SMatrix<f64, N, N>,
-        scale: f64,
-    ) {
+    fn add_block<const N: usize>(&mut self, dofs: &[usize; N], m: &nalgebra::SMatrix<f64, N, N>, scale: f64) {
         for a in 0..N {
             for b in 0..N {
                 self.add(dofs[a], dofs[b], scale * m[(a, b)]);
@@ -52,20 +47,37 @@ impl Builder {
         }
     }
     fn build(self, n: usize) -> SparseColMat<usize, f64> {
-        let t: Vec<_> = self
-            .entries
-            .into_iter()
-            .map(|((j, i), v)| Triplet::new(i, j, v))
-            .collect();
+        let t: Vec<_> = self.entries.into_iter().map(|((j, i), v)| Triplet::new(i, j, v)).collect();
         SparseColMat::try_new_from_triplets(n, n, &t).expect("indices are within the DOF count")
     }
 }
 
-/// A bearing site: its node and its linear coefficients.
+/// A bearing site: its node and the descriptions the model gives for it.
 #[derive(Debug, Clone, Copy)]
 pub struct BearingSite {
     pub node: usize,
-    pub linear: BearingCoefficients,
+    pub linear: Option<BearingCoefficients>,
+    pub journal: Option<JournalBearing>,
+}
+
+/// Where the system is linearised: input speed, input torque, bearing kind.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OperatingPoint {
+    /// Input-shaft speed Ω [rad/s].
+    pub speed_rad_s: f64,
+    /// Input torque on the input node's θz [N·m], reacted by the torsional supports.
+    pub torque_n_m: f64,
+    pub bearings: BearingKind,
+}
+
+impl OperatingPoint {
+    pub fn new(speed_rad_s: f64, torque_n_m: f64, bearings: BearingKind) -> OperatingPoint {
+        OperatingPoint { speed_rad_s, torque_n_m, bearings }
+    }
+    /// Roller (linear) bearings at zero torque.
+    pub fn roller(speed_rad_s: f64) -> OperatingPoint {
+        OperatingPoint::new(speed_rad_s, 0.0, BearingKind::Roller)
+    }
 }
 
 /// A gear mesh in the global system.
@@ -80,6 +92,8 @@ pub struct MeshCoupling {
     pub hand: Hand,
     /// h on the loaded flank for non-negative input torque.
     pub h: MeshVector,
+    /// h on the other flank (negative input torque).
+    pub h_reverse: MeshVector,
     /// The stiffness the modal analyses use [N/m]: the Cai mean, or the
     /// model's constant override.
     pub k_mean: f64,
@@ -98,17 +112,22 @@ impl MeshCoupling {
         }
         d
     }
-    /// h as a 10-vector over [`Self::dofs`].
+    /// h as a 10-vector over [`Self::dofs`] (positive-torque flank).
     pub fn h10(&self) -> [f64; 10] {
+        self.h10_for_torque(0.0)
+    }
+    /// h over [`Self::dofs`] for the flank loaded by input torque `torque`:
+    /// s = sign(T), +1 at T = 0 (SPEC §5).
+    pub fn h10_for_torque(&self, torque: f64) -> [f64; 10] {
+        let h = if torque < 0.0 { &self.h_reverse } else { &self.h };
         let mut v = [0.0; 10];
-        v[..5].copy_from_slice(&self.h.driver);
-        v[5..].copy_from_slice(&self.h.driven);
+        v[..5].copy_from_slice(&h.driver);
+        v[5..].copy_from_slice(&h.driven);
         v
     }
     /// Mesh stiffness [N/m] at driver rotation `phi1` [rad].
     pub fn stiffness_at_angle(&self, phi1: f64) -> f64 {
-        self.constant_stiffness
-            .unwrap_or_else(|| self.cai.at_angle(phi1))
+        self.constant_stiffness.unwrap_or_else(|| self.cai.at_angle(phi1))
     }
 }
 
@@ -138,26 +157,14 @@ impl Assembly {
     pub fn new(model: &Model) -> Result<Assembly, ModelError> {
         let topology = model.validate()?;
         let n_dof = DOF_PER_NODE * topology.n_nodes;
-        let (mut mb, mut kb, mut cb, mut gb) = (
-            Builder::default(),
-            Builder::default(),
-            Builder::default(),
-            Builder::default(),
-        );
+        let (mut mb, mut kb, mut cb, mut gb) = (Builder::default(), Builder::default(), Builder::default(), Builder::default());
 
         for (s, shaft) in model.shafts.iter().enumerate() {
             let eta = topology.speed_ratio[s];
             let mut node = topology.shaft_nodes[s].0;
-            let (alpha, beta) = shaft
-                .rayleigh_damping
-                .map_or((0.0, 0.0), |r| (r.alpha_1_s, r.beta_s));
+            let (alpha, beta) = shaft.rayleigh_damping.map_or((0.0, 0.0), |r| (r.alpha_1_s, r.beta_s));
             for group in &shaft.elements {
-                let e = ShaftElement::new(
-                    group.length_m,
-                    group.outer_diameter_m,
-                    group.inner_diameter_m,
-                    shaft.material,
-                );
+                let e = ShaftElement::new(group.length_m, group.outer_diameter_m, group.inner_diameter_m, shaft.material);
                 let (me, ke, ge): (Mat10, Mat10, Mat10) = (e.mass(), e.stiffness(), e.gyroscopic());
                 for _ in 0..group.count {
                     let mut dofs = [0; 10];
@@ -183,26 +190,10 @@ impl Assembly {
             gb.add_block(&node_dofs(node), &g5, eta);
         };
         for d in &model.disks {
-            add_body(
-                d.node,
-                RigidDisk::annulus(
-                    d.outer_diameter_m,
-                    d.bore_diameter_m,
-                    d.width_m,
-                    d.density_kg_m3,
-                ),
-            );
+            add_body(d.node, RigidDisk::annulus(d.outer_diameter_m, d.bore_diameter_m, d.width_m, d.density_kg_m3));
         }
         for g in &model.gears {
-            add_body(
-                g.node,
-                RigidDisk::annulus(
-                    g.pitch_diameter_m,
-                    g.bore_diameter_m,
-                    g.face_width_m,
-                    g.density_kg_m3,
-                ),
-            );
+            add_body(g.node, RigidDisk::annulus(g.pitch_diameter_m, g.bore_diameter_m, g.face_width_m, g.density_kg_m3));
         }
         for t in &model.torsional_supports {
             let i = dof_index(t.node, dof::TZ);
@@ -212,29 +203,17 @@ impl Assembly {
         let bearings = model
             .bearings
             .iter()
-            .map(|b| BearingSite {
-                node: b.node,
-                linear: b.linear.coefficients(),
-            })
+            .map(|b| BearingSite { node: b.node, linear: b.linear.map(|l| l.coefficients()), journal: b.journal })
             .collect();
 
-        let gear_at = |node: usize| {
-            model
-                .gears
-                .iter()
-                .find(|g| g.node == node)
-                .expect("validated: a gear on each mesh node")
-        };
+        let gear_at = |node: usize| model.gears.iter().find(|g| g.node == node).expect("validated: a gear on each mesh node");
         let meshes = model
             .meshes
             .iter()
             .map(|m| {
                 let geometry = PairGeometry::new(gear_at(m.driver_node), gear_at(m.driven_node));
                 let cai = CaiStiffness::new(&geometry);
-                let (a, b) = (
-                    &model.shafts[topology.shaft_of(m.driver_node)],
-                    &model.shafts[topology.shaft_of(m.driven_node)],
-                );
+                let (a, b) = (&model.shafts[topology.shaft_of(m.driver_node)], &model.shafts[topology.shaft_of(m.driven_node)]);
                 let sigma = (b.axis_y_m - a.axis_y_m).atan2(b.axis_x_m - a.axis_x_m);
                 let hand = match m.driver_hand {
                     Hand::Right => 1.0,
@@ -244,6 +223,7 @@ impl Assembly {
                     driver_node: m.driver_node,
                     driven_node: m.driven_node,
                     h: MeshVector::new(&geometry, sigma, 1.0, hand),
+                    h_reverse: MeshVector::new(&geometry, sigma, -1.0, hand),
                     geometry,
                     k_mean: m.constant_stiffness_n_m.unwrap_or_else(|| cai.mean()),
                     constant_stiffness: m.constant_stiffness_n_m,
@@ -269,8 +249,43 @@ impl Assembly {
     }
 
     /// Dense `M`, `K` and `C + Ω G` at input speed `omega` with the linear
-    /// bearing coefficients and each mesh at its mean (or constant) stiffness.
+    /// bearing coefficients (a bearing without them contributes nothing) and
+    /// each mesh at its mean (or constant) stiffness, positive-torque flank.
+    /// [`Assembly::system_at`] is the checked, general form.
     pub fn dense_at(&self, omega: f64) -> DenseSystem {
+        let coeffs: Vec<Option<BearingCoefficients>> = self.bearings.iter().map(|b| b.linear).collect();
+        self.dense_with(omega, 0.0, &coeffs)
+    }
+
+    /// The system linearised at `op`: bearing coefficients of the chosen
+    /// kind (journal ones from the static load, SPEC §4), the mesh flank of
+    /// the torque's sign.
+    pub fn system_at(&self, op: &OperatingPoint) -> Result<DenseSystem, String> {
+        let coeffs = self.bearing_coefficients(op)?;
+        let coeffs: Vec<Option<BearingCoefficients>> = coeffs.into_iter().map(Some).collect();
+        Ok(self.dense_with(op.speed_rad_s, op.torque_n_m, &coeffs))
+    }
+
+    /// Each bearing's coefficients at `op`, in model order.
+    pub fn bearing_coefficients(&self, op: &OperatingPoint) -> Result<Vec<BearingCoefficients>, String> {
+        match op.bearings {
+            BearingKind::Roller => self
+                .bearings
+                .iter()
+                .map(|b| {
+                    b.linear.ok_or_else(|| {
+                        format!("bearing at node {}: the model gives no `linear` (roller) data; use --bearings journal", b.node)
+                    })
+                })
+                .collect(),
+            BearingKind::Journal => {
+                let st = self.statics(op)?;
+                Ok(st.bearings.iter().map(|b| b.journal.expect("journal statics give journal states").coefficients).collect())
+            }
+        }
+    }
+
+    pub(crate) fn dense_with(&self, omega: f64, torque: f64, bearings: &[Option<BearingCoefficients>]) -> DenseSystem {
         let m = self.mass.to_dense();
         let mut k = self.stiffness.to_dense();
         let mut d = self.damping.to_dense();
@@ -280,17 +295,19 @@ impl Assembly {
                 d[(i, j)] += omega * g[(i, j)];
             }
         }
-        for b in &self.bearings {
-            let ix = [dof_index(b.node, dof::X), dof_index(b.node, dof::Y)];
-            for r in 0..2 {
-                for c in 0..2 {
-                    k[(ix[r], ix[c])] += b.linear.k[(r, c)];
-                    d[(ix[r], ix[c])] += b.linear.c[(r, c)];
+        for (b, coeff) in self.bearings.iter().zip(bearings) {
+            if let Some(bc) = coeff {
+                let ix = [dof_index(b.node, dof::X), dof_index(b.node, dof::Y)];
+                for r in 0..2 {
+                    for c in 0..2 {
+                        k[(ix[r], ix[c])] += bc.k[(r, c)];
+                        d[(ix[r], ix[c])] += bc.c[(r, c)];
+                    }
                 }
             }
         }
         for mesh in &self.meshes {
-            let (dofs, h) = (mesh.dofs(), mesh.h10());
+            let (dofs, h) = (mesh.dofs(), mesh.h10_for_torque(torque));
             for r in 0..10 {
                 for c in 0..10 {
                     k[(dofs[r], dofs[c])] += mesh.k_mean * h[r] * h[c];
@@ -309,20 +326,14 @@ impl Assembly {
         }
         let m = self.mass.to_dense();
         let g = self.model.gravity_m_s2;
-        let f = (0..self.n_dof)
-            .map(|i| -g * (0..self.n_dof).map(|j| m[(i, j)] * ey[j]).sum::<f64>())
-            .collect();
+        let f = (0..self.n_dof).map(|i| -g * (0..self.n_dof).map(|j| m[(i, j)] * ey[j]).sum::<f64>()).collect();
         f
     }
 
     /// Total mass [kg]: `e_xᵀ M e_x`, the mass a rigid x translation moves.
     pub fn total_mass(&self) -> f64 {
         let m = self.mass.to_dense();
-        let xs: Vec<usize> = (1..=self.topology.n_nodes)
-            .map(|n| dof_index(n, dof::X))
-            .collect();
-        xs.iter()
-            .map(|&i| xs.iter().map(|&j| m[(i, j)]).sum::<f64>())
-            .sum()
+        let xs: Vec<usize> = (1..=self.topology.n_nodes).map(|n| dof_index(n, dof::X)).collect();
+        xs.iter().map(|&i| xs.iter().map(|&j| m[(i, j)]).sum::<f64>()).sum()
     }
 }

@@ -42,10 +42,7 @@ fn hand() -> Hand {
     let beta = 30f64.to_radians();
     let mn = d1 * beta.cos() / z1; // normal module
     let mt = d1 / z1; // transverse module
-    assert!(
-        rel(d2 * beta.cos() / z2, mn) < 1e-14,
-        "Table 1 gears share the module"
-    );
+    assert!(rel(d2 * beta.cos() / z2, mn) < 1e-14, "Table 1 gears share the module");
     let at = (an.tan() / beta.cos()).atan();
     let bb = (beta.sin() * an.cos()).asin();
     let (r1, r2) = (d1 / 2.0, d2 / 2.0);
@@ -56,23 +53,7 @@ fn hand() -> Hand {
     let ea = ((ra1 * ra1 - rb1 * rb1).sqrt() + (ra2 * ra2 - rb2 * rb2).sqrt() - a * at.sin()) / pbt;
     let eb = b * beta.sin() / (PI * mn);
     let c3 = beta.cos().powi(3);
-    Hand {
-        mn,
-        mt,
-        at,
-        bb,
-        rb1,
-        rb2,
-        ra1,
-        ra2,
-        a,
-        pbt,
-        ea,
-        eb,
-        h: 2.25 * mn,
-        zv1: z1 / c3,
-        zv2: z2 / c3,
-    }
+    Hand { mn, mt, at, bb, rb1, rb2, ra1, ra2, a, pbt, ea, eb, h: 2.25 * mn, zv1: z1 / c3, zv2: z2 / c3 }
 }
 
 // ISO 21771 geometry written out by hand, compared field by field with
@@ -113,21 +94,9 @@ fn iso21771_geometry_matches_hand_calculation() {
     assert_eq!((g.z1, g.z2), (50, 20));
     assert!((g.normal_module * 1e3 - 2.598).abs() < 1e-3);
     assert!((g.transverse_pressure_angle.to_degrees() - 22.796).abs() < 1e-3);
-    assert!(
-        (g.contact_ratio_transverse - 1.358).abs() < 1e-3,
-        "ε_α = {}",
-        g.contact_ratio_transverse
-    );
-    assert!(
-        (g.contact_ratio_overlap - 1.531).abs() < 1e-3,
-        "ε_β = {}",
-        g.contact_ratio_overlap
-    );
-    assert!(
-        (g.contact_ratio_total - 2.889).abs() < 1e-3,
-        "ε_γ = {}",
-        g.contact_ratio_total
-    );
+    assert!((g.contact_ratio_transverse - 1.358).abs() < 1e-3, "ε_α = {}", g.contact_ratio_transverse);
+    assert!((g.contact_ratio_overlap - 1.531).abs() < 1e-3, "ε_β = {}", g.contact_ratio_overlap);
+    assert!((g.contact_ratio_total - 2.889).abs() < 1e-3, "ε_γ = {}", g.contact_ratio_total);
     // Base pitch = base circumference / z for both gears (same base pitch is what lets them mesh).
     assert!(rel(2.0 * PI * g.base_radius1 / 50.0, g.base_pitch) < 1e-12);
     assert!(rel(2.0 * PI * g.base_radius2 / 20.0, g.base_pitch) < 1e-12);
@@ -148,16 +117,9 @@ fn stiffness_periodic_with_tooth_pass() {
     assert!(rel(c.base_pitch, g.base_pitch) < 1e-15);
     for i in 0..500 {
         let phi = -3.0 + 0.0371 * i as f64 + 1e-3 * 2f64.sqrt();
-        let (k0, k1, k5) = (
-            c.at_angle(phi),
-            c.at_angle(phi + period),
-            c.at_angle(phi + 5.0 * period),
-        );
+        let (k0, k1, k5) = (c.at_angle(phi), c.at_angle(phi + period), c.at_angle(phi + 5.0 * period));
         assert!(k0 > 0.0);
-        assert!(
-            rel(k1, k0) < 1e-9 && rel(k5, k0) < 1e-9,
-            "φ = {phi}: {k0} {k1} {k5}"
-        );
+        assert!(rel(k1, k0) < 1e-9 && rel(k5, k0) < 1e-9, "φ = {phi}: {k0} {k1} {k5}");
         let s = 0.0123 * i as f64 - 1.0 + 1e-4 * 3f64.sqrt();
         assert!(rel(c.at_position(s + g.base_pitch), c.at_position(s)) < 1e-9);
         // at_angle is at_position of s = r_b1 φ.
@@ -204,20 +166,11 @@ fn peak_stiffness_matches_eqs_19_to_25() {
     let beta_deg = 30.0;
     let c0 = 2.25 / ((-0.166 * bh + 0.08) * (beta_deg - 5.0) + 44.5);
     let (c1, c3) = (-0.00854, 2.9784);
-    let denom = c0
-        + c1 * (1.0 / h.zv1 + 1.0 / h.zv2)
-        + c3 * (1.0 / (h.zv1 * h.zv1) + 1.0 / (h.zv2 * h.zv2));
+    let denom = c0 + c1 * (1.0 / h.zv1 + 1.0 / h.zv2) + c3 * (1.0 / (h.zv1 * h.zv1) + 1.0 / (h.zv2 * h.zv2));
     let kp = b_mm / denom * 1e6;
     let ca = 0.322 * (beta_deg - 5.0) + (0.23 * bh - 23.26);
-    println!(
-        "k_p = {kp:.6e} N/m (lib {:.6e}), C_a = {ca:.6} (lib {:.6})",
-        c.k_peak, c.c_a
-    );
-    assert!(
-        rel(c.k_peak, kp) < 1e-12,
-        "k_peak {} vs hand {kp}",
-        c.k_peak
-    );
+    println!("k_p = {kp:.6e} N/m (lib {:.6e}), C_a = {ca:.6} (lib {:.6})", c.k_peak, c.c_a);
+    assert!(rel(c.k_peak, kp) < 1e-12, "k_peak {} vs hand {kp}", c.k_peak);
     assert!(rel(c.c_a, ca) < 1e-12, "c_a {} vs hand {ca}", c.c_a);
     assert!((kp / 1e6 - 306.7).abs() < 0.1);
     assert!((ca + 14.23).abs() < 0.01);
@@ -233,11 +186,7 @@ fn peak_stiffness_matches_eqs_19_to_25() {
         let s = xbar - fl * p;
         let x = (xbar - 0.5 * g.contact_ratio_total * p) / (1.125 * g.contact_ratio_transverse * p);
         let want = kp * (ca * x.abs().powi(3)).exp();
-        assert!(
-            rel(c.pair_stiffness(s, i), want) < 1e-12,
-            "X̄ = {xbar}: {} vs {want}",
-            c.pair_stiffness(s, i)
-        );
+        assert!(rel(c.pair_stiffness(s, i), want) < 1e-12, "X̄ = {xbar}: {} vs {want}", c.pair_stiffness(s, i));
     }
 }
 
@@ -259,9 +208,7 @@ fn pairs_in_contact_alternate_and_mean_is_bracketed() {
     let mut last = 0usize;
     for i in 0..n {
         let s = p * (i as f64 + 0.5) / n as f64;
-        let count = (0..c.pairs)
-            .filter(|&k| c.pair_stiffness(s, k) > 0.0)
-            .count();
+        let count = (0..c.pairs).filter(|&k| c.pair_stiffness(s, k) > 0.0).count();
         match count {
             3 => three += 1,
             2 => two += 1,
@@ -274,24 +221,12 @@ fn pairs_in_contact_alternate_and_mean_is_bracketed() {
     }
     println!("3 pairs: {three}, 2 pairs: {two}, transitions {transitions}");
     assert!(three > 0 && two > 0);
-    assert!(
-        transitions >= 1 && transitions <= 2,
-        "more than one 3→2→3 cycle per period"
-    );
+    assert!(transitions >= 1 && transitions <= 2, "more than one 3→2→3 cycle per period");
     let frac = three as f64 / n as f64;
-    assert!(
-        (frac - (g.contact_ratio_total - 2.0)).abs() < 2.0 / n as f64,
-        "3-pair fraction {frac}"
-    );
+    assert!((frac - (g.contact_ratio_total - 2.0)).abs() < 2.0 / n as f64, "3-pair fraction {frac}");
 
     let st = c.statistics(n);
-    println!(
-        "k min {:.6e}, mean {:.6e}, max {:.6e}, mean() {:.6e}",
-        st.min,
-        st.mean,
-        st.max,
-        c.mean()
-    );
+    println!("k min {:.6e}, mean {:.6e}, max {:.6e}, mean() {:.6e}", st.min, st.mean, st.max, c.mean());
     assert!(st.min < st.mean && st.mean < st.max);
     assert!(st.min > 0.0);
     assert!(rel(c.mean(), st.mean) < 1e-7);
@@ -308,11 +243,7 @@ fn pairs_in_contact_alternate_and_mean_is_bracketed() {
     let integral = 2.0 * sum * hstep / 3.0;
     let mean_exact = c.k_peak * w * integral / p;
     println!("independent mean {mean_exact:.9e}");
-    assert!(
-        rel(c.mean(), mean_exact) < 1e-7,
-        "mean {} vs {mean_exact}",
-        c.mean()
-    );
+    assert!(rel(c.mean(), mean_exact) < 1e-7, "mean {} vs {mean_exact}", c.mean());
     // The mean lies between 2 and 3 peak stiffnesses' worth (2 to 3 pairs, each ≤ k_p).
     assert!(st.max <= 3.0 * c.k_peak && st.mean > c.k_peak);
 }

@@ -5,19 +5,12 @@ use serde_json::Value;
 use std::process::{Command, Output};
 
 fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_drivetrain"))
-        .args(args)
-        .output()
-        .expect("binary runs")
+    Command::new(env!("CARGO_BIN_EXE_drivetrain")).args(args).output().expect("binary runs")
 }
 
 fn ok_json(args: &[&str]) -> Value {
     let out = run(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
     serde_json::from_slice(&out.stdout).expect("valid JSON")
 }
 
@@ -56,11 +49,8 @@ fn mesh_stiffness_json_reports_the_required_fields() {
         assert!(v[k].is_f64(), "missing {k}");
     }
     assert!((v["mesh_frequency_hz"].as_f64().unwrap() - 795.7747).abs() < 1e-3);
-    let (kmin, kmean, kmax) = (
-        v["k_min_n_per_m"].as_f64().unwrap(),
-        v["k_mean_n_per_m"].as_f64().unwrap(),
-        v["k_max_n_per_m"].as_f64().unwrap(),
-    );
+    let (kmin, kmean, kmax) =
+        (v["k_min_n_per_m"].as_f64().unwrap(), v["k_mean_n_per_m"].as_f64().unwrap(), v["k_max_n_per_m"].as_f64().unwrap());
     assert!(kmin < kmean && kmean < kmax);
 }
 
@@ -69,10 +59,11 @@ fn mesh_stiffness_csv_covers_two_periods_with_units() {
     let out = run(&["mesh-stiffness", "--format", "csv", "--samples", "50"]);
     let text = String::from_utf8(out.stdout).unwrap();
     let mut lines = text.lines();
-    assert_eq!(lines.next().unwrap(), "time_s,driver_angle_rad,contact_position_m,k_total_n_per_m,k_pair1_n_per_m,k_pair2_n_per_m,k_pair3_n_per_m");
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| l.split(',').map(|c| c.parse().unwrap()).collect())
-        .collect();
+    assert_eq!(
+        lines.next().unwrap(),
+        "time_s,driver_angle_rad,contact_position_m,k_total_n_per_m,k_pair1_n_per_m,k_pair2_n_per_m,k_pair3_n_per_m"
+    );
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|c| c.parse().unwrap()).collect()).collect();
     assert_eq!(rows.len(), 101);
     let t_end = rows.last().unwrap()[0];
     assert!((t_end - 2.0 / 795.7747154594767).abs() < 1e-12);
@@ -83,14 +74,7 @@ fn mesh_stiffness_csv_covers_two_periods_with_units() {
 #[test]
 fn modal_json_and_rpm_agree() {
     let a = ok_json(&["modal", "--speed", "100", "--format", "json"]);
-    let b = ok_json(&[
-        "modal",
-        "--speed",
-        &format!("{}", 100.0 * 60.0 / (2.0 * std::f64::consts::PI)),
-        "--rpm",
-        "--format",
-        "json",
-    ]);
+    let b = ok_json(&["modal", "--speed", &format!("{}", 100.0 * 60.0 / (2.0 * std::f64::consts::PI)), "--rpm", "--format", "json"]);
     let modes = a["modes"].as_array().unwrap();
     assert_eq!(modes.len(), 30);
     let f1 = modes[0]["damped_frequency_hz"].as_f64().unwrap();
@@ -104,22 +88,8 @@ fn modal_json_and_rpm_agree() {
 fn campbell_csv_and_plots() {
     let png = tmp("campbell.png");
     let svg = tmp("mesh.svg");
-    let out = run(&[
-        "campbell",
-        "--speeds",
-        "0:300:4",
-        "--modes",
-        "8",
-        "--format",
-        "csv",
-        "--plot",
-        png.to_str().unwrap(),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = run(&["campbell", "--speeds", "0:300:4", "--modes", "8", "--format", "csv", "--plot", png.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.starts_with("speed_rad_s,speed_rpm,track,damped_frequency_hz,"));
     assert_eq!(text.lines().count(), 1 + 4 * 8);
@@ -134,33 +104,16 @@ fn campbell_csv_and_plots() {
 
 #[test]
 fn campbell_json_lists_lines_and_critical_speeds() {
-    let v = ok_json(&[
-        "campbell", "--speeds", "0:400:9", "--modes", "6", "--format", "json",
-    ]);
-    let lines: Vec<&str> = v["lines"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|l| l["name"].as_str().unwrap())
-        .collect();
+    let v = ok_json(&["campbell", "--speeds", "0:400:9", "--modes", "6", "--format", "json"]);
+    let lines: Vec<&str> = v["lines"].as_array().unwrap().iter().map(|l| l["name"].as_str().unwrap()).collect();
     assert_eq!(lines, vec!["1x input", "1x output", "mesh"]);
     let cs = v["critical_speeds"].as_array().unwrap();
     assert!(!cs.is_empty());
     for c in cs {
         // A crossing lies on its line: f = order·Ω/2π.
-        let order = v["lines"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|l| l["name"] == c["line"])
-            .unwrap()["order"]
-            .as_f64()
-            .unwrap();
+        let order = v["lines"].as_array().unwrap().iter().find(|l| l["name"] == c["line"]).unwrap()["order"].as_f64().unwrap();
         let w = c["speed_rad_s"].as_f64().unwrap();
-        assert!(
-            (c["frequency_hz"].as_f64().unwrap() - order * w / (2.0 * std::f64::consts::PI)).abs()
-                < 1e-9
-        );
+        assert!((c["frequency_hz"].as_f64().unwrap() - order * w / (2.0 * std::f64::consts::PI)).abs() < 1e-9);
     }
 }
 
@@ -170,21 +123,9 @@ fn bad_arguments_fail_with_a_message() {
         (vec!["campbell", "--speeds", "0:100"], "--speeds"),
         (vec!["campbell", "--speeds", "0:100:0"], "--speeds"),
         (vec!["modal", "--speed", "100", "--modes", "0"], "--modes"),
-        (
-            vec![
-                "modal",
-                "--speed",
-                "100",
-                "--model",
-                "/nonexistent/model.json",
-            ],
-            "/nonexistent/model.json",
-        ),
+        (vec!["modal", "--speed", "100", "--model", "/nonexistent/model.json"], "/nonexistent/model.json"),
         (vec!["mesh-stiffness", "--mesh", "2"], "--mesh = 2"),
-        (
-            vec!["mesh-stiffness", "--plot", "/tmp/x.jpg"],
-            ".png or .svg",
-        ),
+        (vec!["mesh-stiffness", "--plot", "/tmp/x.jpg"], ".png or .svg"),
     ] {
         let out = run(&args);
         assert_eq!(out.status.code(), Some(2), "{args:?}");
@@ -202,8 +143,58 @@ fn invalid_model_file_names_field_and_value() {
     let out = run(&["modal", "--speed", "0", "--model", p.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("disks[0].outer_diameter_m") && err.contains("-0.25"),
-        "{err}"
-    );
+    assert!(err.contains("disks[0].outer_diameter_m") && err.contains("-0.25"), "{err}");
+}
+
+#[test]
+fn static_json_balances_the_weight() {
+    let v = ok_json(&["static", "--torque", "100", "--bearings", "journal", "--format", "json"]);
+    let b = v["bearings"].as_array().unwrap();
+    assert_eq!(b.len(), 4);
+    let sum: f64 = b.iter().map(|x| x["reaction_y_n"].as_f64().unwrap()).sum();
+    let w = v["weight_n"].as_f64().unwrap();
+    assert!((sum - w).abs() < 1e-6 * w, "{sum} vs {w}");
+    assert!(b.iter().all(|x| x["eccentricity_ratio"].as_f64().unwrap() > 0.0));
+    let f = v["meshes"][0]["force_n"].as_f64().unwrap();
+    assert!((f - 1638.4).abs() < 0.1, "{f}");
+}
+
+#[test]
+fn bearing_command_given_load_and_sweep() {
+    // Friswell Example 5.5.1 through the CLI needs its own bearing; here the
+    // default bearing under a typed load, one speed and a sweep with a plot.
+    let v = ok_json(&["bearing", "--speed", "100", "--load", "500", "--node", "3", "--format", "json"]);
+    let s = &v["states"][0];
+    assert_eq!(s["node"], 3);
+    assert!((s["load_n"].as_f64().unwrap() - 500.0).abs() < 1e-9);
+    let eps = s["eccentricity_ratio"].as_f64().unwrap();
+    assert!(eps > 0.0 && eps < 0.95);
+    let png = tmp("bearing.png");
+    let out = run(&["bearing", "--speeds", "50:500:10", "--node", "27", "--format", "csv", "--plot", png.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(String::from_utf8(out.stdout).unwrap().lines().count(), 11);
+    assert_eq!(&std::fs::read(&png).unwrap()[..4], b"\x89PNG");
+    // Outside the theory: refused, naming the node and the value.
+    let out = run(&["bearing", "--speed", "0", "--node", "3"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("node 3") && err.contains("0 rad/s"), "{err}");
+    let out = run(&["bearing", "--speed", "1", "--load", "5000", "--node", "3"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("node 3") && err.contains("eccentricity ratio"), "{err}");
+}
+
+#[test]
+fn journal_campbell_reports_instability_and_skips() {
+    let v = ok_json(&["campbell", "--bearings", "journal", "--speeds", "0:600:7", "--modes", "10", "--format", "json"]);
+    assert_eq!(v["bearings"], "journal");
+    assert_eq!(v["skipped_speeds"][0]["speed_rad_s"], 0.0);
+    let onset = v["instability_onset"]["speed_rad_s"].as_f64().unwrap();
+    assert!(onset > 200.0 && onset <= 400.0, "{onset}");
+    let out = run(&["campbell", "--bearings", "journal", "--speeds", "0:600:7", "--modes", "10"]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("Onset of instability") && text.contains("skipped 0.000 rad/s"), "{text}");
+    // A fine sweep locates the onset by interpolation between stable and unstable points.
+    let v = ok_json(&["campbell", "--bearings", "journal", "--speeds", "250:350:11", "--modes", "8", "--format", "json"]);
+    assert_eq!(v["instability_onset"]["unstable_from_first_point"], false);
 }

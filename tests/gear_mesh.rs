@@ -20,10 +20,7 @@ fn all_forms(g: &PairGeometry, sigma: f64) -> Vec<(String, MeshVector)> {
     let mut v = vec![("closed".to_string(), MeshVector::closed_form(g, sigma))];
     for flank in [1.0, -1.0] {
         for hand in [1.0, -1.0] {
-            v.push((
-                format!("general s={flank} χ={hand}"),
-                MeshVector::new(g, sigma, flank, hand),
-            ));
+            v.push((format!("general s={flank} χ={hand}"), MeshVector::new(g, sigma, flank, hand)));
         }
     }
     v
@@ -47,10 +44,7 @@ fn rigid_counter_rotation_has_no_deflection() {
             assert!(d.abs() < 1e-15, "{name} σ={sigma}: δ = {d}");
             // Equal translation of both centres is no deflection either (h_i = −h_j on x, y).
             let t = [0.3, -0.7, 0.0, 0.0, 0.0];
-            assert!(
-                h.deflection(&t, &t).abs() < 1e-15,
-                "{name} σ={sigma}: translation gives δ"
-            );
+            assert!(h.deflection(&t, &t).abs() < 1e-15, "{name} σ={sigma}: translation gives δ");
         }
         let h = MeshVector::closed_form(&g, sigma);
         let d = h.deflection(&[0.0, 0.0, 0.0, 0.0, 1.0], &[0.0, 0.0, 0.0, 0.0, 1.0]);
@@ -73,18 +67,8 @@ fn closed_form_equals_general_form() {
         let c = MeshVector::closed_form(&g, sigma);
         let n = MeshVector::new(&g, sigma, 1.0, 1.0);
         for k in 0..5 {
-            assert!(
-                (c.driver[k] - n.driver[k]).abs() < 1e-14,
-                "σ={sigma} driver[{k}]: {} vs {}",
-                c.driver[k],
-                n.driver[k]
-            );
-            assert!(
-                (c.driven[k] - n.driven[k]).abs() < 1e-14,
-                "σ={sigma} driven[{k}]: {} vs {}",
-                c.driven[k],
-                n.driven[k]
-            );
+            assert!((c.driver[k] - n.driver[k]).abs() < 1e-14, "σ={sigma} driver[{k}]: {} vs {}", c.driver[k], n.driver[k]);
+            assert!((c.driven[k] - n.driven[k]).abs() < 1e-14, "σ={sigma} driven[{k}]: {} vs {}", c.driven[k], n.driven[k]);
         }
         assert!((c.driver[0].hypot(c.driver[1]) - cb).abs() < 1e-15);
         assert!((c.driver[4] - g.base_radius1 * cb).abs() < 1e-15);
@@ -95,11 +79,7 @@ fn closed_form_equals_general_form() {
         assert!((c.driven[2].hypot(c.driven[3]) - g.base_radius2 * sb).abs() < 1e-15);
         let other_flank = MeshVector::new(&g, sigma, -1.0, 1.0);
         let other_hand = MeshVector::new(&g, sigma, 1.0, -1.0);
-        let diff = |a: &MeshVector| {
-            (0..5)
-                .map(|k| (a.driver[k] - c.driver[k]).abs())
-                .fold(0.0, f64::max)
-        };
+        let diff = |a: &MeshVector| (0..5).map(|k| (a.driver[k] - c.driver[k]).abs()).fold(0.0, f64::max);
         assert!(diff(&other_flank) > 1e-3 && diff(&other_hand) > 1e-3);
     }
     // β_b and α_t from their definitions.
@@ -129,26 +109,14 @@ fn mesh_forces_equal_opposite_and_torque_ratio() {
                 let fi: Vec<f64> = h.driver.iter().map(|v| -k * delta * v).collect();
                 let fj: Vec<f64> = h.driven.iter().map(|v| -k * delta * v).collect();
                 let fs = fi[0].hypot(fi[1]);
-                assert!(
-                    (fi[0] + fj[0]).abs() < 1e-15 * fs && (fi[1] + fj[1]).abs() < 1e-15 * fs,
-                    "{name}: forces not opposite"
-                );
+                assert!((fi[0] + fj[0]).abs() < 1e-15 * fs && (fi[1] + fj[1]).abs() < 1e-15 * fs, "{name}: forces not opposite");
                 let ratio = fi[4] / fj[4];
                 let expect = g.base_radius1 / g.base_radius2;
-                assert!(
-                    (ratio - expect).abs() < 1e-12 * expect,
-                    "{name}: torque ratio {ratio} vs {expect}"
-                );
+                assert!((ratio - expect).abs() < 1e-12 * expect, "{name}: torque ratio {ratio} vs {expect}");
                 // Torque balance about the global Z axis (driver centre at the origin).
-                let c = [
-                    g.centre_distance * sigma.cos(),
-                    g.centre_distance * sigma.sin(),
-                ];
+                let c = [g.centre_distance * sigma.cos(), g.centre_distance * sigma.sin()];
                 let moment = fi[4] + fj[4] + c[0] * fj[1] - c[1] * fj[0];
-                assert!(
-                    moment.abs() < 1e-12 * fi[4].abs(),
-                    "{name} σ={sigma}: net Z moment {moment}"
-                );
+                assert!(moment.abs() < 1e-12 * fi[4].abs(), "{name} σ={sigma}: net Z moment {moment}");
                 // Force magnitude: the line-of-action force k δ, times cos β_b in the transverse plane.
                 assert!((fs - k * delta.abs() * g.base_helix_angle.cos()).abs() < 1e-12 * fs);
             }
@@ -205,28 +173,18 @@ fn assembled_counter_rotation_gives_only_generator_reaction() {
     let n = asm.n_dof;
     for i in 0..n {
         for j in 0..n {
-            let expect = match (
-                dofs.iter().position(|&d| d == i),
-                dofs.iter().position(|&d| d == j),
-            ) {
+            let expect = match (dofs.iter().position(|&d| d == i), dofs.iter().position(|&d| d == j)) {
                 (Some(a), Some(b)) => mesh.k_mean * h[a] * h[b],
                 _ => 0.0,
             };
             let got = k_full[(i, j)] - k_free[(i, j)];
-            assert!(
-                (got - expect).abs() < 1e-9 * mesh.k_mean,
-                "mesh K at ({i},{j}): {got} vs {expect}"
-            );
+            assert!((got - expect).abs() < 1e-9 * mesh.k_mean, "mesh K at ({i},{j}): {got} vs {expect}");
         }
     }
 
     let mut v = vec![0.0; n];
     for node in 1..=asm.topology.n_nodes {
-        v[dof_index(node, dof::TZ)] = if asm.topology.shaft_of(node) == 0 {
-            1.0
-        } else {
-            -ratio
-        };
+        v[dof_index(node, dof::TZ)] = if asm.topology.shaft_of(node) == 0 { 1.0 } else { -ratio };
     }
     let gen = model.torsional_supports[0];
     assert_eq!(gen.node, 56);
@@ -236,15 +194,9 @@ fn assembled_counter_rotation_gives_only_generator_reaction() {
         let scale: f64 = (0..n).map(|j| (k_full[(i, j)] * v[j]).abs()).sum();
         if i == gen_dof {
             let expect = gen.stiffness_n_m_rad * (-ratio);
-            assert!(
-                (kv - expect).abs() < 1e-9 * expect.abs(),
-                "generator reaction {kv} vs {expect}"
-            );
+            assert!((kv - expect).abs() < 1e-9 * expect.abs(), "generator reaction {kv} vs {expect}");
         } else {
-            assert!(
-                kv.abs() <= 1e-12 * scale.max(1.0),
-                "DOF {i}: (K v) = {kv} (scale {scale})"
-            );
+            assert!(kv.abs() <= 1e-12 * scale.max(1.0), "DOF {i}: (K v) = {kv} (scale {scale})");
         }
     }
     // And the mesh deflection of that state is zero, while shaft 1 turning alone

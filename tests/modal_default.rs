@@ -7,10 +7,7 @@ use drivetrain::assembly::Assembly;
 use drivetrain::model::Model;
 
 fn dense(n: usize) -> ModalOptions {
-    ModalOptions {
-        n_modes: n,
-        solver: Solver::Dense,
-    }
+    ModalOptions { n_modes: n, solver: Solver::Dense }
 }
 
 fn freqs(r: &ModalResult) -> Vec<f64> {
@@ -28,41 +25,16 @@ fn thirty_modes_at_three_speeds() {
     let asm = Assembly::new(&Model::paper_default()).unwrap();
     for &w in &[0.0, 100.0, 1000.0] {
         let r = asm.modal(w, &ModalOptions::default()).unwrap();
-        println!(
-            "Ω={w}: {:?}",
-            freqs(&r)
-                .iter()
-                .map(|f| (f * 100.0).round() / 100.0)
-                .collect::<Vec<_>>()
-        );
-        println!(
-            "   ζ: {:?}",
-            r.modes
-                .iter()
-                .map(|m| (m.damping_ratio * 1e4).round() / 1e4)
-                .collect::<Vec<_>>()
-        );
-        println!(
-            "   whirl: {:?}",
-            r.modes.iter().map(|m| m.whirl.as_str()).collect::<Vec<_>>()
-        );
+        println!("Ω={w}: {:?}", freqs(&r).iter().map(|f| (f * 100.0).round() / 100.0).collect::<Vec<_>>());
+        println!("   ζ: {:?}", r.modes.iter().map(|m| (m.damping_ratio * 1e4).round() / 1e4).collect::<Vec<_>>());
+        println!("   whirl: {:?}", r.modes.iter().map(|m| m.whirl.as_str()).collect::<Vec<_>>());
         assert_eq!(r.modes.len(), 30, "Ω={w}");
         for (i, m) in r.modes.iter().enumerate() {
             assert_eq!(m.number, i + 1);
             assert!(m.damped_frequency_hz > 0.0 && m.natural_frequency_hz >= m.damped_frequency_hz);
-            assert!(
-                m.damping_ratio > 0.0 && m.damping_ratio < 1.0,
-                "Ω={w} mode {}: ζ = {}",
-                i + 1,
-                m.damping_ratio
-            );
+            assert!(m.damping_ratio > 0.0 && m.damping_ratio < 1.0, "Ω={w} mode {}: ζ = {}", i + 1, m.damping_ratio);
             if m.damping_ratio > 0.05 {
-                assert_eq!(
-                    m.whirl,
-                    Whirl::Torsional,
-                    "Ω={w} mode {}: heavily damped but not torsional",
-                    i + 1
-                );
+                assert_eq!(m.whirl, Whirl::Torsional, "Ω={w} mode {}: heavily damped but not torsional", i + 1);
             }
             if i > 0 {
                 assert!(m.damped_frequency_hz >= r.modes[i - 1].damped_frequency_hz);
@@ -80,15 +52,7 @@ fn thirty_modes_at_three_speeds() {
 fn arnoldi_agrees_with_dense() {
     let asm = Assembly::new(&Model::paper_default()).unwrap();
     for w in [100.0, 0.0, 1000.0] {
-        let a = asm
-            .modal(
-                w,
-                &ModalOptions {
-                    n_modes: 30,
-                    solver: Solver::Arnoldi,
-                },
-            )
-            .unwrap();
+        let a = asm.modal(w, &ModalOptions { n_modes: 30, solver: Solver::Arnoldi }).unwrap();
         let d = asm.modal(w, &dense(30)).unwrap();
         assert_eq!(a.modes.len(), 30);
         assert_eq!(d.modes.len(), 30);
@@ -96,24 +60,9 @@ fn arnoldi_agrees_with_dense() {
         for (x, y) in a.modes.iter().zip(&d.modes) {
             let e = (x.damped_frequency_hz - y.damped_frequency_hz).abs() / y.damped_frequency_hz;
             worst = worst.max(e);
-            assert!(
-                e < 1e-9,
-                "mode {}: Arnoldi {} vs dense {}",
-                x.number,
-                x.damped_frequency_hz,
-                y.damped_frequency_hz
-            );
-            assert!(
-                (x.damping_ratio - y.damping_ratio).abs() < 1e-6,
-                "mode {}: ζ {} vs {}",
-                x.number,
-                x.damping_ratio,
-                y.damping_ratio
-            );
-            assert!(
-                (x.natural_frequency_hz - y.natural_frequency_hz).abs()
-                    < 1e-9 * y.natural_frequency_hz
-            );
+            assert!(e < 1e-9, "mode {}: Arnoldi {} vs dense {}", x.number, x.damped_frequency_hz, y.damped_frequency_hz);
+            assert!((x.damping_ratio - y.damping_ratio).abs() < 1e-6, "mode {}: ζ {} vs {}", x.number, x.damping_ratio, y.damping_ratio);
+            assert!((x.natural_frequency_hz - y.natural_frequency_hz).abs() < 1e-9 * y.natural_frequency_hz);
             assert_eq!(x.whirl, y.whirl, "mode {}", x.number);
         }
         println!("Ω={w}: worst relative frequency difference {worst:.3e}");
@@ -152,41 +101,14 @@ fn shaft_alone(model: &Model, shaft: usize) -> Model {
     m.name = format!("shaft {} alone", shaft + 1);
     m.input_node = 1;
     m.shafts = vec![model.shafts[shaft].clone()];
-    m.disks = model
-        .disks
-        .iter()
-        .filter(|d| on(d.node))
-        .map(|d| drivetrain::model::Disk {
-            node: re(d.node),
-            ..*d
-        })
-        .collect();
-    m.gears = model
-        .gears
-        .iter()
-        .filter(|g| on(g.node))
-        .map(|g| drivetrain::model::Gear {
-            node: re(g.node),
-            ..*g
-        })
-        .collect();
-    m.bearings = model
-        .bearings
-        .iter()
-        .filter(|b| on(b.node))
-        .map(|b| drivetrain::model::Bearing {
-            node: re(b.node),
-            ..*b
-        })
-        .collect();
+    m.disks = model.disks.iter().filter(|d| on(d.node)).map(|d| drivetrain::model::Disk { node: re(d.node), ..*d }).collect();
+    m.gears = model.gears.iter().filter(|g| on(g.node)).map(|g| drivetrain::model::Gear { node: re(g.node), ..*g }).collect();
+    m.bearings = model.bearings.iter().filter(|b| on(b.node)).map(|b| drivetrain::model::Bearing { node: re(b.node), ..*b }).collect();
     m.torsional_supports = model
         .torsional_supports
         .iter()
         .filter(|t| on(t.node))
-        .map(|t| drivetrain::model::TorsionalSupport {
-            node: re(t.node),
-            ..*t
-        })
+        .map(|t| drivetrain::model::TorsionalSupport { node: re(t.node), ..*t })
         .collect();
     m.meshes = vec![];
     m.unbalances = vec![];
@@ -219,56 +141,27 @@ fn zero_stiffness_mesh_decouples_shafts() {
     assert_eq!(s2.model.torsional_supports[0].node, 28);
     assert_eq!(s2.model.gears[0].node, 6);
     for solver in [Solver::Arnoldi, Solver::Dense] {
-        let opts = ModalOptions {
-            n_modes: 30,
-            solver,
-        };
+        let opts = ModalOptions { n_modes: 30, solver };
         for &w in &[0.0, 100.0, 1000.0] {
             let d = asm.modal(w, &opts).unwrap();
             let a = s1.modal(w, &opts).unwrap();
             let b = s2.modal(-2.5 * w, &opts).unwrap();
-            let mut union: Vec<(usize, &drivetrain::analysis::modal::Mode)> = a
-                .modes
-                .iter()
-                .map(|m| (0, m))
-                .chain(b.modes.iter().map(|m| (1, m)))
-                .collect();
-            union.sort_by(|x, y| {
-                x.1.damped_frequency_hz
-                    .partial_cmp(&y.1.damped_frequency_hz)
-                    .unwrap()
-            });
+            let mut union: Vec<(usize, &drivetrain::analysis::modal::Mode)> =
+                a.modes.iter().map(|m| (0, m)).chain(b.modes.iter().map(|m| (1, m))).collect();
+            union.sort_by(|x, y| x.1.damped_frequency_hz.partial_cmp(&y.1.damped_frequency_hz).unwrap());
             assert_eq!(d.modes.len(), 30);
             let mut worst: f64 = 0.0;
             for (md, (shaft, mu)) in d.modes.iter().zip(&union) {
-                let e = (md.damped_frequency_hz - mu.damped_frequency_hz).abs()
-                    / mu.damped_frequency_hz;
+                let e = (md.damped_frequency_hz - mu.damped_frequency_hz).abs() / mu.damped_frequency_hz;
                 worst = worst.max(e);
-                let ctx = format!(
-                    "{solver:?} Ω={w} mode {} ({:.4} Hz, shaft {})",
-                    md.number,
-                    md.damped_frequency_hz,
-                    shaft + 1
-                );
+                let ctx = format!("{solver:?} Ω={w} mode {} ({:.4} Hz, shaft {})", md.number, md.damped_frequency_hz, shaft + 1);
                 assert!(e < 1e-8, "{ctx}: alone {}", mu.damped_frequency_hz);
-                assert!(
-                    (md.damping_ratio - mu.damping_ratio).abs() < 1e-6,
-                    "{ctx}: ζ {} vs {}",
-                    md.damping_ratio,
-                    mu.damping_ratio
-                );
+                assert!((md.damping_ratio - mu.damping_ratio).abs() < 1e-6, "{ctx}: ζ {} vs {}", md.damping_ratio, mu.damping_ratio);
                 // Degenerate pairs at Ω = 0 mix freely between the two copies, but
                 // every mode still lives on one shaft.
-                assert!(
-                    md.shaft_energy_fraction[*shaft] > 1.0 - 1e-9,
-                    "{ctx}: energy shares {:?}",
-                    md.shaft_energy_fraction
-                );
+                assert!(md.shaft_energy_fraction[*shaft] > 1.0 - 1e-9, "{ctx}: energy shares {:?}", md.shaft_energy_fraction);
                 if w != 0.0 {
-                    assert!(
-                        (md.torsional_energy_fraction - mu.torsional_energy_fraction).abs() < 1e-6,
-                        "{ctx}: torsional share"
-                    );
+                    assert!((md.torsional_energy_fraction - mu.torsional_energy_fraction).abs() < 1e-6, "{ctx}: torsional share");
                     // A torsional mode has no x, y content, so its whirl index is
                     // a ratio of round-off (SPEC §7 tests torsion first).
                     if md.torsional_energy_fraction < 0.5 {
@@ -289,13 +182,7 @@ fn zero_stiffness_mesh_decouples_shafts() {
             // The rigid torsion of shaft 1 is a double eigenvalue λ = 0 of the
             // decoupled model and of shaft 1 alone (|λ| far below 0.1 rad/s),
             // absent from shaft 2 alone (generator spring) and the coupled model.
-            let rigid = |x: &Assembly, sp: f64| {
-                x.eigenpairs(sp, &opts)
-                    .unwrap()
-                    .iter()
-                    .filter(|p| p.lambda.norm() < 0.1)
-                    .count()
-            };
+            let rigid = |x: &Assembly, sp: f64| x.eigenpairs(sp, &opts).unwrap().iter().filter(|p| p.lambda.norm() < 0.1).count();
             assert_eq!(rigid(&asm, w), 2, "{solver:?} Ω={w}: decoupled rigid modes");
             assert_eq!(rigid(&s1, w), 2, "{solver:?} Ω={w}: shaft 1 rigid modes");
             assert_eq!(rigid(&s2, -2.5 * w), 0);

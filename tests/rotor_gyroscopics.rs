@@ -10,15 +10,9 @@
 
 use drivetrain::analysis::modal::{ModalOptions, ModalResult, Mode, Solver, Whirl};
 use drivetrain::assembly::Assembly;
-use drivetrain::model::{
-    Bearing, Disk, ElementGroup, LinearBearing, Material, Model, Shaft, TorsionalSupport,
-};
+use drivetrain::model::{Bearing, Disk, ElementGroup, LinearBearing, Material, Model, Shaft, TorsionalSupport};
 
-const STEEL: Material = Material {
-    youngs_modulus_pa: 2.1e11,
-    poisson_ratio: 0.3,
-    density_kg_m3: 7850.0,
-};
+const STEEL: Material = Material { youngs_modulus_pa: 2.1e11, poisson_ratio: 0.3, density_kg_m3: 7850.0 };
 
 fn bearing(node: usize) -> Bearing {
     Bearing {
@@ -47,52 +41,26 @@ fn rotor() -> Model {
             axis_y_m: 0.0,
             z_start_m: 0.0,
             material: STEEL,
-            elements: vec![ElementGroup {
-                count: 10,
-                length_m: 0.05,
-                outer_diameter_m: 0.05,
-                inner_diameter_m: 0.0,
-            }],
+            elements: vec![ElementGroup { count: 10, length_m: 0.05, outer_diameter_m: 0.05, inner_diameter_m: 0.0 }],
             rayleigh_damping: None,
         }],
-        disks: vec![Disk {
-            node: 11,
-            outer_diameter_m: 0.3,
-            bore_diameter_m: 0.05,
-            width_m: 0.04,
-            density_kg_m3: 7850.0,
-        }],
+        disks: vec![Disk { node: 11, outer_diameter_m: 0.3, bore_diameter_m: 0.05, width_m: 0.04, density_kg_m3: 7850.0 }],
         gears: vec![],
         bearings: vec![bearing(1), bearing(6)],
-        torsional_supports: vec![TorsionalSupport {
-            node: 1,
-            stiffness_n_m_rad: 1e5,
-            damping_n_m_s_rad: 0.0,
-        }],
+        torsional_supports: vec![TorsionalSupport { node: 1, stiffness_n_m_rad: 1e5, damping_n_m_s_rad: 0.0 }],
         meshes: vec![],
         unbalances: vec![],
     }
 }
 
 fn lateral(r: &ModalResult) -> Vec<&Mode> {
-    r.modes
-        .iter()
-        .filter(|m| m.whirl != Whirl::Torsional)
-        .collect()
+    r.modes.iter().filter(|m| m.whirl != Whirl::Torsional).collect()
 }
 
 /// Lowest backward and lowest forward lateral mode.
 fn first_pair(r: &ModalResult) -> (&Mode, &Mode) {
-    let b = r
-        .modes
-        .iter()
-        .find(|m| m.whirl == Whirl::Backward)
-        .expect("a backward mode");
-    let f = r
-        .modes
-        .iter()
-        .find(|m| m.whirl == Whirl::Forward)
-        .expect("a forward mode");
+    let b = r.modes.iter().find(|m| m.whirl == Whirl::Backward).expect("a backward mode");
+    let f = r.modes.iter().find(|m| m.whirl == Whirl::Forward).expect("a forward mode");
     (b, f)
 }
 
@@ -104,22 +72,9 @@ fn first_pair(r: &ModalResult) -> (&Mode, &Mode) {
 fn pair_degenerate_at_rest() {
     let asm = Assembly::new(&rotor()).unwrap();
     for solver in [Solver::Arnoldi, Solver::Dense] {
-        let r = asm
-            .modal(
-                0.0,
-                &ModalOptions {
-                    n_modes: 12,
-                    solver,
-                },
-            )
-            .unwrap();
+        let r = asm.modal(0.0, &ModalOptions { n_modes: 12, solver }).unwrap();
         let lat = lateral(&r);
-        println!(
-            "{solver:?} Ω=0 lateral: {:?}",
-            lat.iter()
-                .map(|m| m.damped_frequency_hz)
-                .collect::<Vec<_>>()
-        );
+        println!("{solver:?} Ω=0 lateral: {:?}", lat.iter().map(|m| m.damped_frequency_hz).collect::<Vec<_>>());
         let (f1, f2) = (lat[0].damped_frequency_hz, lat[1].damped_frequency_hz);
         assert!((f1 - f2).abs() < 1e-6 * f1, "{solver:?}: {f1} vs {f2}");
         // The next lateral mode is well separated (a genuine pair, not a cluster).
@@ -149,25 +104,14 @@ fn forward_rises_backward_falls() {
             "Ω={w}: backward {:.4} Hz (I={:.3}), forward {:.4} Hz (I={:.3})",
             b.damped_frequency_hz, b.whirl_index, f.damped_frequency_hz, f.whirl_index
         );
-        assert!(
-            f.damped_frequency_hz > prev_f,
-            "forward did not rise at {w}: {} <= {prev_f}",
-            f.damped_frequency_hz
-        );
-        assert!(
-            b.damped_frequency_hz < prev_b,
-            "backward did not fall at {w}: {} >= {prev_b}",
-            b.damped_frequency_hz
-        );
+        assert!(f.damped_frequency_hz > prev_f, "forward did not rise at {w}: {} <= {prev_f}", f.damped_frequency_hz);
+        assert!(b.damped_frequency_hz < prev_b, "backward did not fall at {w}: {} >= {prev_b}", b.damped_frequency_hz);
         // The first pair straddles the rest frequency.
         assert!(b.damped_frequency_hz < f0 && f.damped_frequency_hz > f0);
         prev_b = b.damped_frequency_hz;
         prev_f = f.damped_frequency_hz;
     }
-    assert!(
-        prev_f > 1.1 * prev_b,
-        "split too small at 1000 rad/s: {prev_b} / {prev_f}"
-    );
+    assert!(prev_f > 1.1 * prev_b, "split too small at 1000 rad/s: {prev_b} / {prev_f}");
 }
 
 // Reversing the spin is a mirror (x → x, y → −y): the spectrum at −Ω equals the
@@ -178,46 +122,28 @@ fn forward_rises_backward_falls() {
 #[test]
 fn reversed_spin_keeps_forward_with_the_spin() {
     let asm = Assembly::new(&rotor()).unwrap();
-    let opts = ModalOptions {
-        n_modes: 20,
-        solver: Solver::Dense,
-    };
+    let opts = ModalOptions { n_modes: 20, solver: Solver::Dense };
     for &w in &[200.0, 1000.0] {
         let p = asm.modal(w, &opts).unwrap();
         let n = asm.modal(-w, &opts).unwrap();
         assert_eq!(p.modes.len(), n.modes.len());
         for (a, b) in p.modes.iter().zip(&n.modes) {
-            assert!(
-                (a.damped_frequency_hz - b.damped_frequency_hz).abs()
-                    < 1e-9 * a.damped_frequency_hz
-            );
+            assert!((a.damped_frequency_hz - b.damped_frequency_hz).abs() < 1e-9 * a.damped_frequency_hz);
             assert!((a.damping_ratio - b.damping_ratio).abs() < 1e-9);
             if a.whirl == Whirl::Torsional {
                 assert_eq!(b.whirl, Whirl::Torsional);
             } else {
-                assert!(
-                    (a.whirl_index - b.whirl_index).abs() < 1e-6,
-                    "{} vs {}",
-                    a.whirl_index,
-                    b.whirl_index
-                );
+                assert!((a.whirl_index - b.whirl_index).abs() < 1e-6, "{} vs {}", a.whirl_index, b.whirl_index);
             }
         }
         let (pb, pf) = first_pair(&p);
         let (nb, nf) = first_pair(&n);
         println!(
             "Ω=±{w}: +Ω B {:.4} F {:.4}; −Ω B {:.4} F {:.4}",
-            pb.damped_frequency_hz,
-            pf.damped_frequency_hz,
-            nb.damped_frequency_hz,
-            nf.damped_frequency_hz
+            pb.damped_frequency_hz, pf.damped_frequency_hz, nb.damped_frequency_hz, nf.damped_frequency_hz
         );
-        assert!(
-            (nf.damped_frequency_hz - pf.damped_frequency_hz).abs() < 1e-9 * pf.damped_frequency_hz
-        );
-        assert!(
-            (nb.damped_frequency_hz - pb.damped_frequency_hz).abs() < 1e-9 * pb.damped_frequency_hz
-        );
+        assert!((nf.damped_frequency_hz - pf.damped_frequency_hz).abs() < 1e-9 * pf.damped_frequency_hz);
+        assert!((nb.damped_frequency_hz - pb.damped_frequency_hz).abs() < 1e-9 * pb.damped_frequency_hz);
         assert!(pf.damped_frequency_hz > pb.damped_frequency_hz);
     }
 }
@@ -238,18 +164,14 @@ fn small_speed_split_matches_perturbation_theory() {
     let sys = asm.dense_at(0.0);
     let g = asm.gyroscopic.to_dense();
     let nn = asm.topology.n_nodes;
-    let idx: Vec<usize> = (1..=nn)
-        .flat_map(|n| [dof_index(n, dof::X), dof_index(n, dof::TY)])
-        .collect();
+    let idx: Vec<usize> = (1..=nn).flat_map(|n| [dof_index(n, dof::X), dof_index(n, dof::TY)]).collect();
     let m = DMatrix::from_fn(idx.len(), idx.len(), |i, j| sys.m[(idx[i], idx[j])]);
     let k = DMatrix::from_fn(idx.len(), idx.len(), |i, j| sys.k[(idx[i], idx[j])]);
     let l = nalgebra::Cholesky::new(m.clone()).unwrap().l();
     let x = l.solve_lower_triangular(&k).unwrap();
     let a = l.solve_lower_triangular(&x.transpose()).unwrap();
     let eig = nalgebra::SymmetricEigen::new((&a + a.transpose()) * 0.5);
-    let i0 = (0..idx.len())
-        .min_by(|&i, &j| eig.eigenvalues[i].partial_cmp(&eig.eigenvalues[j]).unwrap())
-        .unwrap();
+    let i0 = (0..idx.len()).min_by(|&i, &j| eig.eigenvalues[i].partial_cmp(&eig.eigenvalues[j]).unwrap()).unwrap();
     let y = eig.eigenvectors.column(i0).into_owned();
     let u_plane = l.transpose().solve_upper_triangular(&y).unwrap();
     let w0 = eig.eigenvalues[i0].sqrt();
@@ -270,15 +192,7 @@ fn small_speed_split_matches_perturbation_theory() {
     assert!((w.dot(&(&md * &w)) - mu).abs() < 1e-12 * mu);
     let omega = 1.0;
     let predicted = omega * guw.abs() / mu;
-    let r = asm
-        .modal(
-            omega,
-            &ModalOptions {
-                n_modes: 6,
-                solver: Solver::Dense,
-            },
-        )
-        .unwrap();
+    let r = asm.modal(omega, &ModalOptions { n_modes: 6, solver: Solver::Dense }).unwrap();
     let (b, f) = first_pair(&r);
     let split = 2.0 * std::f64::consts::PI * (f.damped_frequency_hz - b.damped_frequency_hz);
     println!(
@@ -290,8 +204,5 @@ fn small_speed_split_matches_perturbation_theory() {
     // shifts it by ~ζ²/2 < 1e-6).
     let f0 = lateral(&asm.modal(0.0, &ModalOptions::default()).unwrap())[0].natural_frequency_hz;
     assert!((2.0 * std::f64::consts::PI * f0 - w0).abs() < 1e-6 * w0);
-    assert!(
-        (split - predicted).abs() < 1e-3 * predicted,
-        "split {split} vs {predicted}"
-    );
+    assert!((split - predicted).abs() < 1e-3 * predicted, "split {split} vs {predicted}");
 }

@@ -15,11 +15,7 @@ use drivetrain::model::{ElementGroup, Material, Model, Shaft};
 use nalgebra::{DMatrix, DVector};
 use std::f64::consts::PI;
 
-const STEEL: Material = Material {
-    youngs_modulus_pa: 2.1e11,
-    poisson_ratio: 0.3,
-    density_kg_m3: 7850.0,
-};
+const STEEL: Material = Material { youngs_modulus_pa: 2.1e11, poisson_ratio: 0.3, density_kg_m3: 7850.0 };
 
 fn shaft_model(n_el: usize, length: f64, outer: f64, inner: f64) -> Model {
     Model {
@@ -32,12 +28,7 @@ fn shaft_model(n_el: usize, length: f64, outer: f64, inner: f64) -> Model {
             axis_y_m: 0.0,
             z_start_m: 0.0,
             material: STEEL,
-            elements: vec![ElementGroup {
-                count: n_el,
-                length_m: length / n_el as f64,
-                outer_diameter_m: outer,
-                inner_diameter_m: inner,
-            }],
+            elements: vec![ElementGroup { count: n_el, length_m: length / n_el as f64, outer_diameter_m: outer, inner_diameter_m: inner }],
             rayleigh_damping: None,
         }],
         disks: vec![],
@@ -87,11 +78,7 @@ fn gen_eig(k: &DMatrix<f64>, m: &DMatrix<f64>) -> Vec<f64> {
     let x = l.solve_lower_triangular(k).unwrap(); // L⁻¹ K
     let a = l.solve_lower_triangular(&x.transpose()).unwrap(); // L⁻¹ (L⁻¹K)ᵀ = L⁻¹ K L⁻ᵀ
     let a = (&a + a.transpose()) * 0.5;
-    let mut w: Vec<f64> = nalgebra::SymmetricEigen::new(a)
-        .eigenvalues
-        .iter()
-        .cloned()
-        .collect();
+    let mut w: Vec<f64> = nalgebra::SymmetricEigen::new(a).eigenvalues.iter().cloned().collect();
     w.sort_by(|a, b| a.partial_cmp(b).unwrap());
     w
 }
@@ -125,21 +112,10 @@ fn hand_cowper(m: f64, nu: f64) -> f64 {
 
 /// First `count` pinned–pinned bending frequencies [rad/s] in the X–Z plane
 /// (DOFs x, θy; x fixed at both end nodes), or the Y–Z plane (y, θx).
-fn pinned_pinned(
-    n_el: usize,
-    length: f64,
-    outer: f64,
-    inner: f64,
-    yz: bool,
-    count: usize,
-) -> Vec<f64> {
+fn pinned_pinned(n_el: usize, length: f64, outer: f64, inner: f64, yz: bool, count: usize) -> Vec<f64> {
     let asm = Assembly::new(&shaft_model(n_el, length, outer, inner)).unwrap();
     let sys = asm.dense_at(0.0);
-    let (w, psi) = if yz {
-        (dof::Y, dof::TX)
-    } else {
-        (dof::X, dof::TY)
-    };
+    let (w, psi) = if yz { (dof::Y, dof::TX) } else { (dof::X, dof::TY) };
     let n_nodes = n_el + 1;
     let mut idx = Vec::new();
     for node in 1..=n_nodes {
@@ -161,16 +137,8 @@ fn matrices_symmetric_and_gyroscopic_skew() {
         let asm = Assembly::new(&shaft_model(6, 0.6, outer, inner)).unwrap();
         let sys = asm.dense_at(0.0);
         let g = asm.gyroscopic.to_dense();
-        assert!(
-            asym(&sys.m, 1.0) < 1e-12,
-            "M not symmetric: {}",
-            asym(&sys.m, 1.0)
-        );
-        assert!(
-            asym(&sys.k, 1.0) < 1e-12,
-            "K not symmetric: {}",
-            asym(&sys.k, 1.0)
-        );
+        assert!(asym(&sys.m, 1.0) < 1e-12, "M not symmetric: {}", asym(&sys.m, 1.0));
+        assert!(asym(&sys.k, 1.0) < 1e-12, "K not symmetric: {}", asym(&sys.k, 1.0));
         assert!(asym(&g, -1.0) < 1e-12, "G not skew: {}", asym(&g, -1.0));
         assert!(max_abs(&g) > 0.0, "G must not vanish");
         // dense_at(Ω) puts Ω G into the damping slot (no other damping here).
@@ -218,11 +186,7 @@ fn section_and_shear_parameter() {
     assert!(s.shear_coefficient < Section::annulus(0.1, 0.0, nu).shear_coefficient);
     let e = ShaftElement::new(0.07, d, di, STEEL);
     let g = STEEL.youngs_modulus_pa / 2.6;
-    assert!(close(
-        e.phi,
-        12.0 * STEEL.youngs_modulus_pa * s.inertia
-            / (s.shear_coefficient * g * s.area * 0.07 * 0.07)
-    ));
+    assert!(close(e.phi, 12.0 * STEEL.youngs_modulus_pa * s.inertia / (s.shear_coefficient * g * s.area * 0.07 * 0.07)));
 }
 
 // At Ω = 0, M and K have no entries between the X–Z plane (x, θy), the Y–Z
@@ -286,30 +250,17 @@ fn rigid_body_content() {
         let kmax = kd.abs().max();
         for v in [&tx, &ty, &tilt_y, &tilt_x, &spin] {
             let r = (&kd * v).abs().max();
-            assert!(
-                r <= 1e-12 * kmax * v.abs().max(),
-                "K does not annihilate a rigid motion: {r}"
-            );
+            assert!(r <= 1e-12 * kmax * v.abs().max(), "K does not annihilate a rigid motion: {r}");
         }
-        let close = |a: f64, b: f64, what: &str| {
-            assert!((a - b).abs() <= 1e-12 * b.abs(), "{what}: {a} vs {b}")
-        };
+        let close = |a: f64, b: f64, what: &str| assert!((a - b).abs() <= 1e-12 * b.abs(), "{what}: {a} vs {b}");
         let mass = rho * s.area * length;
         close(tx.dot(&(&md * &tx)), mass, "mass (x)");
         close(ty.dot(&(&md * &ty)), mass, "mass (y)");
         let i_diam = rho * s.area * length.powi(3) / 3.0 + rho * s.inertia * length;
         close(tilt_y.dot(&(&md * &tilt_y)), i_diam, "inertia about y");
         close(tilt_x.dot(&(&md * &tilt_x)), i_diam, "inertia about x");
-        close(
-            spin.dot(&(&md * &spin)),
-            rho * s.polar * length,
-            "polar inertia",
-        );
-        close(
-            tilt_x.dot(&(&gd * &tilt_y)),
-            rho * s.polar * length,
-            "gyroscopic tilt coupling",
-        );
+        close(spin.dot(&(&md * &spin)), rho * s.polar * length, "polar inertia");
+        close(tilt_x.dot(&(&gd * &tilt_y)), rho * s.polar * length, "gyroscopic tilt coupling");
     }
 }
 
@@ -339,12 +290,8 @@ fn pinned_pinned_converges_to_timoshenko() {
 }
 
 fn check_pinned_pinned(length: f64, outer: f64, inner: f64) {
-    let exact: Vec<f64> = (1..=3)
-        .map(|n| timoshenko_ss(n, length, outer, inner))
-        .collect();
-    let eb: Vec<f64> = (1..=3)
-        .map(|n| euler_bernoulli_ss(n, length, outer, inner))
-        .collect();
+    let exact: Vec<f64> = (1..=3).map(|n| timoshenko_ss(n, length, outer, inner)).collect();
+    let eb: Vec<f64> = (1..=3).map(|n| euler_bernoulli_ss(n, length, outer, inner)).collect();
     let meshes = [4, 8, 16, 32];
     let mut errs = vec![[0.0; 3]; meshes.len()];
     let mut f32 = vec![];
@@ -360,28 +307,14 @@ fn check_pinned_pinned(length: f64, outer: f64, inner: f64) {
         if ne == 32 {
             f32 = fe.clone();
         }
-        println!(
-            "L={length} D={outer} Di={inner} ne={ne}: rel err {:?}",
-            errs[mi]
-        );
+        println!("L={length} D={outer} Di={inner} ne={ne}: rel err {:?}", errs[mi]);
     }
     for n in 0..3 {
         for mi in 0..meshes.len() {
-            assert!(
-                errs[mi][n] > 0.0,
-                "mode {} at {} elements below exact: {}",
-                n + 1,
-                meshes[mi],
-                errs[mi][n]
-            );
+            assert!(errs[mi][n] > 0.0, "mode {} at {} elements below exact: {}", n + 1, meshes[mi], errs[mi][n]);
         }
         for mi in 1..meshes.len() {
-            assert!(
-                errs[mi][n] < errs[mi - 1][n],
-                "mode {} error not decreasing: {:?}",
-                n + 1,
-                errs
-            );
+            assert!(errs[mi][n] < errs[mi - 1][n], "mode {} error not decreasing: {:?}", n + 1, errs);
         }
         let order = (errs[2][n] / errs[3][n]).log2();
         let kh = (n + 1) as f64 * PI / 32.0;
@@ -397,28 +330,10 @@ fn check_pinned_pinned(length: f64, outer: f64, inner: f64) {
             kh * kh / 24.0,
             shear_effect
         );
-        assert!(
-            (1.8..4.5).contains(&order),
-            "mode {} observed order {order}",
-            n + 1
-        );
-        assert!(
-            errs[3][n] < kh * kh / 24.0,
-            "mode {} error at 32 elements {}",
-            n + 1,
-            errs[3][n]
-        );
-        assert!(
-            r_err.abs() < 0.2 * errs[3][n],
-            "mode {}: extrapolated error {r_err} vs {}",
-            n + 1,
-            errs[3][n]
-        );
-        assert!(
-            shear_effect > 20.0 * errs[3][n],
-            "mode {}: EB differs by only {shear_effect}",
-            n + 1
-        );
+        assert!((1.8..4.5).contains(&order), "mode {} observed order {order}", n + 1);
+        assert!(errs[3][n] < kh * kh / 24.0, "mode {} error at 32 elements {}", n + 1, errs[3][n]);
+        assert!(r_err.abs() < 0.2 * errs[3][n], "mode {}: extrapolated error {r_err} vs {}", n + 1, errs[3][n]);
+        assert!(shear_effect > 20.0 * errs[3][n], "mode {}: EB differs by only {shear_effect}", n + 1);
     }
     // The Y–Z plane (sign-transformed) gives the same frequencies.
     let fx = pinned_pinned(16, length, outer, inner, false, 3);
@@ -480,17 +395,8 @@ fn rayleigh_beam_limit_converges_at_fourth_order() {
         assert!(errs[0][n] > errs[1][n] && errs[1][n] > errs[2][n] && errs[2][n] > 0.0);
         let order = (errs[1][n] / errs[2][n]).log2();
         let kh = (n + 1) as f64 * PI / 16.0;
-        assert!(
-            (3.5..4.5).contains(&order),
-            "Rayleigh mode {} order {order}",
-            n + 1
-        );
-        assert!(
-            errs[2][n] < 1.2 * kh.powi(4) / 720.0,
-            "Rayleigh mode {} err {}",
-            n + 1,
-            errs[2][n]
-        );
+        assert!((3.5..4.5).contains(&order), "Rayleigh mode {} order {order}", n + 1);
+        assert!(errs[2][n] < 1.2 * kh.powi(4) / 720.0, "Rayleigh mode {} err {}", n + 1, errs[2][n]);
     }
 }
 
@@ -511,8 +417,8 @@ fn nelson_shape(z: f64, l: f64, phi: f64) -> [[f64; 4]; 4] {
     };
     let (b0, bl) = (basis(0.0), basis(l));
     let a = nalgebra::Matrix4::new(
-        b0[0][0], b0[0][1], b0[0][2], b0[0][3], b0[2][0], b0[2][1], b0[2][2], b0[2][3], bl[0][0],
-        bl[0][1], bl[0][2], bl[0][3], bl[2][0], bl[2][1], bl[2][2], bl[2][3],
+        b0[0][0], b0[0][1], b0[0][2], b0[0][3], b0[2][0], b0[2][1], b0[2][2], b0[2][3], bl[0][0], bl[0][1], bl[0][2], bl[0][3], bl[2][0],
+        bl[2][1], bl[2][2], bl[2][3],
     );
     let ainv = a.try_inverse().unwrap();
     let bz = basis(z);
@@ -534,20 +440,8 @@ fn nelson_shape(z: f64, l: f64, phi: f64) -> [[f64; 4]; 4] {
 // 1e-11 of the largest entry (quadrature and 4×4 inversion round-off).
 #[test]
 fn element_matrices_are_consistent_nelson_integrals() {
-    let gx = [
-        -0.906179845938664,
-        -0.5384693101056831,
-        0.0,
-        0.5384693101056831,
-        0.906179845938664,
-    ];
-    let gw = [
-        0.2369268850561891,
-        0.4786286704993665,
-        0.5688888888888889,
-        0.4786286704993665,
-        0.2369268850561891,
-    ];
+    let gx = [-0.906179845938664, -0.5384693101056831, 0.0, 0.5384693101056831, 0.906179845938664];
+    let gw = [0.2369268850561891, 0.4786286704993665, 0.5688888888888889, 0.4786286704993665, 0.2369268850561891];
     let xz = [dof::X, dof::TY, 5 + dof::X, 5 + dof::TY];
     let yz = [dof::Y, dof::TX, 5 + dof::Y, 5 + dof::TX];
     let t = [1.0, -1.0, 1.0, -1.0];
@@ -555,11 +449,7 @@ fn element_matrices_are_consistent_nelson_integrals() {
         for &l in &[0.5, 0.1, 0.02, 0.005] {
             let e = ShaftElement::new(l, outer, inner, STEEL);
             let s = e.section;
-            let (ee, rho, g) = (
-                STEEL.youngs_modulus_pa,
-                STEEL.density_kg_m3,
-                e.shear_modulus(),
-            );
+            let (ee, rho, g) = (STEEL.youngs_modulus_pa, STEEL.density_kg_m3, e.shear_modulus());
             let mut m = [[0.0; 4]; 4];
             let mut mr = [[0.0; 4]; 4];
             let mut k = [[0.0; 4]; 4];
@@ -574,11 +464,7 @@ fn element_matrices_are_consistent_nelson_integrals() {
                         mr[a][b] += w * rot;
                         k[a][b] += w
                             * (ee * s.inertia * n[3][a] * n[3][b]
-                                + s.shear_coefficient
-                                    * g
-                                    * s.area
-                                    * (n[1][a] - n[2][a])
-                                    * (n[1][b] - n[2][b]));
+                                + s.shear_coefficient * g * s.area * (n[1][a] - n[2][a]) * (n[1][b] - n[2][b]));
                     }
                 }
             }
@@ -587,36 +473,13 @@ fn element_matrices_are_consistent_nelson_integrals() {
             for a in 0..4 {
                 for b in 0..4 {
                     let ctx = format!("D={outer} Di={inner} L={l} Φ={:.3} ({a},{b})", e.phi);
-                    assert!(
-                        (me[(xz[a], xz[b])] - m[a][b]).abs() < 1e-11 * msc,
-                        "M_XZ {ctx}: {} vs {}",
-                        me[(xz[a], xz[b])],
-                        m[a][b]
-                    );
-                    assert!(
-                        (t[a] * t[b] * me[(yz[a], yz[b])] - m[a][b]).abs() < 1e-11 * msc,
-                        "M_YZ {ctx}"
-                    );
-                    assert!(
-                        (ke[(xz[a], xz[b])] - k[a][b]).abs() < 1e-11 * ksc,
-                        "K_XZ {ctx}: {} vs {}",
-                        ke[(xz[a], xz[b])],
-                        k[a][b]
-                    );
-                    assert!(
-                        (t[a] * t[b] * ke[(yz[a], yz[b])] - k[a][b]).abs() < 1e-11 * ksc,
-                        "K_YZ {ctx}"
-                    );
+                    assert!((me[(xz[a], xz[b])] - m[a][b]).abs() < 1e-11 * msc, "M_XZ {ctx}: {} vs {}", me[(xz[a], xz[b])], m[a][b]);
+                    assert!((t[a] * t[b] * me[(yz[a], yz[b])] - m[a][b]).abs() < 1e-11 * msc, "M_YZ {ctx}");
+                    assert!((ke[(xz[a], xz[b])] - k[a][b]).abs() < 1e-11 * ksc, "K_XZ {ctx}: {} vs {}", ke[(xz[a], xz[b])], k[a][b]);
+                    assert!((t[a] * t[b] * ke[(yz[a], yz[b])] - k[a][b]).abs() < 1e-11 * ksc, "K_YZ {ctx}");
                     let gr = s.polar / s.inertia * mr[a][b];
-                    assert!(
-                        (t[b] * ge[(xz[a], yz[b])] - gr).abs() < 1e-11 * gsc,
-                        "G_XZ,YZ {ctx}: {} vs {gr}",
-                        t[b] * ge[(xz[a], yz[b])]
-                    );
-                    assert!(
-                        (t[a] * ge[(yz[a], xz[b])] + gr).abs() < 1e-11 * gsc,
-                        "G_YZ,XZ {ctx}"
-                    );
+                    assert!((t[b] * ge[(xz[a], yz[b])] - gr).abs() < 1e-11 * gsc, "G_XZ,YZ {ctx}: {} vs {gr}", t[b] * ge[(xz[a], yz[b])]);
+                    assert!((t[a] * ge[(yz[a], xz[b])] + gr).abs() < 1e-11 * gsc, "G_YZ,XZ {ctx}");
                     // No coupling inside a plane.
                     assert_eq!(ge[(xz[a], xz[b])], 0.0);
                     assert_eq!(ge[(yz[a], yz[b])], 0.0);
@@ -643,11 +506,7 @@ fn free_free_torsion() {
         let idx: Vec<usize> = (1..=ne + 1).map(|nd| dof_index(nd, dof::TZ)).collect();
         let w2 = gen_eig(&sub(&sys.k, &idx), &sub(&sys.m, &idx));
         let w1 = c * PI / length;
-        assert!(
-            w2[0].abs() < 1e-9 * w1 * w1,
-            "rigid torsion mode not at 0: {}",
-            w2[0]
-        );
+        assert!(w2[0].abs() < 1e-9 * w1 * w1, "rigid torsion mode not at 0: {}", w2[0]);
         let h = length / ne as f64;
         for n in 1..=3 {
             let w = w2[n].sqrt();
@@ -656,14 +515,8 @@ fn free_free_torsion() {
             let discrete = c / h * (6.0 * (1.0 - th.cos()) / (2.0 + th.cos())).sqrt();
             let err = (w - exact) / exact;
             println!("torsion ne={ne} mode {n}: FE {w:.4} exact {exact:.4} err {err:.3e}");
-            assert!(
-                (w - discrete).abs() < 1e-9 * discrete,
-                "mode {n}: {w} vs discrete {discrete}"
-            );
-            assert!(
-                err > 0.0 && err < prev[n - 1],
-                "torsion mode {n} not converging from above"
-            );
+            assert!((w - discrete).abs() < 1e-9 * discrete, "mode {n}: {w} vs discrete {discrete}");
+            assert!(err > 0.0 && err < prev[n - 1], "torsion mode {n} not converging from above");
             prev[n - 1] = err;
         }
     }
@@ -699,12 +552,7 @@ fn cantilever_tip_load_with_shear() {
         f[dof_index(tip, dof::TZ) - 5] = t;
         let u = k.lu().solve(&f).unwrap();
         let at = |d: usize| u[dof_index(tip, d) - 5];
-        let close = |a: f64, b: f64, what: &str| {
-            assert!(
-                (a - b).abs() <= 1e-9 * b.abs(),
-                "{ne} el, {what}: {a} vs {b}"
-            )
-        };
+        let close = |a: f64, b: f64, what: &str| assert!((a - b).abs() <= 1e-9 * b.abs(), "{ne} el, {what}: {a} vs {b}");
         close(at(dof::X), bending + shear, "x deflection");
         close(at(dof::Y), -2.0 * (bending + shear), "y deflection");
         close(at(dof::TY), p * length * length / (2.0 * ei), "θy");

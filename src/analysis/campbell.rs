@@ -3,7 +3,7 @@
 //! line and the critical speeds where a tracked mode crosses them.
 
 use super::modal::{ModalOptions, Mode, Whirl};
-use crate::assembly::Assembly;
+use crate::assembly::{Assembly, OperatingPoint};
 use faer::c64;
 use serde::Serialize;
 use std::f64::consts::PI;
@@ -24,6 +24,8 @@ pub struct TrackPoint {
     pub whirl_index: f64,
     /// MAC with the track's previous point (1 at its first point).
     pub mac: f64,
+    /// Negative log decrement: the mode grows.
+    pub unstable: bool,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -52,12 +54,37 @@ pub struct CriticalSpeed {
     pub log_decrement: f64,
 }
 
+/// A sweep speed left out because the linearisation does not exist there
+/// (e.g. a journal bearing outside the short-bearing theory).
+#[derive(Debug, Clone, Serialize)]
+pub struct SkippedSpeed {
+    pub speed_rad_s: f64,
+    pub reason: String,
+}
+
+/// The lowest speed at which a tracked mode's log decrement turns negative,
+/// interpolated between the last stable and the first unstable sweep point.
+#[derive(Debug, Clone, Serialize)]
+pub struct InstabilityOnset {
+    pub speed_rad_s: f64,
+    pub speed_rpm: f64,
+    pub track: usize,
+    pub frequency_hz: f64,
+    /// True when the track is already unstable at the first speed it is seen:
+    /// the onset then lies at or below `speed_rad_s` (a finer sweep locates it).
+    pub unstable_from_first_point: bool,
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct Campbell {
     pub speeds_rad_s: Vec<f64>,
+    pub torque_n_m: f64,
+    pub bearings: crate::elements::bearing::BearingKind,
     pub lines: Vec<ReferenceLine>,
     pub tracks: Vec<Track>,
     pub critical_speeds: Vec<CriticalSpeed>,
+    pub skipped_speeds: Vec<SkippedSpeed>,
+    pub instability_onset: Option<InstabilityOnset>,
 }
 
 fn mac(a: &[c64], b: &[c64]) -> f64 {
@@ -76,33 +103,37 @@ impl Assembly {
             .shafts
             .iter()
             .zip(&self.topology.speed_ratio)
-            .map(|(s, eta)| ReferenceLine {
-                name: format!("1x {}", s.name),
-                order: eta.abs(),
-            })
+            .map(|(s, eta)| ReferenceLine { name: format!("1x {}", s.name), order: eta.abs() })
             .collect();
         for m in &self.meshes {
             let eta = self.topology.eta_of_node(m.driver_node).abs();
-            let name = if self.meshes.len() == 1 {
-                "mesh".to_string()
-            } else {
-                format!("mesh n{}-n{}", m.driver_node, m.driven_node)
-            };
-            lines.push(ReferenceLine {
-                name,
-                order: eta * m.geometry.z1 as f64,
-            });
+            let name = if self.meshes.len() == 1 { "mesh".to_string() } else { format!("mesh n{}-n{}", m.driver_node, m.driven_node) };
+            lines.push(ReferenceLine { name, order: eta * m.geometry.z1 as f64 });
         }
         lines
     }
 
-    /// Campbell diagram over `speeds` [rad/s].
+    /// Campbell diagram over `speeds` [rad/s], roller bearings, no torque.
     pub fn campbell(&self, speeds: &[f64], opts: &ModalOptions) -> Result<Campbell, String> {
+        self.campbell_at(&OperatingPoint::roller(0.0), speeds, opts)
+    }
+
+    /// Campbell diagram over `speeds` [rad/s] at the torque and bearing kind
+    /// of `base` (its speed is replaced by each sweep speed). Journal
+    /// coefficients are recomputed at every speed; a speed where they do not
+    /// exist is skipped and listed.
+    pub fn campbell_at(&self, base: &OperatingPoint, speeds: &[f64], opts: &ModalOptions) -> Result<Campbell, String> {
         let mut tracks: Vec<Track> = Vec::new();
+        let mut skipped = Vec::new();
         // Last shape of each track still alive at the previous speed.
         let mut alive: Vec<(usize, Vec<c64>)> = Vec::new();
         for (k, &w) in speeds.iter().enumerate() {
-            let res = self.modal(w, opts)?;
+            let op = OperatingPoint { speed_rad_s: w, ..*base };
+            if let Err(reason) = self.bearing_coefficients(&op) {
+                skipped.push(SkippedSpeed { speed_rad_s: w, reason });
+                continue;
+            }
+            let res = self.modal_at(&op, opts)?;
             let modes: Vec<Mode> = res.modes;
             let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
             for (a, (_, sa)) in alive.iter().enumerate() {
@@ -127,10 +158,7 @@ impl Assembly {
                 let (t, value) = match track_of_mode[b] {
                     Some(tv) => tv,
                     None => {
-                        tracks.push(Track {
-                            id: tracks.len() + 1,
-                            points: Vec::new(),
-                        });
+                        tracks.push(Track { id: tracks.len() + 1, points: Vec::new() });
                         (tracks.len() - 1, 1.0)
                     }
                 };
@@ -144,20 +172,62 @@ impl Assembly {
                     whirl: md.whirl,
                     whirl_index: md.whirl_index,
                     mac: value,
+                    unstable: md.log_decrement < 0.0,
                 });
                 next_alive.push((t, md.shape));
             }
             alive = next_alive;
         }
+        if tracks.is_empty() {
+            let why = skipped.first().map(|s| format!(": at {} rad/s, {}", s.speed_rad_s, s.reason)).unwrap_or_default();
+            return Err(format!("no speed of the sweep could be analysed{why}"));
+        }
         let lines = self.reference_lines();
         let critical_speeds = critical_speeds(&tracks, &lines);
+        let instability_onset = instability_onset(&tracks);
         Ok(Campbell {
             speeds_rad_s: speeds.to_vec(),
+            torque_n_m: base.torque_n_m,
+            bearings: base.bearings,
             lines,
             tracks,
             critical_speeds,
+            skipped_speeds: skipped,
+            instability_onset,
         })
     }
+}
+
+fn instability_onset(tracks: &[Track]) -> Option<InstabilityOnset> {
+    let mut best: Option<InstabilityOnset> = None;
+    for t in tracks {
+        let first = &t.points[0];
+        let found = if first.unstable {
+            Some((first.speed_rad_s, first.damped_frequency_hz, true))
+        } else {
+            t.points.windows(2).find(|p| !p[0].unstable && p[1].unstable).map(|p| {
+                let (a, b) = (&p[0], &p[1]);
+                let s = a.log_decrement / (a.log_decrement - b.log_decrement);
+                (
+                    a.speed_rad_s + s * (b.speed_rad_s - a.speed_rad_s),
+                    a.damped_frequency_hz + s * (b.damped_frequency_hz - a.damped_frequency_hz),
+                    false,
+                )
+            })
+        };
+        if let Some((w, f, from_first)) = found {
+            if best.as_ref().is_none_or(|b| w < b.speed_rad_s) {
+                best = Some(InstabilityOnset {
+                    speed_rad_s: w,
+                    speed_rpm: w * 60.0 / (2.0 * PI),
+                    track: t.id,
+                    frequency_hz: f,
+                    unstable_from_first_point: from_first,
+                });
+            }
+        }
+    }
+    best
 }
 
 /// Crossings of each track's damped frequency with each reference line,
@@ -200,8 +270,6 @@ pub fn linspace(a: f64, b: f64, n: usize) -> Vec<f64> {
     match n {
         0 => vec![],
         1 => vec![a],
-        _ => (0..n)
-            .map(|i| a + (b - a) * i as f64 / (n - 1) as f64)
-            .collect(),
+        _ => (0..n).map(|i| a + (b - a) * i as f64 / (n - 1) as f64).collect(),
     }
 }

@@ -44,21 +44,11 @@ impl ScaledPencil {
         let ms = Mat::from_fn(n, n, |i, j| scale[i] * m[(i, j)] * scale[j]);
         let ks = Mat::from_fn(n, n, |i, j| scale[i] * k[(i, j)] * scale[j] / (w * w));
         let ds = Mat::from_fn(n, n, |i, j| scale[i] * d[(i, j)] * scale[j] / w);
-        ScaledPencil {
-            n,
-            scale,
-            omega_ref,
-            m: ms,
-            k: ks,
-            d: ds,
-        }
+        ScaledPencil { n, scale, omega_ref, m: ms, k: ks, d: ds }
     }
 
     fn unscale(&self, lambda: c64, z1: impl Fn(usize) -> c64) -> EigenPair {
-        EigenPair {
-            lambda: lambda * self.omega_ref,
-            shape: (0..self.n).map(|i| z1(i) * self.scale[i]).collect(),
-        }
+        EigenPair { lambda: lambda * self.omega_ref, shape: (0..self.n).map(|i| z1(i) * self.scale[i]).collect() }
     }
 }
 
@@ -80,9 +70,7 @@ pub fn dense(p: &ScaledPencil) -> Result<Vec<EigenPair>, String> {
         (false, true) => -mk[(i - n, j)],
         (false, false) => -md[(i - n, j - n)],
     });
-    let evd = a
-        .eigen()
-        .map_err(|e| format!("dense eigensolver failed: {e:?}"))?;
+    let evd = a.eigen().map_err(|e| format!("dense eigensolver failed: {e:?}"))?;
     let s = evd.S().column_vector();
     let u = evd.U();
     Ok((0..2 * n).map(|c| p.unscale(s[c], |i| u[(i, c)])).collect())
@@ -90,14 +78,7 @@ pub fn dense(p: &ScaledPencil) -> Result<Vec<EigenPair>, String> {
 
 /// Nonzeros of each row of a dense matrix, as (column, value).
 fn sparse_rows(a: &Mat<f64>) -> Vec<Vec<(usize, f64)>> {
-    (0..a.nrows())
-        .map(|i| {
-            (0..a.ncols())
-                .filter(|&j| a[(i, j)] != 0.0)
-                .map(|j| (j, a[(i, j)]))
-                .collect()
-        })
-        .collect()
+    (0..a.nrows()).map(|i| (0..a.ncols()).filter(|&j| a[(i, j)] != 0.0).map(|j| (j, a[(i, j)])).collect()).collect()
 }
 
 /// Outcome of the Arnoldi solve, with what it cost.
@@ -109,21 +90,14 @@ pub struct ArnoldiResult {
 
 /// The `nev` eigenpairs nearest the real shift `sigma` [rad/s], each with
 /// relative Ritz residual below `tol`.
-pub fn shift_invert_arnoldi(
-    p: &ScaledPencil,
-    sigma: f64,
-    nev: usize,
-    tol: f64,
-) -> Result<ArnoldiResult, String> {
+pub fn shift_invert_arnoldi(p: &ScaledPencil, sigma: f64, nev: usize, tol: f64) -> Result<ArnoldiResult, String> {
     let n = p.n;
     let n2 = 2 * n;
     let nev = nev.min(n2);
     let s = sigma / p.omega_ref;
     // (A - σB) z = B v  ⇔  z1 = -Q⁻¹(M v2 + (D + σM) v1), z2 = v1 + σ z1,
     // with Q = K + σD + σ²M.
-    let q = Mat::from_fn(n, n, |i, j| {
-        p.k[(i, j)] + s * p.d[(i, j)] + s * s * p.m[(i, j)]
-    });
+    let q = Mat::from_fn(n, n, |i, j| p.k[(i, j)] + s * p.d[(i, j)] + s * s * p.m[(i, j)]);
     let dsm = Mat::from_fn(n, n, |i, j| p.d[(i, j)] + s * p.m[(i, j)]);
     let lu: PartialPivLu<f64> = q.partial_piv_lu();
     // M and D + σM are banded per shaft: sparse rows make the two matrix–
@@ -132,8 +106,7 @@ pub fn shift_invert_arnoldi(
     let d_rows = sparse_rows(&dsm);
     let apply = |v: &[f64], out: &mut [f64]| {
         let mut rhs = Mat::<f64>::from_fn(n, 1, |i, _| {
-            m_rows[i].iter().map(|&(j, a)| a * v[n + j]).sum::<f64>()
-                + d_rows[i].iter().map(|&(j, a)| a * v[j]).sum::<f64>()
+            m_rows[i].iter().map(|&(j, a)| a * v[n + j]).sum::<f64>() + d_rows[i].iter().map(|&(j, a)| a * v[j]).sum::<f64>()
         });
         lu.solve_in_place(&mut rhs);
         for i in 0..n {
@@ -150,9 +123,7 @@ pub fn shift_invert_arnoldi(
     let mut v = Mat::<f64>::zeros(n2, n2 + 1);
     let mut h = Mat::<f64>::zeros(n2 + 1, n2);
     // Deterministic, generic start vector (no eigenvector is orthogonal to it).
-    let start: Vec<f64> = (0..n2)
-        .map(|i| 1.0 + ((i * 7919 % 104729) as f64 / 104729.0))
-        .collect();
+    let start: Vec<f64> = (0..n2).map(|i| 1.0 + ((i * 7919 % 104729) as f64 / 104729.0)).collect();
     let norm = start.iter().map(|x| x * x).sum::<f64>().sqrt();
     for i in 0..n2 {
         v[(i, 0)] = start[i] / norm;
@@ -191,32 +162,21 @@ pub fn shift_invert_arnoldi(
         }
         let m_used = j;
         let hm = h.as_ref().submatrix(0, 0, m_used, m_used).to_owned();
-        let evd = hm
-            .eigen()
-            .map_err(|e| format!("Hessenberg eigensolver failed: {e:?}"))?;
+        let evd = hm.eigen().map_err(|e| format!("Hessenberg eigensolver failed: {e:?}"))?;
         let mu = evd.S().column_vector();
         let y = evd.U();
-        let h_next = if exhausted {
-            0.0
-        } else {
-            h[(m_used, m_used - 1)]
-        };
+        let h_next = if exhausted { 0.0 } else { h[(m_used, m_used - 1)] };
         let mut order: Vec<usize> = (0..m_used).collect();
         order.sort_by(|&a, &b| mu[b].norm().partial_cmp(&mu[a].norm()).unwrap());
         let wanted = &order[..nev.min(m_used)];
         let converged = exhausted
             || wanted.iter().all(|&c| {
-                let ynorm = (0..m_used)
-                    .map(|r| y[(r, c)].norm_sqr())
-                    .sum::<f64>()
-                    .sqrt();
+                let ynorm = (0..m_used).map(|r| y[(r, c)].norm_sqr()).sum::<f64>().sqrt();
                 h_next * y[(m_used - 1, c)].norm() / ynorm <= tol * mu[c].norm()
             });
         if converged || m_used >= n2 {
             if !converged {
-                return Err(format!(
-                    "Arnoldi did not converge for {nev} eigenvalues at Krylov dimension {m_used}"
-                ));
+                return Err(format!("Arnoldi did not converge for {nev} eigenvalues at Krylov dimension {m_used}"));
             }
             let basis = v.as_ref().subcols(0, m_used);
             let pairs = wanted
@@ -229,10 +189,7 @@ pub fn shift_invert_arnoldi(
                     p.unscale(lambda, |i| c64::new(zr[(i, 0)], zi[(i, 0)]))
                 })
                 .collect();
-            return Ok(ArnoldiResult {
-                pairs,
-                krylov_dim: m_used,
-            });
+            return Ok(ArnoldiResult { pairs, krylov_dim: m_used });
         }
         check_at = (check_at + step).min(n2);
     }

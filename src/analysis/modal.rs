@@ -4,7 +4,7 @@
 //! scaled by its signed speed ratio.
 
 use super::eigen::{self, EigenPair, ScaledPencil};
-use crate::assembly::{dof_index, Assembly};
+use crate::assembly::{dof_index, Assembly, OperatingPoint};
 use crate::elements::dof;
 use faer::c64;
 use serde::Serialize;
@@ -51,10 +51,7 @@ pub struct ModalOptions {
 
 impl Default for ModalOptions {
     fn default() -> Self {
-        ModalOptions {
-            n_modes: 30,
-            solver: Solver::Arnoldi,
-        }
+        ModalOptions { n_modes: 30, solver: Solver::Arnoldi }
     }
 }
 
@@ -99,28 +96,30 @@ const OMEGA_REF: f64 = 1000.0;
 const SHIFT: f64 = -1.0;
 
 impl Assembly {
-    /// Eigenpairs of the system at input speed `omega` [rad/s].
-    pub fn eigenpairs(&self, omega: f64, opts: &ModalOptions) -> Result<Vec<EigenPair>, String> {
-        let sys = self.dense_at(omega);
+    /// Eigenpairs of the system linearised at `op`.
+    pub fn eigenpairs_at(&self, op: &OperatingPoint, opts: &ModalOptions) -> Result<Vec<EigenPair>, String> {
+        let sys = self.system_at(op)?;
         let pencil = ScaledPencil::new(&sys.m, &sys.k, &sys.d, OMEGA_REF);
         match opts.solver {
             Solver::Dense => eigen::dense(&pencil),
             // Pairs plus room for overdamped and rigid-body eigenvalues.
-            Solver::Arnoldi => {
-                Ok(
-                    eigen::shift_invert_arnoldi(&pencil, SHIFT, 2 * opts.n_modes + 10, 1e-12)?
-                        .pairs,
-                )
-            }
+            Solver::Arnoldi => Ok(eigen::shift_invert_arnoldi(&pencil, SHIFT, 2 * opts.n_modes + 10, 1e-12)?.pairs),
         }
     }
 
-    /// Modal analysis at input speed `omega` [rad/s].
+    /// Modal analysis at input speed `omega` [rad/s], roller (linear)
+    /// bearings, zero torque.
     pub fn modal(&self, omega: f64, opts: &ModalOptions) -> Result<ModalResult, String> {
+        self.modal_at(&OperatingPoint::roller(omega), opts)
+    }
+
+    /// Modal analysis at the operating point `op`.
+    pub fn modal_at(&self, op: &OperatingPoint, opts: &ModalOptions) -> Result<ModalResult, String> {
+        let omega = op.speed_rad_s;
         if !omega.is_finite() {
             return Err(format!("speed must be finite, got {omega} rad/s"));
         }
-        let pairs = self.eigenpairs(omega, opts)?;
+        let pairs = self.eigenpairs_at(op, opts)?;
         let mut modes = Vec::new();
         let mut overdamped = Vec::new();
         for p in pairs {
@@ -134,21 +133,13 @@ impl Assembly {
                 modes.push(self.describe(omega, l, p.shape));
             }
         }
-        modes.sort_by(|a, b| {
-            a.damped_frequency_hz
-                .partial_cmp(&b.damped_frequency_hz)
-                .unwrap()
-        });
+        modes.sort_by(|a, b| a.damped_frequency_hz.partial_cmp(&b.damped_frequency_hz).unwrap());
         modes.truncate(opts.n_modes);
         for (i, md) in modes.iter_mut().enumerate() {
             md.number = i + 1;
         }
         overdamped.sort_by(|a, b| b.partial_cmp(a).unwrap());
-        Ok(ModalResult {
-            speed_rad_s: omega,
-            modes,
-            overdamped_eigenvalues_1_s: overdamped,
-        })
+        Ok(ModalResult { speed_rad_s: omega, modes, overdamped_eigenvalues_1_s: overdamped })
     }
 
     fn describe(&self, omega: f64, l: c64, mut shape: Vec<c64>) -> Mode {
@@ -158,21 +149,13 @@ impl Assembly {
         // Per-DOF share of qᴴMq: Re(conj(q_i) (Mq)_i).
         let mut mq = vec![c64::new(0.0, 0.0); n];
         for j in 0..n {
-            for (&i, &v) in self
-                .mass
-                .row_idx_of_col_raw(j)
-                .iter()
-                .zip(self.mass.val_of_col(j))
-            {
+            for (&i, &v) in self.mass.row_idx_of_col_raw(j).iter().zip(self.mass.val_of_col(j)) {
                 mq[i] += shape[j] * v;
             }
         }
         let energy: Vec<f64> = (0..n).map(|i| (shape[i].conj() * mq[i]).re).collect();
         let total: f64 = energy.iter().sum();
-        let torsional: f64 = (1..=self.topology.n_nodes)
-            .map(|nd| energy[dof_index(nd, dof::TZ)])
-            .sum::<f64>()
-            / total;
+        let torsional: f64 = (1..=self.topology.n_nodes).map(|nd| energy[dof_index(nd, dof::TZ)]).sum::<f64>() / total;
         let mut per_shaft = vec![0.0; self.model.shafts.len()];
         for nd in 1..=self.topology.n_nodes {
             let s = self.topology.shaft_of(nd);

@@ -37,6 +37,12 @@ pub struct Common {
     /// Speeds on the command line are in rpm instead of rad/s.
     #[arg(long, global = true)]
     rpm: bool,
+    /// Bearing description used for all bearings.
+    #[arg(long, global = true, value_enum, default_value = "roller")]
+    bearings: commands::BearingArg,
+    /// Input torque on the input node [N.m] (static load; journal coefficients; mesh flank).
+    #[arg(long, global = true, default_value_t = 0.0, allow_negative_numbers = true)]
+    torque: f64,
 }
 
 #[derive(Subcommand)]
@@ -66,6 +72,27 @@ enum Command {
         #[arg(long, default_value_t = 30)]
         modes: usize,
     },
+    /// Static equilibrium under gravity and the input torque: bearing reactions, mesh force, displacements.
+    Static {
+        /// Input-shaft speed (needed by journal bearings).
+        #[arg(long, default_value_t = 100.0, allow_negative_numbers = true)]
+        speed: f64,
+    },
+    /// Journal bearing coefficients, eccentricity and attitude.
+    Bearing {
+        /// Input-shaft speed (the bearing's shaft turns at its speed ratio times this).
+        #[arg(long, allow_negative_numbers = true)]
+        speed: Option<f64>,
+        /// A:B:N speed sweep instead of one speed.
+        #[arg(long)]
+        speeds: Option<String>,
+        /// A load [N] along -y instead of the model's static load.
+        #[arg(long)]
+        load: Option<f64>,
+        /// Only the bearing on this node.
+        #[arg(long)]
+        node: Option<usize>,
+    },
     /// Cai time-varying mesh stiffness, contact ratios and mesh frequency.
     MeshStiffness {
         /// Input-shaft speed (sets the time axis and mesh frequency).
@@ -87,17 +114,11 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Model { dump } => commands::model::run(&cli.common, dump),
-        Command::Modal {
-            speed,
-            modes,
-            solver,
-        } => commands::modal::run(&cli.common, speed, modes, solver),
+        Command::Modal { speed, modes, solver } => commands::modal::run(&cli.common, speed, modes, solver),
         Command::Campbell { speeds, modes } => commands::campbell::run(&cli.common, &speeds, modes),
-        Command::MeshStiffness {
-            speed,
-            mesh,
-            samples,
-        } => commands::mesh_stiffness::run(&cli.common, speed, mesh, samples),
+        Command::MeshStiffness { speed, mesh, samples } => commands::mesh_stiffness::run(&cli.common, speed, mesh, samples),
+        Command::Static { speed } => commands::statics::run(&cli.common, speed),
+        Command::Bearing { speed, speeds, load, node } => commands::bearing::run(&cli.common, speed, speeds.as_deref(), load, node),
     };
     match result {
         Ok(text) => {

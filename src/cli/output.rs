@@ -17,10 +17,7 @@ pub struct Table {
 
 impl Table {
     pub fn new(headers: &[&str]) -> Table {
-        Table {
-            headers: headers.iter().map(|s| s.to_string()).collect(),
-            rows: Vec::new(),
-        }
+        Table { headers: headers.iter().map(|s| s.to_string()).collect(), rows: Vec::new() }
     }
 
     pub fn push(&mut self, row: Vec<String>) {
@@ -37,22 +34,11 @@ impl Table {
         }
         let mut out = String::new();
         let line = |out: &mut String, cells: &[String]| {
-            let parts: Vec<String> = cells
-                .iter()
-                .enumerate()
-                .map(|(i, c)| format!("{:>width$}", c, width = w[i]))
-                .collect();
+            let parts: Vec<String> = cells.iter().enumerate().map(|(i, c)| format!("{:>width$}", c, width = w[i])).collect();
             let _ = writeln!(out, "{}", parts.join("  ").trim_end());
         };
         line(&mut out, &self.headers);
-        let _ = writeln!(
-            out,
-            "{}",
-            w.iter()
-                .map(|n| "-".repeat(*n))
-                .collect::<Vec<_>>()
-                .join("  ")
-        );
+        let _ = writeln!(out, "{}", w.iter().map(|n| "-".repeat(*n)).collect::<Vec<_>>().join("  "));
         for r in &self.rows {
             line(&mut out, r);
         }
@@ -68,11 +54,7 @@ impl Table {
             }
         };
         let mut out = String::new();
-        let _ = writeln!(
-            out,
-            "{}",
-            self.headers.iter().map(esc).collect::<Vec<_>>().join(",")
-        );
+        let _ = writeln!(out, "{}", self.headers.iter().map(esc).collect::<Vec<_>>().join(","));
         for r in &self.rows {
             let _ = writeln!(out, "{}", r.iter().map(esc).collect::<Vec<_>>().join(","));
         }

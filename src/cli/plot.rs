@@ -25,47 +25,14 @@ pub struct Series {
 }
 
 impl Series {
-    pub fn line(
-        legend: Option<String>,
-        points: Vec<(f64, f64)>,
-        color: RGBColor,
-        width: u32,
-    ) -> Series {
-        Series {
-            legend,
-            points,
-            color,
-            width,
-            stroke: Stroke::Solid,
-        }
+    pub fn line(legend: Option<String>, points: Vec<(f64, f64)>, color: RGBColor, width: u32) -> Series {
+        Series { legend, points, color, width, stroke: Stroke::Solid }
     }
-    pub fn dashed(
-        legend: Option<String>,
-        points: Vec<(f64, f64)>,
-        color: RGBColor,
-        width: u32,
-    ) -> Series {
-        Series {
-            legend,
-            points,
-            color,
-            width,
-            stroke: Stroke::Dashed,
-        }
+    pub fn dashed(legend: Option<String>, points: Vec<(f64, f64)>, color: RGBColor, width: u32) -> Series {
+        Series { legend, points, color, width, stroke: Stroke::Dashed }
     }
-    pub fn markers(
-        legend: Option<String>,
-        points: Vec<(f64, f64)>,
-        color: RGBColor,
-        radius: u32,
-    ) -> Series {
-        Series {
-            legend,
-            points,
-            color,
-            width: radius,
-            stroke: Stroke::Markers,
-        }
+    pub fn markers(legend: Option<String>, points: Vec<(f64, f64)>, color: RGBColor, radius: u32) -> Series {
+        Series { legend, points, color, width: radius, stroke: Stroke::Markers }
     }
 }
 
@@ -92,35 +59,38 @@ pub const BLACK_: RGBColor = RGBColor(0, 0, 0);
 fn register_fonts() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
-        let _ = plotters::style::register_font(
-            "sans-serif",
-            FontStyle::Normal,
-            dejavu::sans::regular(),
-        );
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
         let _ = plotters::style::register_font("sans-serif", FontStyle::Bold, dejavu::sans::bold());
     });
 }
 
 /// Draws `chart` to `path` (`.png` or `.svg`), 1200×750 px.
 pub fn draw(chart: &Chart, path: &Path) -> Result<(), String> {
+    draw_stack(std::slice::from_ref(chart), path)
+}
+
+/// Draws `charts` one above the other to `path` (`.png` or `.svg`).
+pub fn draw_stack(charts: &[Chart], path: &Path) -> Result<(), String> {
     register_fonts();
-    let size = (1200, 750);
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
+    let size = (1200, if charts.len() == 1 { 750 } else { 480 * charts.len() as u32 });
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     let res = match ext.as_str() {
-        "png" => draw_on(chart, BitMapBackend::new(path, size).into_drawing_area()),
-        "svg" => draw_on(chart, SVGBackend::new(path, size).into_drawing_area()),
-        _ => {
-            return Err(format!(
-                "plot file {}: extension must be .png or .svg",
-                path.display()
-            ))
-        }
+        "png" => stack_on(charts, BitMapBackend::new(path, size).into_drawing_area()),
+        "svg" => stack_on(charts, SVGBackend::new(path, size).into_drawing_area()),
+        _ => return Err(format!("plot file {}: extension must be .png or .svg", path.display())),
     };
     res.map_err(|e| format!("plot {}: {e}", path.display()))
+}
+
+fn stack_on<DB: DrawingBackend>(charts: &[Chart], root: DrawingArea<DB, Shift>) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(|x| x.to_string())?;
+    for (chart, area) in charts.iter().zip(root.split_evenly((charts.len(), 1))) {
+        draw_on(chart, area)?;
+    }
+    root.present().map_err(|x| x.to_string())
 }
 
 fn draw_on<DB: DrawingBackend>(chart: &Chart, root: DrawingArea<DB, Shift>) -> Result<(), String>
@@ -128,19 +98,12 @@ where
     DB::ErrorType: 'static,
 {
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
-    root.fill(&WHITE).map_err(e)?;
     let (x0, x1) = chart.x_range;
     let (y0, y1) = chart.y_range;
     let mut builder = ChartBuilder::on(&root);
-    builder
-        .caption(&chart.title, ("sans-serif", 26))
-        .margin(20)
-        .x_label_area_size(60)
-        .y_label_area_size(100);
+    builder.caption(&chart.title, ("sans-serif", 26)).margin(20).x_label_area_size(60).y_label_area_size(100);
     if chart.log_y {
-        let c_ = builder
-            .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
-            .map_err(e)?;
+        let c_ = builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).map_err(e)?;
         let mut c = c_;
         c.configure_mesh()
             .x_desc(&chart.x_label)
@@ -166,7 +129,6 @@ where
             .map_err(e)?;
         series_on(c, chart).map_err(e)?;
     }
-    root.present().map_err(e)?;
     Ok(())
 }
 
@@ -195,18 +157,14 @@ where
         let anno = match s.stroke {
             Stroke::Solid => c.draw_series(LineSeries::new(pts, style))?,
             Stroke::Dashed => c.draw_series(DashedLineSeries::new(pts, 10, 6, style))?,
-            Stroke::Markers => {
-                c.draw_series(pts.map(|p| Circle::new(p, s.width, style.filled())))?
-            }
+            Stroke::Markers => c.draw_series(pts.map(|p| Circle::new(p, s.width, style.filled())))?,
         };
         if let Some(name) = &s.legend {
             let st = ShapeStyle::from(&s.color).stroke_width(s.width.max(2));
             if s.stroke == Stroke::Markers {
-                anno.label(name.clone())
-                    .legend(move |(x, y)| Circle::new((x + 10, y), 5, st.filled()));
+                anno.label(name.clone()).legend(move |(x, y)| Circle::new((x + 10, y), 5, st.filled()));
             } else {
-                anno.label(name.clone())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 25, y)], st));
+                anno.label(name.clone()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 25, y)], st));
             }
         }
     }
@@ -214,11 +172,7 @@ where
         return Ok(());
     }
     c.configure_series_labels()
-        .position(if chart.legend_upper_left {
-            SeriesLabelPosition::UpperLeft
-        } else {
-            SeriesLabelPosition::UpperRight
-        })
+        .position(if chart.legend_upper_left { SeriesLabelPosition::UpperLeft } else { SeriesLabelPosition::UpperRight })
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .label_font(("sans-serif", 17))

@@ -18,11 +18,7 @@ impl RigidDisk {
         let mass = density * std::f64::consts::PI * w * (d_out * d_out - di * di) / 4.0;
         let polar_inertia = mass * (d_out * d_out + di * di) / 8.0;
         let diametral_inertia = polar_inertia / 2.0 + mass * w * w / 12.0;
-        RigidDisk {
-            mass,
-            polar_inertia,
-            diametral_inertia,
-        }
+        RigidDisk { mass, polar_inertia, diametral_inertia }
     }
 
     pub fn mass_matrix(&self) -> Mat5 {

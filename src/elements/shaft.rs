@@ -28,14 +28,8 @@ impl Section {
         let m = inner / outer;
         let m2 = m * m;
         let nu = poisson;
-        let shear_coefficient = 6.0 * (1.0 + nu) * (1.0 + m2).powi(2)
-            / ((7.0 + 6.0 * nu) * (1.0 + m2).powi(2) + (20.0 + 12.0 * nu) * m2);
-        Section {
-            area,
-            inertia,
-            polar: 2.0 * inertia,
-            shear_coefficient,
-        }
+        let shear_coefficient = 6.0 * (1.0 + nu) * (1.0 + m2).powi(2) / ((7.0 + 6.0 * nu) * (1.0 + m2).powi(2) + (20.0 + 12.0 * nu) * m2);
+        Section { area, inertia, polar: 2.0 * inertia, shear_coefficient }
     }
 }
 
@@ -59,14 +53,8 @@ impl ShaftElement {
     pub fn new(length: f64, outer: f64, inner: f64, material: Material) -> ShaftElement {
         let section = Section::annulus(outer, inner, material.poisson_ratio);
         let g = material.youngs_modulus_pa / (2.0 * (1.0 + material.poisson_ratio));
-        let phi = 12.0 * material.youngs_modulus_pa * section.inertia
-            / (section.shear_coefficient * g * section.area * length * length);
-        ShaftElement {
-            length,
-            section,
-            material,
-            phi,
-        }
+        let phi = 12.0 * material.youngs_modulus_pa * section.inertia / (section.shear_coefficient * g * section.area * length * length);
+        ShaftElement { length, section, material, phi }
     }
 
     /// The same element with shear deformation switched off (Φ = 0).
@@ -92,11 +80,7 @@ impl ShaftElement {
 
     fn rotary_terms(&self) -> (f64, f64, f64) {
         let (l, p) = (self.length, self.phi);
-        (
-            (3.0 - 15.0 * p) * l,
-            (4.0 + 5.0 * p + 10.0 * p * p) * l * l,
-            (-1.0 - 5.0 * p + 5.0 * p * p) * l * l,
-        )
+        ((3.0 - 15.0 * p) * l, (4.0 + 5.0 * p + 10.0 * p * p) * l * l, (-1.0 - 5.0 * p + 5.0 * p * p) * l * l)
     }
 
     /// Consistent mass: translational + rotary inertia per plane, and torsion.
@@ -112,14 +96,10 @@ impl ShaftElement {
         let t5 = (8.0 + 14.0 * p + 7.0 * p * p) * l * l;
         let t6 = (6.0 + 14.0 * p + 7.0 * p * p) * l * l;
         let ct = rho * a * l / (840.0 * (1.0 + p).powi(2));
-        let mt = Mat4::new(
-            t1, t2, t3, -t4, t2, t5, t4, -t6, t3, t4, t1, -t2, -t4, -t6, -t2, t5,
-        ) * ct;
+        let mt = Mat4::new(t1, t2, t3, -t4, t2, t5, t4, -t6, t3, t4, t1, -t2, -t4, -t6, -t2, t5) * ct;
         let (r2, r3, r4) = self.rotary_terms();
         let cr = rho * i / (30.0 * l * (1.0 + p).powi(2));
-        let mr = Mat4::new(
-            36.0, r2, -36.0, r2, r2, r3, -r2, r4, -36.0, -r2, 36.0, -r2, r2, r4, -r2, r3,
-        ) * cr;
+        let mr = Mat4::new(36.0, r2, -36.0, r2, r2, r3, -r2, r4, -36.0, -r2, 36.0, -r2, r2, r4, -r2, r3) * cr;
         let mut m = Self::place_planes(&(mt + mr));
         let jt = rho * self.section.polar * l / 6.0;
         m[(dof::TZ, dof::TZ)] = 2.0 * jt;

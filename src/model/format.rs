@@ -109,13 +109,31 @@ pub struct Gear {
     pub density_kg_m3: f64,
 }
 
-/// A radial bearing on one node; the force on the shaft is `-K q - C q'`.
+/// A radial bearing on one node; the force on the shaft is `-K q - C q'`
+/// (about the static equilibrium for a journal bearing). A bearing can carry
+/// both descriptions; the analysis picks one for all bearings
+/// (`--bearings roller|journal`).
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Bearing {
     pub node: usize,
     /// Linear (roller) coefficients, paper Table 2.
-    pub linear: LinearBearing,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub linear: Option<LinearBearing>,
+    /// Short plain journal bearing, paper Table 3.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub journal: Option<JournalBearing>,
+}
+
+/// Short plain journal bearing (Ocvirk short-bearing theory, SPEC §4).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct JournalBearing {
+    pub diameter_m: f64,
+    pub length_m: f64,
+    pub radial_clearance_m: f64,
+    /// Dynamic (absolute) viscosity of the oil [Pa·s].
+    pub viscosity_pa_s: f64,
 }
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]

@@ -20,26 +20,14 @@ pub struct ModelError {
 
 impl fmt::Display for ModelError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "invalid model: `{}` = {}: {}",
-            self.field, self.value, self.reason
-        )
+        write!(f, "invalid model: `{}` = {}: {}", self.field, self.value, self.reason)
     }
 }
 
 impl std::error::Error for ModelError {}
 
-fn err(
-    field: impl Into<String>,
-    value: impl fmt::Display,
-    reason: impl Into<String>,
-) -> ModelError {
-    ModelError {
-        field: field.into(),
-        value: value.to_string(),
-        reason: reason.into(),
-    }
+fn err(field: impl Into<String>, value: impl fmt::Display, reason: impl Into<String>) -> ModelError {
+    ModelError { field: field.into(), value: value.to_string(), reason: reason.into() }
 }
 
 /// What follows from a valid model: node ownership, positions and speed ratios.
@@ -111,32 +99,18 @@ impl Model {
             finite(&format!("{p}.axis_x_m"), sh.axis_x_m)?;
             finite(&format!("{p}.axis_y_m"), sh.axis_y_m)?;
             finite(&format!("{p}.z_start_m"), sh.z_start_m)?;
-            positive(
-                &format!("{p}.material.youngs_modulus_pa"),
-                sh.material.youngs_modulus_pa,
-            )?;
-            positive(
-                &format!("{p}.material.density_kg_m3"),
-                sh.material.density_kg_m3,
-            )?;
+            positive(&format!("{p}.material.youngs_modulus_pa"), sh.material.youngs_modulus_pa)?;
+            positive(&format!("{p}.material.density_kg_m3"), sh.material.density_kg_m3)?;
             let nu = sh.material.poisson_ratio;
             if !(nu.is_finite() && nu > -1.0 && nu < 0.5) {
-                return Err(err(
-                    format!("{p}.material.poisson_ratio"),
-                    nu,
-                    "must lie in (-1, 0.5)",
-                ));
+                return Err(err(format!("{p}.material.poisson_ratio"), nu, "must lie in (-1, 0.5)"));
             }
             if let Some(r) = sh.rayleigh_damping {
                 non_negative(&format!("{p}.rayleigh_damping.alpha_1_s"), r.alpha_1_s)?;
                 non_negative(&format!("{p}.rayleigh_damping.beta_s"), r.beta_s)?;
             }
             if sh.elements.is_empty() {
-                return Err(err(
-                    format!("{p}.elements"),
-                    "[]",
-                    "a shaft needs at least one element",
-                ));
+                return Err(err(format!("{p}.elements"), "[]", "a shaft needs at least one element"));
             }
             let first = node_shaft.len() + 1;
             let mut z = sh.z_start_m;
@@ -154,10 +128,7 @@ impl Model {
                     return Err(err(
                         format!("{q}.inner_diameter_m"),
                         g.inner_diameter_m,
-                        format!(
-                            "must be smaller than outer_diameter_m = {}",
-                            g.outer_diameter_m
-                        ),
+                        format!("must be smaller than outer_diameter_m = {}", g.outer_diameter_m),
                     ));
                 }
                 for _ in 0..g.count {
@@ -173,11 +144,7 @@ impl Model {
             if n >= 1 && n <= n_nodes {
                 Ok(n)
             } else {
-                Err(err(
-                    field,
-                    n,
-                    format!("no such node (the model has nodes 1..={n_nodes})"),
-                ))
+                Err(err(field, n, format!("no such node (the model has nodes 1..={n_nodes})")))
             }
         };
         node_ok("input_node", self.input_node)?;
@@ -186,11 +153,7 @@ impl Model {
         let mut body_at: HashMap<usize, String> = HashMap::new();
         let claim = |map: &mut HashMap<usize, String>, node: usize, field: String, what: &str| {
             if let Some(prev) = map.get(&node) {
-                return Err(err(
-                    format!("{field}.node"),
-                    node,
-                    format!("node already has {what} (`{prev}`)"),
-                ));
+                return Err(err(format!("{field}.node"), node, format!("node already has {what} (`{prev}`)")));
             }
             map.insert(node, field);
             Ok(())
@@ -201,11 +164,7 @@ impl Model {
             positive(&format!("{p}.outer_diameter_m"), d.outer_diameter_m)?;
             non_negative(&format!("{p}.bore_diameter_m"), d.bore_diameter_m)?;
             if d.bore_diameter_m >= d.outer_diameter_m {
-                return Err(err(
-                    format!("{p}.bore_diameter_m"),
-                    d.bore_diameter_m,
-                    "must be smaller than outer_diameter_m",
-                ));
+                return Err(err(format!("{p}.bore_diameter_m"), d.bore_diameter_m, "must be smaller than outer_diameter_m"));
             }
             positive(&format!("{p}.width_m"), d.width_m)?;
             positive(&format!("{p}.density_kg_m3"), d.density_kg_m3)?;
@@ -222,27 +181,15 @@ impl Model {
             positive(&format!("{p}.face_width_m"), g.face_width_m)?;
             let an = g.normal_pressure_angle_rad;
             if !(an.is_finite() && an > 0.0 && an < 0.7) {
-                return Err(err(
-                    format!("{p}.normal_pressure_angle_rad"),
-                    an,
-                    "must lie in (0, 0.7) rad (radians, not degrees)",
-                ));
+                return Err(err(format!("{p}.normal_pressure_angle_rad"), an, "must lie in (0, 0.7) rad (radians, not degrees)"));
             }
             let b = g.helix_angle_rad;
             if !(b.is_finite() && (0.0..0.8).contains(&b)) {
-                return Err(err(
-                    format!("{p}.helix_angle_rad"),
-                    b,
-                    "must lie in [0, 0.8) rad (radians, not degrees)",
-                ));
+                return Err(err(format!("{p}.helix_angle_rad"), b, "must lie in [0, 0.8) rad (radians, not degrees)"));
             }
             non_negative(&format!("{p}.bore_diameter_m"), g.bore_diameter_m)?;
             if g.bore_diameter_m >= g.pitch_diameter_m {
-                return Err(err(
-                    format!("{p}.bore_diameter_m"),
-                    g.bore_diameter_m,
-                    "must be smaller than pitch_diameter_m",
-                ));
+                return Err(err(format!("{p}.bore_diameter_m"), g.bore_diameter_m, "must be smaller than pitch_diameter_m"));
             }
             positive(&format!("{p}.density_kg_m3"), g.density_kg_m3)?;
             claim(&mut body_at, g.node, p, "a disk or gear")?;
@@ -252,22 +199,39 @@ impl Model {
         for (i, b) in self.bearings.iter().enumerate() {
             let p = format!("bearings[{i}]");
             node_ok(&format!("{p}.node"), b.node)?;
-            let l = &b.linear;
-            for (name, v) in [
-                ("kxy_n_m", l.kxy_n_m),
-                ("kyx_n_m", l.kyx_n_m),
-                ("cxy_n_s_m", l.cxy_n_s_m),
-                ("cyx_n_s_m", l.cyx_n_s_m),
-            ] {
-                finite(&format!("{p}.linear.{name}"), v)?;
+            if b.linear.is_none() && b.journal.is_none() {
+                return Err(err(p.clone(), format!("node {}", b.node), "a bearing needs `linear` or `journal` data (or both)"));
             }
-            for (name, v) in [
-                ("kxx_n_m", l.kxx_n_m),
-                ("kyy_n_m", l.kyy_n_m),
-                ("cxx_n_s_m", l.cxx_n_s_m),
-                ("cyy_n_s_m", l.cyy_n_s_m),
-            ] {
-                non_negative(&format!("{p}.linear.{name}"), v)?;
+            if let Some(l) = &b.linear {
+                for (name, v) in [("kxy_n_m", l.kxy_n_m), ("kyx_n_m", l.kyx_n_m), ("cxy_n_s_m", l.cxy_n_s_m), ("cyx_n_s_m", l.cyx_n_s_m)] {
+                    finite(&format!("{p}.linear.{name}"), v)?;
+                }
+                for (name, v) in [("kxx_n_m", l.kxx_n_m), ("kyy_n_m", l.kyy_n_m), ("cxx_n_s_m", l.cxx_n_s_m), ("cyy_n_s_m", l.cyy_n_s_m)] {
+                    non_negative(&format!("{p}.linear.{name}"), v)?;
+                }
+            }
+            if let Some(j) = &b.journal {
+                let q = format!("{p}.journal");
+                positive(&format!("{q}.diameter_m"), j.diameter_m)?;
+                positive(&format!("{q}.length_m"), j.length_m)?;
+                positive(&format!("{q}.radial_clearance_m"), j.radial_clearance_m)?;
+                positive(&format!("{q}.viscosity_pa_s"), j.viscosity_pa_s)?;
+                // Ocvirk's short-bearing solution drops the circumferential
+                // pressure flow: the paper (after Kramer) uses it for L/D ≤ 0.5.
+                if j.length_m > 0.5 * j.diameter_m * (1.0 + 1e-12) {
+                    return Err(err(
+                        format!("{q}.length_m"),
+                        j.length_m,
+                        format!("short-bearing theory needs L/D <= 0.5; here L/D = {:.4}", j.length_m / j.diameter_m),
+                    ));
+                }
+                if j.radial_clearance_m >= 0.05 * j.diameter_m {
+                    return Err(err(
+                        format!("{q}.radial_clearance_m"),
+                        j.radial_clearance_m,
+                        "must be much smaller than the diameter (c/D < 0.05)",
+                    ));
+                }
             }
             claim(&mut lateral_at, b.node, p, "a bearing on its x, y")?;
         }
@@ -283,11 +247,7 @@ impl Model {
             let p = format!("unbalances[{i}]");
             node_ok(&format!("{p}.node"), u.node)?;
             if !body_at.contains_key(&u.node) {
-                return Err(err(
-                    format!("{p}.node"),
-                    u.node,
-                    "an unbalance must sit on a node with a disk or gear",
-                ));
+                return Err(err(format!("{p}.node"), u.node, "an unbalance must sit on a node with a disk or gear"));
             }
             non_negative(&format!("{p}.magnitude_kg_m"), u.magnitude_kg_m)?;
             finite(&format!("{p}.phase_rad"), u.phase_rad)?;
@@ -298,30 +258,20 @@ impl Model {
             let p = format!("meshes[{i}]");
             let gear = |field: &str, node: usize| -> Result<&Gear, ModelError> {
                 node_ok(&format!("{p}.{field}"), node)?;
-                gear_at
-                    .get(&node)
-                    .map(|&g| &self.gears[g])
-                    .ok_or_else(|| err(format!("{p}.{field}"), node, "no gear on this node"))
+                gear_at.get(&node).map(|&g| &self.gears[g]).ok_or_else(|| err(format!("{p}.{field}"), node, "no gear on this node"))
             };
             let ga = gear("driver_node", m.driver_node)?;
             let gb = gear("driven_node", m.driven_node)?;
             let (sa, sb) = (node_shaft[m.driver_node - 1], node_shaft[m.driven_node - 1]);
             if sa == sb {
-                return Err(err(
-                    format!("{p}.driven_node"),
-                    m.driven_node,
-                    "both gears of a mesh are on the same shaft",
-                ));
+                return Err(err(format!("{p}.driven_node"), m.driven_node, "both gears of a mesh are on the same shaft"));
             }
             // Angles first: the module comparison is meaningless across helix angles.
             if (ga.helix_angle_rad - gb.helix_angle_rad).abs() > 1e-9 {
                 return Err(err(
                     format!("{p}.driven_node"),
                     m.driven_node,
-                    format!(
-                        "gears of different helix angle cannot mesh: {} rad vs {} rad",
-                        ga.helix_angle_rad, gb.helix_angle_rad
-                    ),
+                    format!("gears of different helix angle cannot mesh: {} rad vs {} rad", ga.helix_angle_rad, gb.helix_angle_rad),
                 ));
             }
             if (ga.normal_pressure_angle_rad - gb.normal_pressure_angle_rad).abs() > 1e-9 {
@@ -339,11 +289,7 @@ impl Model {
                 return Err(err(
                     format!("{p}.driven_node"),
                     m.driven_node,
-                    format!(
-                        "gears of different normal module cannot mesh: {:.6} mm vs {:.6} mm",
-                        mna * 1e3,
-                        mnb * 1e3
-                    ),
+                    format!("gears of different normal module cannot mesh: {:.6} mm vs {:.6} mm", mna * 1e3, mnb * 1e3),
                 ));
             }
             let (a, b) = (&self.shafts[sa], &self.shafts[sb]);
@@ -390,7 +336,11 @@ impl Model {
                                 return Err(err(
                                     format!("meshes[{i}]"),
                                     format!("{} -> {}", self.meshes[i].driver_node, self.meshes[i].driven_node),
-                                    format!("the meshes give shaft `{}` two different speed ratios ({et} and {})", self.shafts[to].name, ef * ratio),
+                                    format!(
+                                        "the meshes give shaft `{}` two different speed ratios ({et} and {})",
+                                        self.shafts[to].name,
+                                        ef * ratio
+                                    ),
                                 ));
                             }
                             _ => {}
@@ -412,13 +362,6 @@ impl Model {
                 }
             }
         }
-        Ok(Topology {
-            n_nodes,
-            node_shaft,
-            node_z,
-            shaft_nodes,
-            speed_ratio,
-            input_shaft,
-        })
+        Ok(Topology { n_nodes, node_shaft, node_z, shaft_nodes, speed_ratio, input_shaft })
     }
 }

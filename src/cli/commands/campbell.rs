@@ -1,7 +1,7 @@
 //! `drivetrain campbell`: tracked modes over a speed sweep, reference lines,
 //! critical speeds and the Campbell diagram figure.
 
-use super::{json, load, speeds_arg, RPM_PER_RAD_S};
+use super::{json, load, operating_point, speeds_arg, RPM_PER_RAD_S};
 use crate::output::{exact, num, Format, Table};
 use crate::plot::{self, Chart, Series};
 use crate::Common;
@@ -15,13 +15,7 @@ pub fn run(c: &Common, speeds: &str, n_modes: usize) -> Result<String, String> {
     if n_modes == 0 {
         return Err("--modes = 0: ask for at least one mode".into());
     }
-    let camp = asm.campbell(
-        &speeds,
-        &ModalOptions {
-            n_modes,
-            ..Default::default()
-        },
-    )?;
+    let camp = asm.campbell_at(&operating_point(c, 0.0)?, &speeds, &ModalOptions { n_modes, ..Default::default() })?;
     if let Some(path) = &c.plot {
         plot::draw(&chart(&camp, c.rpm, &asm.model.name), path)?;
     }
@@ -39,6 +33,7 @@ pub fn run(c: &Common, speeds: &str, n_modes: usize) -> Result<String, String> {
                 "whirl",
                 "whirl_index",
                 "mac",
+                "unstable",
             ]);
             for tr in &camp.tracks {
                 for p in &tr.points {
@@ -53,6 +48,7 @@ pub fn run(c: &Common, speeds: &str, n_modes: usize) -> Result<String, String> {
                         p.whirl.as_str().into(),
                         exact(p.whirl_index),
                         exact(p.mac),
+                        p.unstable.to_string(),
                     ]);
                 }
             }
@@ -67,15 +63,7 @@ pub fn run(c: &Common, speeds: &str, n_modes: usize) -> Result<String, String> {
                 n_modes,
                 camp.tracks.len()
             );
-            let mut cs = Table::new(&[
-                "speed_rad_s",
-                "speed_rpm",
-                "frequency_hz",
-                "line",
-                "track",
-                "whirl",
-                "log_dec",
-            ]);
+            let mut cs = Table::new(&["speed_rad_s", "speed_rpm", "frequency_hz", "line", "track", "whirl", "log_dec"]);
             for k in &camp.critical_speeds {
                 cs.push(vec![
                     num(k.speed_rad_s, 3),
@@ -87,16 +75,28 @@ pub fn run(c: &Common, speeds: &str, n_modes: usize) -> Result<String, String> {
                     format!("{:.3e}", k.log_decrement),
                 ]);
             }
-            out += "Critical speeds (tracked mode crossing a reference line)\n";
+            out += &format!("Bearings: {:?}, torque {} N.m\n", camp.bearings, camp.torque_n_m);
+            for sk in &camp.skipped_speeds {
+                out += &format!("skipped {:.3} rad/s: {}\n", sk.speed_rad_s, sk.reason);
+            }
+            match &camp.instability_onset {
+                Some(o) if o.unstable_from_first_point => {
+                    out += &format!(
+                        "Onset of instability at or below {:.3} rad/s: track {} ({:.3} Hz) is already unstable where it first appears; refine the sweep to locate it\n",
+                        o.speed_rad_s, o.track, o.frequency_hz
+                    )
+                }
+                Some(o) => {
+                    out += &format!(
+                        "Onset of instability (a log decrement turns negative): {:.3} rad/s ({:.1} rpm), track {} at {:.3} Hz\n",
+                        o.speed_rad_s, o.speed_rpm, o.track, o.frequency_hz
+                    )
+                }
+                None => out += "No unstable mode in the sweep (all log decrements >= 0)\n",
+            }
+            out += "\nCritical speeds (tracked mode crossing a reference line)\n";
             out += &cs.to_text();
-            let mut tt = Table::new(&[
-                "track",
-                "first_speed_rad_s",
-                "first_freq_hz",
-                "last_speed_rad_s",
-                "last_freq_hz",
-                "whirl_at_last",
-            ]);
+            let mut tt = Table::new(&["track", "first_speed_rad_s", "first_freq_hz", "last_speed_rad_s", "last_freq_hz", "whirl_at_last"]);
             for tr in &camp.tracks {
                 let (a, b) = (&tr.points[0], &tr.points[tr.points.len() - 1]);
                 tt.push(vec![
@@ -128,16 +128,8 @@ fn whirl_style(w: Whirl) -> (plotters::style::RGBColor, &'static str) {
 /// whirl, reference lines dashed, critical speeds as black dots.
 pub fn chart(camp: &Campbell, rpm: bool, title: &str) -> Chart {
     let xs = |w: f64| if rpm { w * RPM_PER_RAD_S } else { w };
-    let (w0, w1) = (
-        camp.speeds_rad_s[0],
-        camp.speeds_rad_s[camp.speeds_rad_s.len() - 1],
-    );
-    let f_max = camp
-        .tracks
-        .iter()
-        .flat_map(|t| t.points.iter().map(|p| p.damped_frequency_hz))
-        .fold(1.0, f64::max)
-        * 1.05;
+    let (w0, w1) = (camp.speeds_rad_s[0], camp.speeds_rad_s[camp.speeds_rad_s.len() - 1]);
+    let f_max = camp.tracks.iter().flat_map(|t| t.points.iter().map(|p| p.damped_frequency_hz)).fold(1.0, f64::max) * 1.05;
     let mut series = Vec::new();
     let mut seen: Vec<&str> = Vec::new();
     for t in &camp.tracks {
@@ -150,17 +142,8 @@ pub fn chart(camp: &Campbell, rpm: bool, title: &str) -> Chart {
                 || t.points[i].speed_index != t.points[i - 1].speed_index + 1;
             if end_run {
                 let (color, label) = whirl_style(t.points[start].whirl);
-                let hi = if i < t.points.len()
-                    && t.points[i].speed_index == t.points[i - 1].speed_index + 1
-                {
-                    i + 1
-                } else {
-                    i
-                };
-                let pts: Vec<(f64, f64)> = t.points[start..hi]
-                    .iter()
-                    .map(|p| (xs(p.speed_rad_s), p.damped_frequency_hz))
-                    .collect();
+                let hi = if i < t.points.len() && t.points[i].speed_index == t.points[i - 1].speed_index + 1 { i + 1 } else { i };
+                let pts: Vec<(f64, f64)> = t.points[start..hi].iter().map(|p| (xs(p.speed_rad_s), p.damped_frequency_hz)).collect();
                 let legend = if seen.contains(&label) {
                     None
                 } else {
@@ -173,43 +156,45 @@ pub fn chart(camp: &Campbell, rpm: bool, title: &str) -> Chart {
         }
     }
     for (i, l) in camp.lines.iter().enumerate() {
-        let color = if i == 0 {
-            plot::BLACK_
-        } else {
-            [plot::PURPLE_, plot::ORANGE_, plot::GREY_][(i - 1) % 3]
-        };
+        let color = if i == 0 { plot::BLACK_ } else { [plot::PURPLE_, plot::ORANGE_, plot::GREY_][(i - 1) % 3] };
         let f = |w: f64| l.order * w / (2.0 * PI);
         // Clip to the frequency window so the dash pattern stays visible.
-        let w_top = if l.order > 0.0 {
-            (f_max * 2.0 * PI / l.order).min(w1)
-        } else {
-            w1
-        };
+        let w_top = if l.order > 0.0 { (f_max * 2.0 * PI / l.order).min(w1) } else { w1 };
+        series.push(Series::dashed(Some(format!("{} ({:.4}x)", l.name, l.order)), vec![(xs(w0), f(w0)), (xs(w_top), f(w_top))], color, 2));
+    }
+    let unstable: Vec<(f64, f64)> = camp
+        .tracks
+        .iter()
+        .flat_map(|t| t.points.iter().filter(|p| p.unstable).map(|p| (xs(p.speed_rad_s), p.damped_frequency_hz)))
+        .collect();
+    if !unstable.is_empty() {
+        series.push(Series::markers(Some("unstable (log dec < 0)".into()), unstable, plot::ORANGE_, 4));
+    }
+    if let Some(o) = &camp.instability_onset {
         series.push(Series::dashed(
-            Some(format!("{} ({:.4}x)", l.name, l.order)),
-            vec![(xs(w0), f(w0)), (xs(w_top), f(w_top))],
-            color,
+            Some(format!("instability onset {:.1} rad/s", o.speed_rad_s)),
+            vec![(xs(o.speed_rad_s), 0.0), (xs(o.speed_rad_s), f_max)],
+            plot::RED_,
             2,
         ));
     }
     if !camp.critical_speeds.is_empty() {
         series.push(Series::markers(
             Some("critical speeds".into()),
-            camp.critical_speeds
-                .iter()
-                .map(|k| (xs(k.speed_rad_s), k.frequency_hz))
-                .collect(),
+            camp.critical_speeds.iter().map(|k| (xs(k.speed_rad_s), k.frequency_hz)).collect(),
             plot::BLACK_,
             5,
         ));
     }
     Chart {
-        title: format!("Campbell diagram — {title}"),
-        x_label: if rpm {
-            "Input shaft speed [rpm]".into()
-        } else {
-            "Input shaft speed [rad/s]".into()
-        },
+        title: format!(
+            "Campbell diagram, {} bearings — {title}",
+            match camp.bearings {
+                drivetrain::elements::bearing::BearingKind::Roller => "roller",
+                drivetrain::elements::bearing::BearingKind::Journal => "journal",
+            }
+        ),
+        x_label: if rpm { "Input shaft speed [rpm]".into() } else { "Input shaft speed [rad/s]".into() },
         y_label: "Damped natural frequency [Hz]".into(),
         x_range: (xs(w0), xs(w1)),
         y_range: (0.0, f_max),

@@ -18,9 +18,8 @@ pub fn run(c: &Common, speed: f64, mesh: usize, samples: usize) -> Result<String
         return Err(format!("--samples = {samples}: use at least 8 per period"));
     }
     let n_mesh = asm.meshes.len();
-    let me = asm.meshes.get(mesh.wrapping_sub(1)).ok_or_else(|| {
-        format!("--mesh = {mesh}: the model has {n_mesh} mesh(es), numbered from 1")
-    })?;
+    let me =
+        asm.meshes.get(mesh.wrapping_sub(1)).ok_or_else(|| format!("--mesh = {mesh}: the model has {n_mesh} mesh(es), numbered from 1"))?;
     let g = &me.geometry;
     let cai = &me.cai;
     let stats = cai.statistics(20_000);
@@ -56,20 +55,11 @@ pub fn run(c: &Common, speed: f64, mesh: usize, samples: usize) -> Result<String
     });
     // Two mesh periods; time from the contact position s = r_b1 φ₁ = 0.
     let n = 2 * samples + 1;
-    let times: Vec<f64> = (0..n)
-        .map(|i| 2.0 * period * i as f64 / (n - 1) as f64)
-        .collect();
+    let times: Vec<f64> = (0..n).map(|i| 2.0 * period * i as f64 / (n - 1) as f64).collect();
     let phi = |t: f64| w_driver.abs() * t;
     if let Some(path) = &c.plot {
-        let mut series = vec![Series::line(
-            Some("total k(t)".into()),
-            times
-                .iter()
-                .map(|&t| (t * 1e3, cai.at_angle(phi(t))))
-                .collect(),
-            plot::BLUE_,
-            3,
-        )];
+        let mut series =
+            vec![Series::line(Some("total k(t)".into()), times.iter().map(|&t| (t * 1e3, cai.at_angle(phi(t)))).collect(), plot::BLUE_, 3)];
         // Each tooth pair followed through its own contact: pair j enters
         // at s = j·P_bt (pairs that entered before t = 0 have j < 0).
         let s_end = cai.base_radius1 * phi(times[n - 1]);
@@ -77,15 +67,8 @@ pub fn run(c: &Common, speed: f64, mesh: usize, samples: usize) -> Result<String
         let last = (s_end / cai.base_pitch).ceil() as i64;
         let mut labelled = false;
         for jj in first..=last {
-            let pts: Vec<(f64, f64)> = times
-                .iter()
-                .map(|&t| {
-                    (
-                        t * 1e3,
-                        cai.single_pair(cai.base_radius1 * phi(t) - jj as f64 * cai.base_pitch),
-                    )
-                })
-                .collect();
+            let pts: Vec<(f64, f64)> =
+                times.iter().map(|&t| (t * 1e3, cai.single_pair(cai.base_radius1 * phi(t) - jj as f64 * cai.base_pitch))).collect();
             if pts.iter().any(|p| p.1 > 0.0) {
                 let legend = (!labelled).then(|| "single tooth pairs".to_string());
                 labelled = true;
@@ -118,22 +101,12 @@ pub fn run(c: &Common, speed: f64, mesh: usize, samples: usize) -> Result<String
     match c.format {
         Format::Json => Ok(json(&summary)),
         Format::Csv => {
-            let mut head = vec![
-                "time_s".to_string(),
-                "driver_angle_rad".into(),
-                "contact_position_m".into(),
-                "k_total_n_per_m".into(),
-            ];
+            let mut head = vec!["time_s".to_string(), "driver_angle_rad".into(), "contact_position_m".into(), "k_total_n_per_m".into()];
             head.extend((1..=cai.pairs).map(|p| format!("k_pair{p}_n_per_m")));
             let mut t = Table::new(&head.iter().map(|s| s.as_str()).collect::<Vec<_>>());
             for &tt in &times {
                 let s = cai.base_radius1 * phi(tt);
-                let mut row = vec![
-                    exact(tt),
-                    exact(phi(tt)),
-                    exact(s),
-                    exact(cai.at_position(s)),
-                ];
+                let mut row = vec![exact(tt), exact(phi(tt)), exact(s), exact(cai.at_position(s))];
                 row.extend((0..cai.pairs).map(|p| exact(cai.pair_stiffness(s, p))));
                 t.push(row);
             }

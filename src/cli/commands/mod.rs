@@ -1,14 +1,17 @@
 //! One file per subcommand; shared argument handling here.
 
+pub mod bearing;
 pub mod campbell;
 pub mod mesh_stiffness;
 pub mod modal;
 pub mod model;
+pub mod statics;
 
 use crate::Common;
 use drivetrain::analysis::campbell::linspace;
 use drivetrain::analysis::modal::Solver;
-use drivetrain::assembly::Assembly;
+use drivetrain::assembly::{Assembly, OperatingPoint};
+use drivetrain::elements::bearing::BearingKind;
 use drivetrain::model::Model;
 use std::f64::consts::PI;
 
@@ -27,6 +30,29 @@ impl From<SolverArg> for Solver {
     }
 }
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BearingArg {
+    Roller,
+    Journal,
+}
+
+impl From<BearingArg> for BearingKind {
+    fn from(b: BearingArg) -> BearingKind {
+        match b {
+            BearingArg::Roller => BearingKind::Roller,
+            BearingArg::Journal => BearingKind::Journal,
+        }
+    }
+}
+
+/// The operating point the options describe, at input speed `speed` [rad/s].
+pub fn operating_point(c: &Common, speed: f64) -> Result<OperatingPoint, String> {
+    if !c.torque.is_finite() {
+        return Err(format!("--torque = {}: must be a finite number", c.torque));
+    }
+    Ok(OperatingPoint::new(speed, c.torque, c.bearings.into()))
+}
+
 pub const RPM_PER_RAD_S: f64 = 60.0 / (2.0 * PI);
 
 /// The model the user named, or the embedded default.
@@ -34,8 +60,7 @@ pub fn load_model(c: &Common) -> Result<Model, String> {
     match &c.model {
         None => Ok(Model::paper_default()),
         Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .map_err(|e| format!("cannot read model file {}: {e}", p.display()))?;
+            let text = std::fs::read_to_string(p).map_err(|e| format!("cannot read model file {}: {e}", p.display()))?;
             Model::from_json(&text).map_err(|e| format!("{}: {e}", p.display()))
         }
     }
@@ -60,8 +85,7 @@ pub fn speed_arg(c: &Common, name: &str, v: f64) -> Result<f64, String> {
 /// `A:B:N` → N speeds in rad/s from A to B inclusive.
 pub fn speeds_arg(c: &Common, s: &str) -> Result<Vec<f64>, String> {
     let parts: Vec<&str> = s.split(':').collect();
-    let bad =
-        || format!("--speeds = {s:?}: expected A:B:N (N speeds from A to B inclusive, N >= 1)");
+    let bad = || format!("--speeds = {s:?}: expected A:B:N (N speeds from A to B inclusive, N >= 1)");
     if parts.len() != 3 {
         return Err(bad());
     }

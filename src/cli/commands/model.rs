@@ -12,24 +12,11 @@ pub fn run(c: &Common, dump: bool) -> Result<String, String> {
     }
     let asm = load(c)?;
     let (m, t) = (&asm.model, &asm.topology);
-    let mut shafts = Table::new(&[
-        "shaft",
-        "name",
-        "nodes",
-        "elements",
-        "length_m",
-        "axis_x_m",
-        "axis_y_m",
-        "speed_ratio",
-    ]);
+    let mut shafts = Table::new(&["shaft", "name", "nodes", "elements", "length_m", "axis_x_m", "axis_y_m", "speed_ratio"]);
     let mut shafts_json = Vec::new();
     for (s, sh) in m.shafts.iter().enumerate() {
         let (a, b) = t.shaft_nodes[s];
-        let length: f64 = sh
-            .elements
-            .iter()
-            .map(|g| g.count as f64 * g.length_m)
-            .sum();
+        let length: f64 = sh.elements.iter().map(|g| g.count as f64 * g.length_m).sum();
         shafts.push(vec![
             (s + 1).to_string(),
             sh.name.clone(),
@@ -42,70 +29,46 @@ pub fn run(c: &Common, dump: bool) -> Result<String, String> {
         ]);
         shafts_json.push(j!({"name": sh.name, "first_node": a, "last_node": b, "length_m": length, "speed_ratio": t.speed_ratio[s]}));
     }
-    let mut bodies = Table::new(&[
-        "node",
-        "kind",
-        "mass_kg",
-        "polar_inertia_kg_m2",
-        "diametral_inertia_kg_m2",
-    ]);
+    let mut bodies = Table::new(&["node", "kind", "mass_kg", "polar_inertia_kg_m2", "diametral_inertia_kg_m2"]);
     let mut bodies_json = Vec::new();
     let mut push_body = |node: usize, kind: &str, b: RigidDisk| {
-        bodies.push(vec![
-            node.to_string(),
-            kind.into(),
-            num(b.mass, 4),
-            sci(b.polar_inertia),
-            sci(b.diametral_inertia),
-        ]);
+        bodies.push(vec![node.to_string(), kind.into(), num(b.mass, 4), sci(b.polar_inertia), sci(b.diametral_inertia)]);
         bodies_json.push(j!({"node": node, "kind": kind, "mass_kg": b.mass, "polar_inertia_kg_m2": b.polar_inertia, "diametral_inertia_kg_m2": b.diametral_inertia}));
     };
     for d in &m.disks {
-        push_body(
-            d.node,
-            "disk",
-            RigidDisk::annulus(
-                d.outer_diameter_m,
-                d.bore_diameter_m,
-                d.width_m,
-                d.density_kg_m3,
-            ),
-        );
+        push_body(d.node, "disk", RigidDisk::annulus(d.outer_diameter_m, d.bore_diameter_m, d.width_m, d.density_kg_m3));
     }
     for g in &m.gears {
-        push_body(
-            g.node,
-            "gear",
-            RigidDisk::annulus(
-                g.pitch_diameter_m,
-                g.bore_diameter_m,
-                g.face_width_m,
-                g.density_kg_m3,
-            ),
-        );
+        push_body(g.node, "gear", RigidDisk::annulus(g.pitch_diameter_m, g.bore_diameter_m, g.face_width_m, g.density_kg_m3));
     }
-    let mut supports = Table::new(&[
-        "node",
-        "kind",
-        "kxx_n_m",
-        "kyy_n_m",
-        "cxx_n_s_m",
-        "cyy_n_s_m",
-        "k_theta_n_m_rad",
-        "c_theta_n_m_s_rad",
-    ]);
+    let mut supports =
+        Table::new(&["node", "kind", "kxx_n_m", "kyy_n_m", "cxx_n_s_m", "cyy_n_s_m", "k_theta_n_m_rad", "c_theta_n_m_s_rad"]);
     for b in &asm.bearings {
-        let (k, cc) = (b.linear.k, b.linear.c);
-        supports.push(vec![
-            b.node.to_string(),
-            "linear bearing".into(),
-            sci(k[(0, 0)]),
-            sci(k[(1, 1)]),
-            sci(cc[(0, 0)]),
-            sci(cc[(1, 1)]),
-            "-".into(),
-            "-".into(),
-        ]);
+        if let Some(l) = b.linear {
+            let (k, cc) = (l.k, l.c);
+            supports.push(vec![
+                b.node.to_string(),
+                "linear bearing".into(),
+                sci(k[(0, 0)]),
+                sci(k[(1, 1)]),
+                sci(cc[(0, 0)]),
+                sci(cc[(1, 1)]),
+                "-".into(),
+                "-".into(),
+            ]);
+        }
+    }
+    let mut journals = Table::new(&["node", "diameter_m", "length_m", "radial_clearance_m", "viscosity_pa_s"]);
+    for b in &asm.bearings {
+        if let Some(j) = b.journal {
+            journals.push(vec![
+                b.node.to_string(),
+                num(j.diameter_m, 4),
+                num(j.length_m, 4),
+                sci(j.radial_clearance_m),
+                num(j.viscosity_pa_s, 4),
+            ]);
+        }
     }
     for ts in &m.torsional_supports {
         supports.push(vec![
@@ -119,15 +82,7 @@ pub fn run(c: &Common, dump: bool) -> Result<String, String> {
             sci(ts.damping_n_m_s_rad),
         ]);
     }
-    let mut meshes = Table::new(&[
-        "driver",
-        "driven",
-        "ratio",
-        "k_mean_n_m",
-        "mesh_order",
-        "contact_ratio_total",
-        "centre_distance_m",
-    ]);
+    let mut meshes = Table::new(&["driver", "driven", "ratio", "k_mean_n_m", "mesh_order", "contact_ratio_total", "centre_distance_m"]);
     let mut meshes_json = Vec::new();
     for me in &asm.meshes {
         let g = &me.geometry;
@@ -150,7 +105,7 @@ pub fn run(c: &Common, dump: bool) -> Result<String, String> {
             "shafts": shafts_json, "bodies": bodies_json, "meshes": meshes_json,
         }))),
         f => Ok(format!(
-            "{}\n{} nodes, {} DOFs, total mass {:.3} kg, gravity {} m/s2, input torque on node {}\n\nShafts\n{}\nRigid bodies\n{}\nSupports\n{}\nMeshes\n{}",
+            "{}\n{} nodes, {} DOFs, total mass {:.3} kg, gravity {} m/s2, input torque on node {}\n\nShafts\n{}\nRigid bodies\n{}\nSupports (roller bearings, torsional)\n{}\nJournal bearings\n{}\nMeshes\n{}",
             m.name,
             t.n_nodes,
             asm.n_dof,
@@ -160,6 +115,7 @@ pub fn run(c: &Common, dump: bool) -> Result<String, String> {
             shafts.render(f),
             bodies.render(f),
             supports.render(f),
+            journals.render(f),
             meshes.render(f)
         )),
     }

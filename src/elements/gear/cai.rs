@@ -106,11 +106,7 @@ impl CaiStiffness {
             min = min.min(k);
             max = max.max(k);
         }
-        StiffnessStatistics {
-            mean: sum / n as f64,
-            min,
-            max,
-        }
+        StiffnessStatistics { mean: sum / n as f64, min, max }
     }
 
     /// Mean stiffness over one period [N/m], used by the modal analyses and

@@ -55,8 +55,7 @@ impl PairGeometry {
         let a = r1 + r2;
         let pbt = PI * mt * at.cos();
         let b = driver.face_width_m.min(driven.face_width_m);
-        let ea =
-            ((ra1 * ra1 - rb1 * rb1).sqrt() + (ra2 * ra2 - rb2 * rb2).sqrt() - a * at.sin()) / pbt;
+        let ea = ((ra1 * ra1 - rb1 * rb1).sqrt() + (ra2 * ra2 - rb2 * rb2).sqrt() - a * at.sin()) / pbt;
         let eb = b * beta.sin() / (PI * mn);
         let c3 = beta.cos().powi(3);
         PairGeometry {

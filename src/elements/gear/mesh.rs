@@ -14,11 +14,7 @@ pub struct MeshVector {
 }
 
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 
 impl MeshVector {
@@ -44,10 +40,7 @@ impl MeshVector {
         let pj = [-ratio * pi[0], -ratio * pi[1], -ratio * pi[2]];
         let mi = cross(pi, n);
         let mj = cross(pj, n);
-        MeshVector {
-            driver: [n[0], n[1], mi[0], mi[1], mi[2]],
-            driven: [-n[0], -n[1], -mj[0], -mj[1], -mj[2]],
-        }
+        MeshVector { driver: [n[0], n[1], mi[0], mi[1], mi[2]], driven: [-n[0], -n[1], -mj[0], -mj[1], -mj[2]] }
     }
 
     /// The closed form of SPEC §5 (driver counter-clockwise, right hand).
@@ -56,27 +49,13 @@ impl MeshVector {
         let (cb, sb) = (g.base_helix_angle.cos(), g.base_helix_angle.sin());
         let (ri, rj) = (g.base_radius1, g.base_radius2);
         MeshVector {
-            driver: [
-                cb * psi.sin(),
-                cb * psi.cos(),
-                ri * sb * psi.sin(),
-                ri * sb * psi.cos(),
-                ri * cb,
-            ],
-            driven: [
-                -cb * psi.sin(),
-                -cb * psi.cos(),
-                rj * sb * psi.sin(),
-                rj * sb * psi.cos(),
-                rj * cb,
-            ],
+            driver: [cb * psi.sin(), cb * psi.cos(), ri * sb * psi.sin(), ri * sb * psi.cos(), ri * cb],
+            driven: [-cb * psi.sin(), -cb * psi.cos(), rj * sb * psi.sin(), rj * sb * psi.cos(), rj * cb],
         }
     }
 
     /// δ = hᵀq for the two nodes' displacements.
     pub fn deflection(&self, qi: &[f64; 5], qj: &[f64; 5]) -> f64 {
-        (0..5)
-            .map(|k| self.driver[k] * qi[k] + self.driven[k] * qj[k])
-            .sum()
+        (0..5).map(|k| self.driver[k] * qi[k] + self.driven[k] * qj[k]).sum()
     }
 }

@@ -1,0 +1,205 @@
+//! Static equilibrium: gravity and the input torque on the input node,
+//! reacted by the bearings and the torsional supports, with each mesh at its
+//! mean stiffness on the flank the torque loads.
+//!
+//! With journal bearings the film's stiffness depends on its load, which the
+//! equilibrium gives: the solve iterates loads → eccentricities and
+//! coefficients → equilibrium about the journal centres → loads, until the
+//! bearing reactions stop changing (one round for shafts on two bearings,
+//! which are statically determinate).
+
+use crate::assembly::{dof_index, Assembly, OperatingPoint};
+use crate::elements::bearing::journal::JournalState;
+use crate::elements::bearing::{BearingCoefficients, BearingKind};
+use crate::elements::dof;
+use faer::linalg::solvers::Solve;
+use faer::Mat;
+use nalgebra::Vector2;
+use serde::Serialize;
+
+#[derive(Debug, Clone, Serialize)]
+pub struct StaticBearing {
+    pub node: usize,
+    /// Force of the bearing on the shaft [N].
+    pub reaction_x_n: f64,
+    pub reaction_y_n: f64,
+    /// Node position relative to the bearing centre [m].
+    pub x_m: f64,
+    pub y_m: f64,
+    #[serde(skip)]
+    pub journal: Option<JournalState>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct StaticMesh {
+    pub driver_node: usize,
+    pub driven_node: usize,
+    /// δ = hᵀq [m], positive in compression.
+    pub deflection_m: f64,
+    /// k_mean·δ [N] along the tooth normal.
+    pub force_n: f64,
+    pub stiffness_n_m: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct StaticSolution {
+    pub speed_rad_s: f64,
+    pub torque_n_m: f64,
+    pub bearing_kind: BearingKind,
+    /// Displacements of every DOF [m, rad].
+    pub q: Vec<f64>,
+    /// The applied load: gravity plus the input torque [N, N·m].
+    pub external_force: Vec<f64>,
+    pub bearings: Vec<StaticBearing>,
+    pub meshes: Vec<StaticMesh>,
+    /// Rounds of the journal load iteration (1 for roller bearings).
+    pub iterations: usize,
+}
+
+/// Stiffness a journal bearing is assumed to have before its load is known;
+/// only the first round uses it.
+const JOURNAL_START_STIFFNESS: f64 = 1e8;
+
+impl Assembly {
+    /// The applied static load at `torque_n_m`: consistent gravity and the
+    /// torque on the input node's θz.
+    pub fn static_load(&self, torque_n_m: f64) -> Vec<f64> {
+        let mut f = self.gravity_force();
+        f[dof_index(self.model.input_node, dof::TZ)] += torque_n_m;
+        f
+    }
+
+    /// Static equilibrium at `op` (speed matters only for journal bearings).
+    pub fn statics(&self, op: &OperatingPoint) -> Result<StaticSolution, String> {
+        if !op.torque_n_m.is_finite() {
+            return Err(format!("torque must be finite, got {} N.m", op.torque_n_m));
+        }
+        let f_ext = self.static_load(op.torque_n_m);
+        let n = self.n_dof;
+        let solve = |coeffs: &[BearingCoefficients], rhs: &[f64]| -> Result<Vec<f64>, String> {
+            let sys = self.dense_with(0.0, op.torque_n_m, &coeffs.iter().copied().map(Some).collect::<Vec<_>>());
+            let lu = sys.k.partial_piv_lu();
+            let mut b = Mat::from_fn(n, 1, |i, _| rhs[i]);
+            lu.solve_in_place(&mut b);
+            let q: Vec<f64> = (0..n).map(|i| b[(i, 0)]).collect();
+            if q.iter().any(|v| !v.is_finite()) {
+                return Err("the static stiffness matrix is singular: some DOF is not held (a shaft without bearings, or no torsional support to react the torque)".into());
+            }
+            Ok(q)
+        };
+        let xy = |q: &[f64], node: usize| Vector2::new(q[dof_index(node, dof::X)], q[dof_index(node, dof::Y)]);
+
+        let (q, journals, iterations) = match op.bearings {
+            BearingKind::Roller => {
+                let coeffs = self.bearing_coefficients(op)?;
+                (solve(&coeffs, &f_ext)?, None, 1)
+            }
+            BearingKind::Journal => {
+                let jb: Vec<_> = self
+                    .bearings
+                    .iter()
+                    .map(|b| {
+                        b.journal
+                            .ok_or_else(|| format!("bearing at node {}: the model gives no `journal` data; use --bearings roller", b.node))
+                    })
+                    .collect::<Result<_, _>>()?;
+                let guess =
+                    BearingCoefficients { k: nalgebra::Matrix2::identity() * JOURNAL_START_STIFFNESS, c: nalgebra::Matrix2::zeros() };
+                let q0 = solve(&vec![guess; jb.len()], &f_ext)?;
+                let mut reactions: Vec<Vector2<f64>> = self.bearings.iter().map(|b| -(guess.k * xy(&q0, b.node))).collect();
+                // Each bearing's state under the load its reaction implies.
+                let states_for = |reactions: &[Vector2<f64>]| -> Result<Vec<JournalState>, String> {
+                    self.bearings
+                        .iter()
+                        .zip(&jb)
+                        .zip(reactions)
+                        .map(|((site, j), r)| {
+                            let spin = self.topology.eta_of_node(site.node) * op.speed_rad_s;
+                            j.state(-*r, spin).map_err(|e| format!("journal bearing at node {}: {e}", site.node))
+                        })
+                        .collect()
+                };
+                let mut result = None;
+                for round in 1..=50 {
+                    let states = states_for(&reactions)?;
+                    // Linearised film about each journal centre e₀:
+                    // f = f₀ − K(q − e₀)  ⇒  K q on the left, f₀ + K e₀ on the right.
+                    let mut rhs = f_ext.clone();
+                    for (site, st) in self.bearings.iter().zip(&states) {
+                        let extra = st.film_force_n + st.coefficients.k * st.journal_centre_m;
+                        rhs[dof_index(site.node, dof::X)] += extra.x;
+                        rhs[dof_index(site.node, dof::Y)] += extra.y;
+                    }
+                    let coeffs: Vec<BearingCoefficients> = states.iter().map(|s| s.coefficients).collect();
+                    let q = solve(&coeffs, &rhs)?;
+                    let new: Vec<Vector2<f64>> = self
+                        .bearings
+                        .iter()
+                        .zip(&states)
+                        .map(|(site, st)| st.film_force_n - st.coefficients.k * (xy(&q, site.node) - st.journal_centre_m))
+                        .collect();
+                    let scale = new.iter().map(|r| r.norm()).fold(0.0, f64::max);
+                    let change = new.iter().zip(&reactions).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+                    reactions = new;
+                    if change <= 1e-10 * scale + 1e-12 {
+                        // The coefficients must belong to the final loads.
+                        let states = states_for(&reactions)?;
+                        result = Some((q, Some(states), round));
+                        break;
+                    }
+                }
+                result.ok_or("journal bearing loads did not converge in 50 rounds (the shafts' support is too flexible?)")?
+            }
+        };
+
+        let coeffs: Vec<BearingCoefficients> = match &journals {
+            Some(states) => states.iter().map(|s| s.coefficients).collect(),
+            None => self.bearing_coefficients(op)?,
+        };
+        let bearings = self
+            .bearings
+            .iter()
+            .enumerate()
+            .map(|(i, site)| {
+                let p = xy(&q, site.node);
+                let r = match &journals {
+                    Some(states) => states[i].film_force_n - coeffs[i].k * (p - states[i].journal_centre_m),
+                    None => -(coeffs[i].k * p),
+                };
+                StaticBearing {
+                    node: site.node,
+                    reaction_x_n: r.x,
+                    reaction_y_n: r.y,
+                    x_m: p.x,
+                    y_m: p.y,
+                    journal: journals.as_ref().map(|s| s[i]),
+                }
+            })
+            .collect();
+        let meshes = self
+            .meshes
+            .iter()
+            .map(|m| {
+                let (dofs, h) = (m.dofs(), m.h10_for_torque(op.torque_n_m));
+                let delta: f64 = (0..10).map(|k| h[k] * q[dofs[k]]).sum();
+                StaticMesh {
+                    driver_node: m.driver_node,
+                    driven_node: m.driven_node,
+                    deflection_m: delta,
+                    force_n: m.k_mean * delta,
+                    stiffness_n_m: m.k_mean,
+                }
+            })
+            .collect();
+        Ok(StaticSolution {
+            speed_rad_s: op.speed_rad_s,
+            torque_n_m: op.torque_n_m,
+            bearing_kind: op.bearings,
+            q,
+            external_force: f_ext,
+            bearings,
+            meshes,
+            iterations,
+        })
+    }
+}
