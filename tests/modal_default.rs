@@ -182,7 +182,13 @@ fn zero_stiffness_mesh_decouples_shafts() {
             // The rigid torsion of shaft 1 is a double eigenvalue λ = 0 of the
             // decoupled model and of shaft 1 alone (|λ| far below 0.1 rad/s),
             // absent from shaft 2 alone (generator spring) and the coupled model.
-            let rigid = |x: &Assembly, sp: f64| x.eigenpairs(sp, &opts).unwrap().iter().filter(|p| p.lambda.norm() < 0.1).count();
+            let rigid = |x: &Assembly, sp: f64| {
+                x.eigenpairs_at(&drivetrain::assembly::OperatingPoint::roller(sp), &opts)
+                    .unwrap()
+                    .iter()
+                    .filter(|p| p.lambda.norm() < 0.1)
+                    .count()
+            };
             assert_eq!(rigid(&asm, w), 2, "{solver:?} Ω={w}: decoupled rigid modes");
             assert_eq!(rigid(&s1, w), 2, "{solver:?} Ω={w}: shaft 1 rigid modes");
             assert_eq!(rigid(&s2, -2.5 * w), 0);

@@ -17,7 +17,8 @@ const STEEL: Material = Material { youngs_modulus_pa: 2.1e11, poisson_ratio: 0.3
 fn bearing(node: usize) -> Bearing {
     Bearing {
         node,
-        linear: LinearBearing {
+        journal: None,
+        linear: Some(LinearBearing {
             kxx_n_m: 7e7,
             kxy_n_m: 0.0,
             kyx_n_m: 0.0,
@@ -26,7 +27,7 @@ fn bearing(node: usize) -> Bearing {
             cxy_n_s_m: 0.0,
             cyx_n_s_m: 0.0,
             cyy_n_s_m: 125.0,
-        },
+        }),
     }
 }
 

@@ -43,10 +43,16 @@ pub fn run(c: &Common, speed: f64) -> Result<String, String> {
     }
     let weight = asm.total_mass() * asm.model.gravity_m_s2;
     let sum_y: f64 = st.bearings.iter().map(|b| b.reaction_y_n).sum();
+    let nodes: Vec<_> = (1..=asm.topology.n_nodes)
+        .map(|n| {
+            let q = |d: usize| st.q[drivetrain::assembly::dof_index(n, d)];
+            j!({"node": n, "x_m": q(0), "y_m": q(1), "theta_x_rad": q(2), "theta_y_rad": q(3), "theta_z_rad": q(4)})
+        })
+        .collect();
     match c.format {
         Format::Json => Ok(json(&j!({
             "speed_rad_s": st.speed_rad_s, "torque_n_m": st.torque_n_m, "bearings_kind": st.bearing_kind,
-            "bearings": bj, "meshes": st.meshes, "weight_n": weight, "iterations": st.iterations,
+            "bearings": bj, "meshes": st.meshes, "weight_n": weight, "iterations": st.iterations, "nodes": nodes,
         }))),
         Format::Csv => Ok(bt.to_csv()),
         Format::Table => Ok(format!(

@@ -17,6 +17,8 @@ pub const MAX_ECCENTRICITY: f64 = 0.95;
 pub enum JournalError {
     /// Ω_s = 0: no hydrodynamic film, coefficients undefined.
     ZeroSpeed,
+    /// Ω_s is NaN or infinite.
+    InvalidSpeed { speed_rad_s: f64 },
     /// The load is zero or not finite.
     NoLoad { load_n: f64 },
     /// The film cannot carry the load within the theory (ε > 0.95).
@@ -27,6 +29,7 @@ impl fmt::Display for JournalError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             JournalError::ZeroSpeed => write!(f, "shaft speed is 0 rad/s: a journal bearing has no film and no coefficients at rest"),
+            JournalError::InvalidSpeed { speed_rad_s } => write!(f, "shaft speed {speed_rad_s} rad/s is not a finite number"),
             JournalError::NoLoad { load_n } => write!(f, "static load {load_n} N: short-bearing coefficients need a load > 0"),
             JournalError::Overloaded { eccentricity, load_n, speed_rad_s } => write!(
                 f,
@@ -111,7 +114,10 @@ impl JournalBearing {
         if !(w.is_finite() && w > 0.0) {
             return Err(JournalError::NoLoad { load_n: w });
         }
-        if speed == 0.0 || !speed.is_finite() {
+        if !speed.is_finite() {
+            return Err(JournalError::InvalidSpeed { speed_rad_s: speed });
+        }
+        if speed == 0.0 {
             return Err(JournalError::ZeroSpeed);
         }
         let c = self.radial_clearance_m;
