@@ -17,4 +17,5 @@
 pub mod analysis;
 pub mod assembly;
 pub mod elements;
+pub mod linalg;
 pub mod model;

@@ -1,6 +1,10 @@
-//! Analyses on an assembled model: statics, modal analysis and Campbell diagrams.
+//! Analyses on an assembled model: statics, modal analysis and Campbell
+//! diagrams, unbalance response, Newmark time integration and spectra.
 
 pub mod campbell;
 pub mod eigen;
 pub mod modal;
+pub mod newmark;
 pub mod statics;
+pub mod time_response;
+pub mod unbalance;

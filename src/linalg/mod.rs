@@ -1,0 +1,4 @@
+//! Small numerical kernels the crates do not offer in the form the inner
+//! loops need.
+
+pub mod banded;
