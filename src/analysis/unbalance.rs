@@ -71,3 +71,104 @@ impl Assembly {
         Ok(out)
     }
 }
+
+/// Amplitude and phase of one node's response to one shaft's unbalance.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct UnbalancePoint {
+    pub speed_rad_s: f64,
+    pub node: usize,
+    /// The shaft whose unbalance excites this harmonic.
+    pub excitation_shaft: usize,
+    pub frequency_hz: f64,
+    pub x_amplitude_m: f64,
+    pub x_phase_rad: f64,
+    pub y_amplitude_m: f64,
+    pub y_phase_rad: f64,
+}
+
+/// A resonance peak of the unbalance response over speed.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct UnbalancePeak {
+    pub node: usize,
+    pub excitation_shaft: usize,
+    pub speed_rad_s: f64,
+    pub frequency_hz: f64,
+    /// max(|X|, |Y|) at the peak [m].
+    pub amplitude_m: f64,
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct UnbalanceSweep {
+    pub points: Vec<UnbalancePoint>,
+    pub peaks: Vec<UnbalancePeak>,
+    /// Speeds left out (journal films outside the theory), with the reason.
+    pub skipped: Vec<(f64, String)>,
+}
+
+impl Assembly {
+    /// The steady unbalance response at `nodes` over `speeds`, at the torque
+    /// and bearing kind of `base`; resonance peaks are the local maxima of
+    /// max(|X|, |Y|) over speed, refined by a parabola through three points.
+    pub fn unbalance_sweep(&self, base: &OperatingPoint, speeds: &[f64], nodes: &[usize]) -> Result<UnbalanceSweep, String> {
+        for &n in nodes {
+            if n == 0 || n > self.topology.n_nodes {
+                return Err(format!("node {n}: no such node (the model has nodes 1..={})", self.topology.n_nodes));
+            }
+        }
+        let mut points = Vec::new();
+        let mut skipped = Vec::new();
+        for &w in speeds {
+            let op = OperatingPoint { speed_rad_s: w, ..*base };
+            let hs = match self.unbalance_response(&op) {
+                Ok(h) => h,
+                Err(e) => {
+                    skipped.push((w, e));
+                    continue;
+                }
+            };
+            for &n in nodes {
+                for h in &hs {
+                    let (x, y) = (h.x[dof_index(n, dof::X)], h.x[dof_index(n, dof::Y)]);
+                    points.push(UnbalancePoint {
+                        speed_rad_s: w,
+                        node: n,
+                        excitation_shaft: h.shaft,
+                        frequency_hz: h.omega.abs() / (2.0 * std::f64::consts::PI),
+                        x_amplitude_m: x.norm(),
+                        x_phase_rad: x.arg(),
+                        y_amplitude_m: y.norm(),
+                        y_phase_rad: y.arg(),
+                    });
+                }
+            }
+        }
+        let mut peaks = Vec::new();
+        for &n in nodes {
+            for s in 0..self.model.shafts.len() {
+                let series: Vec<&UnbalancePoint> = points.iter().filter(|p| p.node == n && p.excitation_shaft == s).collect();
+                let amp = |p: &UnbalancePoint| p.x_amplitude_m.max(p.y_amplitude_m);
+                for k in 1..series.len().saturating_sub(1) {
+                    let (a, b, c) = (amp(series[k - 1]), amp(series[k]), amp(series[k + 1]));
+                    if b > a && b >= c {
+                        let (w0, w1, w2) = (series[k - 1].speed_rad_s, series[k].speed_rad_s, series[k + 1].speed_rad_s);
+                        // Vertex of the parabola through the three points (uniform or not).
+                        let d1 = (b - a) / (w1 - w0);
+                        let d2 = (c - b) / (w2 - w1);
+                        let curv = (d2 - d1) / (w2 - w0);
+                        let w = if curv < 0.0 { 0.5 * (w0 + w1) - d1 / (2.0 * curv) } else { w1 };
+                        let w = w.clamp(w0, w2);
+                        let eta = self.topology.speed_ratio[s].abs();
+                        peaks.push(UnbalancePeak {
+                            node: n,
+                            excitation_shaft: s,
+                            speed_rad_s: w,
+                            frequency_hz: eta * w / (2.0 * std::f64::consts::PI),
+                            amplitude_m: b,
+                        });
+                    }
+                }
+            }
+        }
+        Ok(UnbalanceSweep { points, peaks, skipped })
+    }
+}

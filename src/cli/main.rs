@@ -93,6 +93,18 @@ enum Command {
         #[arg(long)]
         node: Option<usize>,
     },
+    /// Time response (Newmark, Cai mesh stiffness) written as CSV.
+    Simulate(commands::simulate::SimulateArgs),
+    /// Amplitude spectrum and peak list of a stored time response.
+    Spectrum(commands::spectrum::SpectrumArgs),
+    /// Steady-state unbalance response over speed.
+    Unbalance {
+        #[arg(long, default_value = "10:1000:100")]
+        speeds: String,
+        /// Nodes to report, comma separated.
+        #[arg(long, value_delimiter = ',', default_value = "1,23,34,56")]
+        nodes: Vec<usize>,
+    },
     /// Cai time-varying mesh stiffness, contact ratios and mesh frequency.
     MeshStiffness {
         /// Input-shaft speed (sets the time axis and mesh frequency).
@@ -118,6 +130,9 @@ fn main() -> ExitCode {
         Command::Campbell { speeds, modes } => commands::campbell::run(&cli.common, &speeds, modes),
         Command::MeshStiffness { speed, mesh, samples } => commands::mesh_stiffness::run(&cli.common, speed, mesh, samples),
         Command::Static { speed } => commands::statics::run(&cli.common, speed),
+        Command::Simulate(a) => commands::simulate::run(&cli.common, &a),
+        Command::Spectrum(a) => commands::spectrum::run(&cli.common, &a),
+        Command::Unbalance { speeds, nodes } => commands::unbalance::run(&cli.common, &speeds, &nodes),
         Command::Bearing { speed, speeds, load, node } => commands::bearing::run(&cli.common, speed, speeds.as_deref(), load, node),
     };
     match result {

@@ -5,7 +5,11 @@ pub mod campbell;
 pub mod mesh_stiffness;
 pub mod modal;
 pub mod model;
+pub mod simulate;
+pub mod spectrum;
 pub mod statics;
+pub mod timeseries;
+pub mod unbalance;
 
 use crate::Common;
 use drivetrain::analysis::campbell::linspace;

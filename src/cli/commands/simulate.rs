@@ -1,0 +1,184 @@
+//! `drivetrain simulate`: the time response, stored as CSV.
+
+use super::timeseries::{write_csv, Series as TimeSeries};
+use super::{load, operating_point, speed_arg};
+use crate::plot::{self, Chart, Series};
+use crate::Common;
+use drivetrain::analysis::time_response::{MeshModel, Probe, SimOptions, Start, TimeResponse};
+use drivetrain::elements::dof;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+#[derive(clap::Args, Clone)]
+pub struct SimulateArgs {
+    /// Input-shaft speed.
+    #[arg(long, allow_negative_numbers = true)]
+    pub speed: f64,
+    /// End time [s].
+    #[arg(long, default_value_t = 1.0)]
+    pub t_end: f64,
+    /// Store only the last T2 seconds (default: all).
+    #[arg(long)]
+    pub keep_last: Option<f64>,
+    /// Newmark step [s].
+    #[arg(long, default_value_t = 1e-5)]
+    pub dt: f64,
+    /// Output nodes, comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "1,23,34,56")]
+    pub nodes: Vec<usize>,
+    /// Output DOFs, comma separated, of x,y,theta_x,theta_y,theta_z.
+    #[arg(long, value_delimiter = ',', default_value = "x,y")]
+    pub dofs: Vec<String>,
+    /// Initial state.
+    #[arg(long, value_enum, default_value = "steady")]
+    pub start: StartArg,
+    /// Mesh stiffness: Cai's time-varying one or its constant mean.
+    #[arg(long, value_enum, default_value = "cai")]
+    pub mesh: MeshArg,
+    /// CSV file for the stored outputs.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum StartArg {
+    Rest,
+    Static,
+    Steady,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum MeshArg {
+    Cai,
+    Mean,
+}
+
+pub fn probes(nodes: &[usize], dofs: &[String]) -> Result<Vec<Probe>, String> {
+    let mut out = Vec::new();
+    for &n in nodes {
+        for d in dofs {
+            let k = dof::NAMES.iter().position(|x| x == d).ok_or_else(|| format!("--dofs: {d:?} is not one of {:?}", dof::NAMES))?;
+            out.push(Probe { node: n, dof: k });
+        }
+    }
+    Ok(out)
+}
+
+pub fn options(c: &Common, a: &SimulateArgs) -> Result<SimOptions, String> {
+    let w = speed_arg(c, "speed", a.speed)?;
+    Ok(SimOptions {
+        op: operating_point(c, w)?,
+        t_end: a.t_end,
+        dt: a.dt,
+        keep_last: a.keep_last.unwrap_or(a.t_end),
+        start: match a.start {
+            StartArg::Rest => Start::Rest,
+            StartArg::Static => Start::Static,
+            StartArg::Steady => Start::Steady,
+        },
+        mesh: match a.mesh {
+            MeshArg::Cai => MeshModel::Cai,
+            MeshArg::Mean => MeshModel::Mean,
+        },
+        probes: probes(&a.nodes, &a.dofs)?,
+    })
+}
+
+/// A progress bar with ETA on a terminal, nothing otherwise.
+pub fn progress_bar(label: &str) -> indicatif::ProgressBar {
+    let pb = indicatif::ProgressBar::with_draw_target(Some(1000), indicatif::ProgressDrawTarget::stderr());
+    pb.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {percent:>3}% elapsed {elapsed_precise} ETA {eta_precise}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    pb.set_message(label.to_string());
+    pb
+}
+
+pub fn to_series(r: &TimeResponse) -> TimeSeries {
+    let mut names: Vec<String> = r.probes.iter().map(|p| p.column()).collect();
+    let mut columns = r.values.clone();
+    if !r.mesh_force.is_empty() {
+        names.push("mesh_force_n".into());
+        columns.push(r.mesh_force.clone());
+    }
+    TimeSeries { names, time: (0..r.len()).map(|i| r.time(i)).collect(), columns }
+}
+
+pub fn run(c: &Common, a: &SimulateArgs) -> Result<String, String> {
+    let asm = Arc::new(load(c)?);
+    let opts = options(c, a)?;
+    let pb = progress_bar("simulate");
+    let t = std::time::Instant::now();
+    let r = asm.simulate(&opts, |f| pb.set_position((f * 1000.0) as u64))?;
+    pb.finish_and_clear();
+    let wall = t.elapsed().as_secs_f64();
+    let series = to_series(&r);
+    write_csv(&a.out, &series)?;
+    if let Some(path) = &c.plot {
+        plot::draw_stack(&time_charts(&series, &format!("{:.1} rad/s, {:?} bearings", opts.op.speed_rad_s, opts.op.bearings)), path)?;
+    }
+    Ok(format!(
+        "{} steps of {} s to t = {} s in {:.2} s wall ({:.2} us/step); stored {} samples from t = {:.6} s in {}\n",
+        r.steps,
+        opts.dt,
+        opts.t_end,
+        wall,
+        wall / r.steps as f64 * 1e6,
+        r.len(),
+        r.t0,
+        a.out.display()
+    ))
+}
+
+/// One panel per node: its stored DOFs against time.
+pub fn time_charts(s: &TimeSeries, what: &str) -> Vec<Chart> {
+    let mut nodes: Vec<String> = Vec::new();
+    for n in &s.names {
+        let node = n.split('_').next().unwrap_or("").to_string();
+        if !nodes.contains(&node) {
+            nodes.push(node);
+        }
+    }
+    let (t0, t1) = (s.time[0], *s.time.last().unwrap());
+    // Thin long records for drawing: plotting a million points per curve
+    // adds nothing a reader can see.
+    let stride = (s.time.len() / 20_000).max(1);
+    nodes
+        .iter()
+        .take(6)
+        .map(|node| {
+            let mut series = Vec::new();
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            let mut unit = "m";
+            for (i, (name, col)) in
+                s.names.iter().zip(&s.columns).enumerate().filter(|(_, (n, _))| n.split('_').next() == Some(node.as_str()))
+            {
+                let pts: Vec<(f64, f64)> = s.time.iter().zip(col).step_by(stride).map(|(t, v)| (*t, *v)).collect();
+                for p in &pts {
+                    lo = lo.min(p.1);
+                    hi = hi.max(p.1);
+                }
+                unit = super::spectrum::unit_of(name);
+                series.push(Series::line(
+                    Some(name.clone()),
+                    pts,
+                    [plot::BLUE_, plot::RED_, plot::GREEN_, plot::ORANGE_, plot::PURPLE_][i % 5],
+                    1,
+                ));
+            }
+            let pad = 0.05 * (hi - lo).max(1e-30);
+            Chart {
+                title: format!("Time response at {node} ({what})"),
+                x_label: "Time [s]".into(),
+                y_label: format!("Displacement [{unit}]"),
+                x_range: (t0, t1.max(t0 + 1e-12)),
+                y_range: (lo - pad, hi + pad),
+                log_y: false,
+                series,
+                legend_upper_left: false,
+            }
+        })
+        .collect()
+}

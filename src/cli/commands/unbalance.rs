@@ -1,0 +1,132 @@
+//! `drivetrain unbalance`: steady-state unbalance response over speed
+//! (frequency domain, mean mesh stiffness), amplitude and phase, with a
+//! Bode-style figure.
+
+use super::{json, load, operating_point, speeds_arg, RPM_PER_RAD_S};
+use crate::output::{exact, num, sci, Format, Table};
+use crate::plot::{self, Chart, Series};
+use crate::Common;
+use drivetrain::analysis::unbalance::UnbalanceSweep;
+
+pub fn run(c: &Common, speeds: &str, nodes: &[usize]) -> Result<String, String> {
+    let asm = load(c)?;
+    let speeds = speeds_arg(c, speeds)?;
+    let sw = asm.unbalance_sweep(&operating_point(c, 0.0)?, &speeds, nodes)?;
+    if sw.points.is_empty() {
+        return Err(match sw.skipped.first() {
+            Some((w, e)) => format!("no speed could be analysed: at {w} rad/s, {e}"),
+            None => "the model has no unbalance (or every speed is 0)".into(),
+        });
+    }
+    let names: Vec<String> = asm.model.shafts.iter().map(|s| s.name.clone()).collect();
+    if let Some(path) = &c.plot {
+        plot::draw_stack(&charts(&sw, &names, c.rpm), path)?;
+    }
+    let csv = c.format == Format::Csv;
+    match c.format {
+        Format::Json => Ok(json(&sw)),
+        _ => {
+            let mut t = Table::new(&[
+                "speed_rad_s",
+                "speed_rpm",
+                "node",
+                "excitation",
+                "frequency_hz",
+                "x_amplitude_m",
+                "x_phase_rad",
+                "y_amplitude_m",
+                "y_phase_rad",
+            ]);
+            let f = |v: f64| if csv { exact(v) } else { sci(v) };
+            for p in &sw.points {
+                t.push(vec![
+                    if csv { exact(p.speed_rad_s) } else { num(p.speed_rad_s, 3) },
+                    if csv { exact(p.speed_rad_s * RPM_PER_RAD_S) } else { num(p.speed_rad_s * RPM_PER_RAD_S, 1) },
+                    p.node.to_string(),
+                    format!("1x {}", names[p.excitation_shaft]),
+                    if csv { exact(p.frequency_hz) } else { num(p.frequency_hz, 3) },
+                    f(p.x_amplitude_m),
+                    if csv { exact(p.x_phase_rad) } else { num(p.x_phase_rad, 4) },
+                    f(p.y_amplitude_m),
+                    if csv { exact(p.y_phase_rad) } else { num(p.y_phase_rad, 4) },
+                ]);
+            }
+            if csv {
+                return Ok(t.to_csv());
+            }
+            let mut pk = Table::new(&["node", "excitation", "speed_rad_s", "speed_rpm", "frequency_hz", "amplitude_m"]);
+            for p in &sw.peaks {
+                pk.push(vec![
+                    p.node.to_string(),
+                    format!("1x {}", names[p.excitation_shaft]),
+                    num(p.speed_rad_s, 3),
+                    num(p.speed_rad_s * RPM_PER_RAD_S, 1),
+                    num(p.frequency_hz, 3),
+                    sci(p.amplitude_m),
+                ]);
+            }
+            let mut out =
+                String::from("Steady-state unbalance response (amplitude and phase of x, y at each shaft's synchronous frequency)\n");
+            out += &t.to_text();
+            out += "\nResonance peaks (local maxima over speed)\n";
+            out += &pk.to_text();
+            for (w, e) in &sw.skipped {
+                out += &format!("skipped {w} rad/s: {e}\n");
+            }
+            Ok(out)
+        }
+    }
+}
+
+fn charts(sw: &UnbalanceSweep, names: &[String], rpm: bool) -> Vec<Chart> {
+    let xs = |w: f64| if rpm { w * RPM_PER_RAD_S } else { w };
+    let mut keys: Vec<(usize, usize)> = Vec::new();
+    for p in &sw.points {
+        if !keys.contains(&(p.node, p.excitation_shaft)) {
+            keys.push((p.node, p.excitation_shaft));
+        }
+    }
+    let colors = [plot::BLUE_, plot::RED_, plot::GREEN_, plot::ORANGE_, plot::PURPLE_, plot::GREY_];
+    let (mut amp, mut phase) = (Vec::new(), Vec::new());
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0_f64);
+    for (i, &(node, s)) in keys.iter().enumerate() {
+        let pts: Vec<_> = sw.points.iter().filter(|p| p.node == node && p.excitation_shaft == s).collect();
+        let a: Vec<(f64, f64)> = pts.iter().map(|p| (xs(p.speed_rad_s), p.x_amplitude_m.max(p.y_amplitude_m).max(1e-300))).collect();
+        for p in &a {
+            lo = lo.min(p.1);
+            hi = hi.max(p.1);
+        }
+        let label = format!("node {node}, 1x {}", names[s]);
+        amp.push(Series::line(Some(label.clone()), a, colors[i % colors.len()], 2));
+        phase.push(Series::line(
+            Some(label),
+            pts.iter().map(|p| (xs(p.speed_rad_s), p.x_phase_rad.to_degrees())).collect(),
+            colors[i % colors.len()],
+            2,
+        ));
+    }
+    let (w0, w1) = (xs(sw.points[0].speed_rad_s), xs(sw.points[sw.points.len() - 1].speed_rad_s));
+    let x_label = if rpm { "Input shaft speed [rpm]" } else { "Input shaft speed [rad/s]" };
+    vec![
+        Chart {
+            title: "Unbalance response: amplitude (larger of x, y)".into(),
+            x_label: x_label.into(),
+            y_label: "Amplitude [m]".into(),
+            x_range: (w0, w1.max(w0 + 1e-9)),
+            y_range: (lo.max(hi * 1e-8) * 0.5, hi * 2.0),
+            log_y: true,
+            series: amp,
+            legend_upper_left: false,
+        },
+        Chart {
+            title: "Unbalance response: phase of x".into(),
+            x_label: x_label.into(),
+            y_label: "Phase [deg]".into(),
+            x_range: (w0, w1.max(w0 + 1e-9)),
+            y_range: (-180.0, 180.0),
+            log_y: false,
+            series: phase,
+            legend_upper_left: false,
+        },
+    ]
+}
