@@ -4,7 +4,8 @@
 //! second (issue 4 target: 20 s simulated in under 20 s wall).
 //! Run: `cargo bench --bench time_response [-- SECONDS]` (default 2 s simulated).
 
-use drivetrain::analysis::time_response::{MeshModel, Simulator, Start};
+use drivetrain::analysis::reduced::DEFAULT_TRUNCATION;
+use drivetrain::analysis::time_response::{MeshModel, Probe, SimOptions, Simulator, Start};
 use drivetrain::assembly::{Assembly, OperatingPoint};
 use drivetrain::elements::bearing::BearingKind;
 use drivetrain::model::Model;
@@ -28,6 +29,22 @@ fn main() {
         println!(
             "full order, {kind:?}: {steps} steps in {wall:.3} s: {:.3} us/step, {:.3} s wall per simulated second (20 s run: {:.1} s)",
             wall / steps as f64 * 1e6,
+            wall / simulated,
+            wall / simulated * 20.0
+        );
+        // Reduced order, the same run through the library entry point (the
+        // basis construction is included; it is a one-off ~0.1 s).
+        let probes: Vec<Probe> = [1, 23, 34, 56].iter().flat_map(|&n| [0, 1].map(|d| Probe { node: n, dof: d })).collect();
+        let opts = SimOptions { op, t_end: simulated, dt: 1e-5, keep_last: 0.1, start: Start::Steady, mesh: MeshModel::Cai, probes };
+        let t = Instant::now();
+        let (r, red) = asm.simulate_reduced(&opts, DEFAULT_TRUNCATION, |_| {}).unwrap();
+        let wall = t.elapsed().as_secs_f64();
+        println!(
+            "reduced ({} modes + {} static vectors), {kind:?}: {} steps in {wall:.3} s: {:.3} us/step, {:.3} s wall per simulated second (20 s run: {:.1} s)",
+            red.modes,
+            red.augmented,
+            r.steps,
+            wall / r.steps as f64 * 1e6,
             wall / simulated,
             wall / simulated * 20.0
         );

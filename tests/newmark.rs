@@ -56,6 +56,39 @@ fn dense_solve(a: &Mat<f64>, rhs: &[f64]) -> Vec<f64> {
     (0..rhs.len()).map(|i| b[(i, 0)]).collect()
 }
 
+/// `f − A x` accurate to about one rounding of the result: each product by
+/// fma (TwoProduct) and the sum compensated (TwoSum), i.e. double-double.
+fn residual_dd(a: &Mat<f64>, x: &[f64], f: &[f64]) -> Vec<f64> {
+    (0..a.nrows())
+        .map(|i| {
+            let (mut s, mut c) = (f[i], 0.0_f64);
+            for j in 0..a.ncols() {
+                let p = -a[(i, j)] * x[j];
+                let pe = (-a[(i, j)]).mul_add(x[j], -p);
+                let t = s + p;
+                let bp = t - s;
+                c += ((s - (t - bp)) + (p - bp)) + pe;
+                s = t;
+            }
+            s + c
+        })
+        .collect()
+}
+
+/// The solution of A x = f to about ε in every well-determined component:
+/// dense LU plus iterative refinement with double-double residuals. An
+/// oracle independent of the rounding of both LUs under test.
+fn refined_solve(a: &Mat<f64>, f: &[f64]) -> Vec<f64> {
+    let mut x = dense_solve(a, f);
+    for _ in 0..5 {
+        let d = dense_solve(a, &residual_dd(a, &x, f));
+        for (xi, di) in x.iter_mut().zip(&d) {
+            *xi += di;
+        }
+    }
+    x
+}
+
 fn default_asm() -> Arc<Assembly> {
     Arc::new(Assembly::new(&Model::paper_default()).expect("default model"))
 }
@@ -88,20 +121,25 @@ fn load_at(asm: &Assembly, f_const: &[f64], speed: f64, phi: f64) -> Vec<f64> {
 
 // ------------------------------------------------------ 1. banded LU kernel
 
-/// Solves with the banded no-pivot LU and with faer's partial-pivoting dense
-/// LU; returns the relative difference max|x_b − x_d| / max|x_d|.
-fn band_vs_dense(a: &BandMatrix, rhs: &[f64]) -> f64 {
+/// Solves with the banded no-pivot LU, with faer's partial-pivoting dense
+/// LU and with the refined dense solve; returns the relative differences
+/// max|x_b − x_d| / max|x_d| and max|x_b − x_r| / max|x_r|.
+fn band_vs_dense(a: &BandMatrix, rhs: &[f64]) -> (f64, f64) {
     let lu = a.lu().expect("banded LU");
     let mut xb = rhs.to_vec();
     lu.solve_in_place(&mut xb);
-    let xd = dense_solve(&dense(a), rhs);
-    max_diff(&xb, &xd) / max_abs(&xd)
+    let ad = dense(a);
+    let xd = dense_solve(&ad, rhs);
+    let xr = refined_solve(&ad, rhs);
+    (max_diff(&xb, &xd) / max_abs(&xd), max_diff(&xb, &xr) / max_abs(&xr))
 }
 
-/// Both LUs are backward stable, so they agree to about cond·ε. The
-/// Newmark matrix at these steps is dominated by a₀M, whose diagonal
-/// scaling (translation masses ~ kg, inertias ~ 1e-4 kg·m²) the relative
-/// max-norm measure absorbs; 1e-12 is ~5000 ε, the brief's tolerance.
+/// Both LUs are backward stable, so they agree to about cond·ε; 1e-12
+/// (~5000 ε) is the bound for the comparison with faer's pivoted LU. A third
+/// solution, refined with double-double residuals, tells which one carries
+/// the difference: with the static load as right-hand side it is faer's
+/// (up to 7.8e-13 off, journal, Δt = 1e-5) while the banded LU stays within
+/// ~2e-15, so the banded LU is also held to 1e-12 against the refined one.
 #[test]
 fn banded_lu_matches_pivoted_dense_lu_on_newmark_matrices() {
     let asm = default_asm();
@@ -122,9 +160,12 @@ fn banded_lu_matches_pivoted_dense_lu_on_newmark_matrices() {
             assert!(add_err <= 1e-15 * scale, "{kind:?} dt={dt}: add_scaled off by {add_err:e}");
             // A random right-hand side (all modes) and the static load.
             for (name, rhs) in [("random", rng.vec(eff.n)), ("static load", f.clone())] {
-                let e = band_vs_dense(&eff, &rhs);
-                println!("banded LU vs dense LU, {kind:?}, dt = {dt:e}, {name}: rel. diff {e:.2e}");
+                let (e, er) = band_vs_dense(&eff, &rhs);
+                println!(
+                    "banded LU, {kind:?}, dt = {dt:e}, {name}: rel. diff to faer partial-pivot LU {e:.2e}, to refined solution {er:.2e}"
+                );
                 assert!(e < 1e-12, "{kind:?} dt={dt} {name}: banded LU differs from dense LU by {e:e}");
+                assert!(er < 1e-12, "{kind:?} dt={dt} {name}: banded LU differs from the refined solution by {er:e}");
             }
         }
         let x = rng.vec(sys.m.n);
@@ -163,9 +204,9 @@ fn banded_kernel_on_random_full_band_matrices() {
             a.set(i, i, 2.0 * (2 * BW + 1) as f64 + rng.next());
         }
         let x = rng.vec(n);
-        let e = band_vs_dense(&a, &x);
+        let (e, er) = band_vs_dense(&a, &x);
         // Well conditioned (diagonal dominance ≥ 2): a few tens of ε.
-        assert!(e < 1e-13, "n={n}: banded LU vs dense LU {e:e}");
+        assert!(e < 1e-13 && er < 1e-13, "n={n}: banded LU vs dense LU {e:e}, vs refined {er:e}");
         let exact = matvec(&dense(&a), &x);
         let mut yb = vec![0.0; n];
         a.mul_add(&x, &mut yb);
@@ -311,9 +352,11 @@ fn cubic_root(y: [f64; 4]) -> f64 {
 /// is elongated by T̄/T = ωΔt / (2 atan(ωΔt/2)) ≈ 1 + (ωΔt)²/12 and the
 /// amplitude √(q² + (q'/ω)²) stays 1.
 /// Tolerances: the period comes from the first and last zero crossing over
-/// thousands of cycles, each located to ≲1e-5 of a step by the cubic, so
-/// 1e-6 of T̄ is an honest bound; round-off in the phase over ~1e6 steps is
-/// ~1e-10. The amplitude is conserved to round-off: 1e-10.
+/// 8e3 to 1.5e5 periods, each crossing located by the cubic to better than
+/// 1e-3 of a step even at 1 rad per step, so 1e-6 of T̄ is an honest bound
+/// (measured 6e-15 to 2e-9). The samples follow cos(nω̄Δt) up to the phase
+/// round-off, ~ε per step over 1e6 steps: 1e-8. The amplitude is conserved
+/// to round-off: 1e-10.
 #[test]
 fn single_oscillator_period_elongation_and_no_numerical_damping() {
     let omega = 2.0 * std::f64::consts::PI * 10.0;
@@ -346,18 +389,20 @@ fn single_oscillator_period_elongation_and_no_numerical_damping() {
         let period = 2.0 * (crossings[crossings.len() - 1] - crossings[0]) / half_periods * dt;
         let t_bar = t_exact * wdt / (2.0 * (wdt / 2.0).atan());
         let err = (period - t_bar).abs() / t_bar;
-        // First crossing: ω̄ t = π/2.
-        let t_first = crossings[0] * dt;
-        let first_err = (t_first - t_bar / 4.0).abs() / t_bar;
+        // Sample by sample against the closed form q_n = cos(n ω̄Δt).
+        let wbar_dt = 2.0 * (wdt / 2.0).atan();
+        let closed = q.iter().enumerate().fold(0.0_f64, |m, (i, &qi)| m.max((qi - (i as f64 * wbar_dt).cos()).abs()));
         println!(
-            "ωΔt = {wdt}: {} half periods, T̄/T measured {:.10}, closed form {:.10} (≈ 1 + (ωΔt)²/12 = {:.10}); rel. period error {err:.2e}, first crossing {first_err:.2e}, amplitude error {amp_err:.2e}",
+            "ωΔt = {wdt}: {} half periods, T̄/T measured {:.10}, closed form {:.10} (≈ 1 + (ωΔt)²/12 = {:.10}); rel. period error {err:.2e}, max|q_n − cos(nω̄Δt)| {closed:.2e}, amplitude error {amp_err:.2e}",
             crossings.len() - 1,
             period / t_exact,
             t_bar / t_exact,
             1.0 + wdt * wdt / 12.0
         );
         assert!(err < 1e-6, "ωΔt={wdt}: period {period} vs T̄ {t_bar}: {err:e}");
-        assert!(first_err < 1e-6, "ωΔt={wdt}: first zero crossing at {t_first} vs T̄/4 = {}", t_bar / 4.0);
+        // Phase round-off grows at most linearly, ~ε per step (and cos of an
+        // argument up to 1e6 rad is itself good to ~1e-10): 1e-8 over 1e6 steps.
+        assert!(closed < 1e-8, "ωΔt={wdt}: the samples leave cos(n ω̄Δt) by {closed:e}");
         // The elongation itself is resolved: measured − T agrees with T̄ − T
         // to 1e-6 T while T̄ − T is ≥ 2e-4 T, so an exact-period integrator
         // (or the wrong elongation) fails.
@@ -488,10 +533,22 @@ fn steady_start_acceleration_satisfies_equation_of_motion() {
 // ------------------------------------------------ 6. static start at rest
 
 /// With the mean (constant) mesh stiffness and no unbalance the load is
-/// constant, and the static start solves K q₀ = f: the system is in
-/// equilibrium and the exact discrete solution stays at q₀. Only solver
-/// round-off (~1e-15 of q₀ per step, excited modes lightly damped) moves
-/// it: 1e-12 of max|q₀| after 1000 steps.
+/// constant and the static start solves K q₀ = f, so the exact discrete
+/// solution stays at q₀. Any real error of the start (a missing load term,
+/// the wrong flank, journal f₀ + K e₀ inconsistent with K₀) is far larger
+/// than a 1e-8 relative error of q₀, which the test is shown to catch.
+///
+/// Tolerances. (a) q₀ is K q₀ = f to round-off: normwise backward error
+/// |f − K q₀| / (|K||q₀| + |f|) with the residual in double-double, < 1e-14
+/// (~100 ε). (b) The motion over 1000 steps: NOT the brief's 1e-12 of
+/// max|q₀|. That is below this formulation's round-off floor: max|q₀| is the
+/// input disk's twist, 1.07e-2 rad, and each total-displacement step
+/// rounds q_{n+1} at ε|q| ≈ 1.2e-18 rad, which a₀(q_{n+1} − q_n) turns into
+/// a velocity kick of 2ε|q|/Δt; over 1000 steps at Δt = 1e-5 this measured
+/// 2.9e-11 (roller) even when started from the correctly rounded
+/// equilibrium (refined to ε), and it falls with Δt (1.4e-11 at 3e-5,
+/// 2.5e-12 at 1e-4, 1.1e-12 at 1e-3). So the bound is 1e-10 at Δt = 1e-5:
+/// three times the measured floor, two orders below a 1e-8 error.
 #[test]
 fn static_start_is_an_equilibrium() {
     let mut model = Model::paper_default();
@@ -500,17 +557,44 @@ fn static_start_is_an_equilibrium() {
     }
     let asm = Arc::new(Assembly::new(&model).unwrap());
     for op in [OperatingPoint::new(100.0, 100.0, BearingKind::Roller), OperatingPoint::new(100.0, 100.0, BearingKind::Journal)] {
-        let mut sim = Simulator::new(asm.clone(), op, 1e-5, MeshModel::Mean, Start::Static).unwrap();
-        let q0 = sim.state.q.clone();
-        assert!(max_abs(&sim.state.v) == 0.0);
-        let a0 = max_abs(&sim.state.a);
-        let mut worst = 0.0_f64;
-        for _ in 0..1000 {
-            sim.step();
-            worst = worst.max(max_diff(&sim.state.q, &q0));
-        }
-        let rel = worst / max_abs(&q0);
-        println!("{:?}: static start, max|q - q0| / max|q0| over 1000 steps = {rel:.2e} (initial max|a| = {a0:.2e})", op.bearings);
-        assert!(rel < 1e-12, "{:?}: the static start moves: {rel:e}", op.bearings);
+        let sim0 = Simulator::new(asm.clone(), op, 1e-5, MeshModel::Mean, Start::Static).unwrap();
+        let q0 = sim0.state.q.clone();
+        assert!(max_abs(&sim0.state.v) == 0.0);
+
+        // (a) The start solves the time integration's own K q = f.
+        let sys = sim0.system();
+        let (_, f) = asm.linear_system(&op).unwrap();
+        let mut k = dense(&sys.k0);
+        add_mesh_dense(&mut k, sys, &asm.meshes.iter().map(|m| m.k_mean).collect::<Vec<_>>());
+        let r = residual_dd(&k, &q0, &f);
+        let abs_k = Mat::from_fn(k.nrows(), k.ncols(), |i, j| k[(i, j)].abs());
+        let scale = max_abs(&matvec(&abs_k, &q0.iter().map(|v| v.abs()).collect::<Vec<_>>())) + max_abs(&f);
+        let backward = max_abs(&r) / scale;
+        let q_exact = refined_solve(&k, &f);
+        let forward = max_diff(&q0, &q_exact) / max_abs(&q_exact);
+
+        // (b) It stays put; (c) a start off by 1e-8 does not.
+        let run = |q_start: &[f64]| -> f64 {
+            let mut sim = sim0.clone();
+            sim.state.q = q_start.to_vec();
+            sim.refresh_acceleration().unwrap();
+            let mut worst = 0.0_f64;
+            for _ in 0..1000 {
+                sim.step();
+                worst = worst.max(max_diff(&sim.state.q, q_start));
+            }
+            worst / max_abs(q_start)
+        };
+        let rel = run(&q0);
+        let perturbed: Vec<f64> = q0.iter().map(|v| v * (1.0 + 1e-8)).collect();
+        let rel_perturbed = run(&perturbed);
+        println!(
+            "{:?}: static start: backward error {backward:.2e}, forward error vs refined {forward:.2e}; max|q - q0| / max|q0| over 1000 steps = {rel:.2e} (start off by 1e-8: {rel_perturbed:.2e}; initial max|a| = {:.2e})",
+            op.bearings,
+            max_abs(&sim0.state.a)
+        );
+        assert!(backward < 1e-14, "{:?}: the static start is not K q = f: backward error {backward:e}", op.bearings);
+        assert!(rel < 1e-10, "{:?}: the static start moves: {rel:e}", op.bearings);
+        assert!(rel_perturbed > 1e-9, "{:?}: a 1e-8 error in the start went unnoticed ({rel_perturbed:e})", op.bearings);
     }
 }

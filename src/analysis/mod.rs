@@ -5,6 +5,7 @@ pub mod campbell;
 pub mod eigen;
 pub mod modal;
 pub mod newmark;
+pub mod reduced;
 pub mod spectrum;
 pub mod statics;
 pub mod time_response;

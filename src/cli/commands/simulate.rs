@@ -4,6 +4,7 @@ use super::timeseries::{write_csv, Series as TimeSeries};
 use super::{load, operating_point, speed_arg};
 use crate::plot::{self, Chart, Series};
 use crate::Common;
+use drivetrain::analysis::reduced::{Truncation, DEFAULT_TRUNCATION};
 use drivetrain::analysis::time_response::{MeshModel, Probe, SimOptions, Start, TimeResponse};
 use drivetrain::elements::dof;
 use std::path::PathBuf;
@@ -38,6 +39,31 @@ pub struct SimulateArgs {
     /// CSV file for the stored outputs.
     #[arg(long)]
     pub out: PathBuf,
+    /// Use the modal-reduced integrator with the default basis (40 modes + static vectors).
+    #[arg(long)]
+    pub reduced: bool,
+    /// Reduced integrator keeping this many modes (implies --reduced).
+    #[arg(long)]
+    pub modes: Option<usize>,
+    /// Reduced integrator keeping the modes up to this frequency [Hz] (implies --reduced).
+    #[arg(long)]
+    pub cutoff_hz: Option<f64>,
+    /// Length of the full-order check run the reduced integrator reports its error against [s].
+    #[arg(long, default_value_t = 0.05)]
+    pub check_time: f64,
+}
+
+impl SimulateArgs {
+    pub fn truncation(&self) -> Result<Option<Truncation>, String> {
+        match (self.modes, self.cutoff_hz) {
+            (Some(_), Some(_)) => Err("give --modes or --cutoff-hz, not both".into()),
+            (Some(0), None) => Err("--modes = 0: keep at least one mode".into()),
+            (Some(m), None) => Ok(Some(Truncation::Modes(m))),
+            (None, Some(f)) if f.is_finite() && f > 0.0 => Ok(Some(Truncation::CutoffHz(f))),
+            (None, Some(f)) => Err(format!("--cutoff-hz = {f}: must be > 0")),
+            (None, None) => Ok(self.reduced.then_some(DEFAULT_TRUNCATION)),
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -109,27 +135,46 @@ pub fn to_series(r: &TimeResponse) -> TimeSeries {
 pub fn run(c: &Common, a: &SimulateArgs) -> Result<String, String> {
     let asm = Arc::new(load(c)?);
     let opts = options(c, a)?;
-    let pb = progress_bar("simulate");
+    let trunc = a.truncation()?;
+    let pb = progress_bar(if trunc.is_some() { "simulate (reduced)" } else { "simulate" });
     let t = std::time::Instant::now();
-    let r = asm.simulate(&opts, |f| pb.set_position((f * 1000.0) as u64))?;
+    let (r, reduced) = match trunc {
+        None => (asm.simulate(&opts, |f| pb.set_position((f * 1000.0) as u64))?, None),
+        Some(tr) => {
+            let (r, red) = asm.simulate_reduced(&opts, tr, |f| pb.set_position((f * 1000.0) as u64))?;
+            (r, Some((tr, red)))
+        }
+    };
     pb.finish_and_clear();
     let wall = t.elapsed().as_secs_f64();
+    let mut note = String::new();
+    if let Some((tr, red)) = reduced {
+        let err = asm.reduction_error(&opts, tr, a.check_time.min(opts.t_end))?;
+        note = format!(
+            "reduced basis: {} modes (up to {:.1} Hz) + {} static vectors; error against the full order over the first {} s: worst {:.3e} (max |difference| / max |full|)\n",
+            red.modes, red.highest_mode_hz, red.augmented, err.check_time_s, err.worst
+        );
+        for (name, e) in &err.per_probe {
+            note += &format!("  {name}: {e:.3e}\n");
+        }
+    }
     let series = to_series(&r);
     write_csv(&a.out, &series)?;
     if let Some(path) = &c.plot {
         plot::draw_stack(&time_charts(&series, &format!("{:.1} rad/s, {:?} bearings", opts.op.speed_rad_s, opts.op.bearings)), path)?;
     }
-    Ok(format!(
-        "{} steps of {} s to t = {} s in {:.2} s wall ({:.2} us/step); stored {} samples from t = {:.6} s in {}\n",
-        r.steps,
-        opts.dt,
-        opts.t_end,
-        wall,
-        wall / r.steps as f64 * 1e6,
-        r.len(),
-        r.t0,
-        a.out.display()
-    ))
+    Ok(note
+        + &format!(
+            "{} steps of {} s to t = {} s in {:.2} s wall ({:.2} us/step); stored {} samples from t = {:.6} s in {}\n",
+            r.steps,
+            opts.dt,
+            opts.t_end,
+            wall,
+            wall / r.steps as f64 * 1e6,
+            r.len(),
+            r.t0,
+            a.out.display()
+        ))
 }
 
 /// One panel per node: its stored DOFs against time.

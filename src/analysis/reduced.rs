@@ -1,0 +1,480 @@
+//! Modal-reduced time integration for long runs.
+//!
+//! The displacement is sought in a Ritz basis Φ: the lowest undamped modes
+//! of the mean-stiffness system (symmetric part, so journal films are
+//! allowed) augmented by the static responses K⁻¹b to every load pattern
+//! the run applies — each mesh's h, the static load and the unbalance
+//! directions — so the quasi-static part of the truncated modes is kept.
+//! Φ is M-orthonormal; M, D, K₀ and h are projected, and the same Newmark
+//! average-acceleration scheme as the full model runs on the small dense
+//! system with the mesh again as a rank-one Sherman–Morrison update.
+
+use super::time_response::{MeshModel, Probe, SimOptions, Simulator, TimeResponse};
+use crate::assembly::{dof_index, Assembly};
+use crate::elements::dof;
+use faer::linalg::solvers::{DenseSolveCore, Solve};
+use faer::{Mat, Side};
+use std::sync::Arc;
+
+/// How many modes the basis keeps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Truncation {
+    /// The lowest N modes.
+    Modes(usize),
+    /// Every mode up to this undamped natural frequency [Hz].
+    CutoffHz(f64),
+}
+
+/// The documented default: 40 modes (up to about 3.5 kHz on the default
+/// model) plus the static load vectors.
+pub const DEFAULT_TRUNCATION: Truncation = Truncation::Modes(40);
+
+/// Column-major dense r×r matrix times vector, accumulated: y += A x.
+#[inline(always)]
+fn gemv_add(a: &[f64], r: usize, x: &[f64], y: &mut [f64]) {
+    let y = &mut y[..r];
+    for (j, &xj) in x[..r].iter().enumerate() {
+        let col = &a[j * r..(j + 1) * r];
+        for (yi, &aij) in y.iter_mut().zip(col) {
+            *yi += aij * xj;
+        }
+    }
+}
+
+/// Rows per register block of [`Padded`] products (one 512-bit vector).
+const BLOCK: usize = 8;
+/// Blocks processed together: eight independent FMA chains keep both FMA
+/// units busy; rows are padded to whole groups so the loops unroll fully.
+const GROUP: usize = 8;
+
+/// An r×r matrix stored column-major with its rows padded with zeros to a
+/// multiple of [`BLOCK`], so a product runs over whole blocks of rows held
+/// in registers (one vector FMA per column and block, no stores in the
+/// inner loop).
+struct Padded {
+    r: usize,
+    rp: usize,
+    data: Vec<f64>,
+}
+
+impl Padded {
+    fn new(a: &[f64], r: usize) -> Padded {
+        let rp = r.div_ceil(BLOCK * GROUP) * BLOCK * GROUP;
+        let mut data = vec![0.0; rp * r];
+        for j in 0..r {
+            data[j * rp..j * rp + r].copy_from_slice(&a[j * r..(j + 1) * r]);
+        }
+        Padded { r, rp, data }
+    }
+
+    /// y += A x, a whole group of row blocks at a time.
+    #[inline(always)]
+    fn mul_add(&self, x: &[f64], y: &mut [f64]) {
+        const ROWS: usize = BLOCK * GROUP;
+        let (r, rp) = (self.r, self.rp);
+        for b0 in (0..rp).step_by(ROWS) {
+            let mut acc = [0.0; ROWS];
+            for (j, &xj) in x[..r].iter().enumerate() {
+                let col: &[f64; ROWS] = self.data[j * rp + b0..j * rp + b0 + ROWS].try_into().expect("group");
+                for l in 0..ROWS {
+                    acc[l] = col[l].mul_add(xj, acc[l]);
+                }
+            }
+            for l in 0..ROWS.min(r.saturating_sub(b0)) {
+                y[b0 + l] += acc[l];
+            }
+        }
+    }
+}
+
+#[derive(Clone, Copy)]
+struct Coefficients {
+    a0: f64,
+    a1: f64,
+    dt: f64,
+}
+
+/// One Newmark step of the dense reduced system, compiled for the widest
+/// SIMD the machine has (chosen at run time) because the two r×r products
+/// are the whole cost of a reduced step.
+#[allow(clippy::too_many_arguments)]
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+fn reduced_step(
+    c: Coefficients,
+    (f_const, unb, coef): (&[f64], &[(Vec<f64>, Vec<f64>)], &[(f64, f64)]),
+    m_r: Option<&Padded>,
+    d_r: &Padded,
+    e: &Padded,
+    mesh: Option<(&[f64], f64, &[f64], f64)>,
+    k: f64,
+    (q, v, a): (&mut [f64], &mut [f64], &mut [f64]),
+    (u1, u2, rhs, qn): (&mut [f64], &mut [f64], &mut [f64], &mut [f64]),
+) {
+    let r = q.len();
+    let (a0, a1) = (c.a0, c.a1);
+    let a2 = 2.0 * a1;
+    for i in 0..r {
+        u1[i] = a0 * q[i] + a2 * v[i] + a[i];
+        u2[i] = a1 * q[i] + v[i];
+    }
+    // The load: constant part plus each unbalance's rotating force.
+    rhs.copy_from_slice(f_const);
+    for ((rx, ry), &(cx, cy)) in unb.iter().zip(coef) {
+        for i in 0..r {
+            rhs[i] += cx * rx[i] + cy * ry[i];
+        }
+    }
+    match m_r {
+        None => {
+            for i in 0..r {
+                rhs[i] += u1[i];
+            }
+        }
+        Some(m) => m.mul_add(u1, rhs),
+    }
+    d_r.mul_add(u2, rhs);
+    if let Some((h, cm, _, _)) = mesh {
+        if cm != 0.0 {
+            let s = cm * h.iter().zip(u2.iter()).map(|(x, y)| x * y).sum::<f64>();
+            for i in 0..r {
+                rhs[i] += s * h[i];
+            }
+        }
+    }
+    qn.iter_mut().for_each(|x| *x = 0.0);
+    e.mul_add(rhs, qn);
+    if let Some((h, cm, w, gamma)) = mesh {
+        let sc = k + a1 * cm;
+        let hy: f64 = h.iter().zip(qn.iter()).map(|(x, y)| x * y).sum();
+        let coef = sc * hy / (1.0 + sc * gamma);
+        for i in 0..r {
+            qn[i] -= coef * w[i];
+        }
+    }
+    for i in 0..r {
+        let an = a0 * (qn[i] - q[i]) - a2 * v[i] - a[i];
+        v[i] += 0.5 * c.dt * (a[i] + an);
+        a[i] = an;
+        q[i] = qn[i];
+    }
+}
+
+pub struct ReducedModel {
+    /// Basis, n × r.
+    pub basis: Mat<f64>,
+    pub modes: usize,
+    pub augmented: usize,
+    /// Highest retained natural frequency [Hz].
+    pub highest_mode_hz: f64,
+}
+
+impl Assembly {
+    /// The Ritz basis at the options' operating point.
+    pub fn reduced_basis(&self, opts: &SimOptions, trunc: Truncation) -> Result<ReducedModel, String> {
+        let op = &opts.op;
+        let sys = self.system_at(op)?;
+        let n = self.n_dof;
+        let ks = Mat::from_fn(n, n, |i, j| 0.5 * (sys.k[(i, j)] + sys.k[(j, i)]));
+        let llt = sys.m.llt(Side::Lower).map_err(|e| format!("mass matrix not positive definite: {e:?}"))?;
+        // K̃ = L⁻¹ K L⁻ᵀ, symmetric.
+        let l = llt.L().to_owned();
+        let mut x = ks.clone();
+        faer::linalg::triangular_solve::solve_lower_triangular_in_place(l.as_ref(), x.as_mut(), faer::Par::Seq);
+        let mut y = x.transpose().to_owned();
+        faer::linalg::triangular_solve::solve_lower_triangular_in_place(l.as_ref(), y.as_mut(), faer::Par::Seq);
+        let kt = Mat::from_fn(n, n, |i, j| 0.5 * (y[(i, j)] + y[(j, i)]));
+        let evd = kt.self_adjoint_eigen(Side::Lower).map_err(|e| format!("modal basis: {e:?}"))?;
+        let s = evd.S().column_vector();
+        let u = evd.U();
+        // Rigid-body modes (ω ≈ 0) are kept: they carry real motion.
+        let freqs: Vec<f64> = (0..n).map(|i| s[i].max(0.0).sqrt() / (2.0 * std::f64::consts::PI)).collect();
+        let count = match trunc {
+            Truncation::Modes(m) => m.min(n),
+            Truncation::CutoffHz(f) => freqs.iter().filter(|&&x| x <= f).count(),
+        };
+        if count == 0 {
+            return Err("the reduced basis keeps no mode: raise the number of modes or the cut-off".into());
+        }
+        // φ = L⁻ᵀ u is M-orthonormal.
+        let mut phi = Mat::from_fn(n, count, |i, j| u[(i, j)]);
+        faer::linalg::triangular_solve::solve_upper_triangular_in_place(l.transpose(), phi.as_mut(), faer::Par::Seq);
+        let mut cols: Vec<Vec<f64>> = (0..count).map(|j| (0..n).map(|i| phi[(i, j)]).collect()).collect();
+
+        // Static augmentation vectors K⁻¹b.
+        let mut loads: Vec<Vec<f64>> = Vec::new();
+        for m in &self.meshes {
+            let mut b = vec![0.0; n];
+            for (k, &d) in m.dofs().iter().enumerate() {
+                b[d] += m.h10_for_torque(op.torque_n_m)[k];
+            }
+            loads.push(b);
+        }
+        loads.push(self.static_load(op.torque_n_m));
+        for u in &self.model.unbalances {
+            for d in [dof::X, dof::Y] {
+                let mut b = vec![0.0; n];
+                b[dof_index(u.node, d)] = 1.0;
+                loads.push(b);
+            }
+        }
+        let lu = sys.k.partial_piv_lu();
+        let m = &sys.m;
+        let m_dot = |a: &[f64], b: &[f64]| -> f64 {
+            let mut s = 0.0;
+            for i in 0..n {
+                let mut mb = 0.0;
+                for j in i.saturating_sub(9)..(i + 10).min(n) {
+                    mb += m[(i, j)] * b[j];
+                }
+                s += a[i] * mb;
+            }
+            s
+        };
+        let mut augmented = 0;
+        for b in loads {
+            let mut rhs = Mat::from_fn(n, 1, |i, _| b[i]);
+            lu.solve_in_place(&mut rhs);
+            let mut v: Vec<f64> = (0..n).map(|i| rhs[(i, 0)]).collect();
+            let norm0 = m_dot(&v, &v).sqrt();
+            if !(norm0 > 0.0) || !norm0.is_finite() {
+                continue;
+            }
+            for _ in 0..2 {
+                for c in &cols {
+                    let p = m_dot(c, &v);
+                    for i in 0..n {
+                        v[i] -= p * c[i];
+                    }
+                }
+            }
+            let norm = m_dot(&v, &v).sqrt();
+            // Already in the span: nothing new.
+            if norm > 1e-8 * norm0 {
+                v.iter_mut().for_each(|x| *x /= norm);
+                cols.push(v);
+                augmented += 1;
+            }
+        }
+        let r = cols.len();
+        Ok(ReducedModel { basis: Mat::from_fn(n, r, |i, j| cols[j][i]), modes: count, augmented, highest_mode_hz: freqs[count - 1] })
+    }
+
+    /// Runs the reduced integration with the same options as [`Assembly::simulate`].
+    pub fn simulate_reduced(
+        self: &Arc<Self>,
+        opts: &SimOptions,
+        trunc: Truncation,
+        mut progress: impl FnMut(f64),
+    ) -> Result<(TimeResponse, ReducedModel), String> {
+        let red = self.reduced_basis(opts, trunc)?;
+        let n = self.n_dof;
+        let r = red.basis.ncols();
+        let phi = &red.basis;
+        // The full model supplies the operating point's banded matrices,
+        // load, start and phase bookkeeping.
+        let full = Simulator::new(self.clone(), opts.op, opts.dt, opts.mesh, opts.start)?;
+        let sys = full.system();
+        let project = |apply: &dyn Fn(&[f64], &mut [f64])| -> Vec<f64> {
+            // Column-major r×r: Φᵀ A Φ.
+            let mut out = vec![0.0; r * r];
+            let mut ax = vec![0.0; n];
+            for j in 0..r {
+                let col: Vec<f64> = (0..n).map(|i| phi[(i, j)]).collect();
+                ax.iter_mut().for_each(|x| *x = 0.0);
+                apply(&col, &mut ax);
+                for i in 0..r {
+                    out[j * r + i] = (0..n).map(|k| phi[(k, i)] * ax[k]).sum();
+                }
+            }
+            out
+        };
+        let d_r = project(&|x, y| sys.d.mul_add(x, y));
+        let k_r = project(&|x, y| sys.k0.mul_add(x, y));
+        let m_r = project(&|x, y| sys.m.mul_add(x, y));
+        let proj_vec = |v: &[f64]| -> Vec<f64> { (0..r).map(|j| (0..n).map(|i| phi[(i, j)] * v[i]).sum()).collect() };
+        let meshes: Vec<(Vec<f64>, f64)> = sys
+            .meshes
+            .iter()
+            .map(|mt| {
+                let mut h = vec![0.0; n];
+                for k in 0..10 {
+                    h[mt.dofs[k]] += mt.h[k];
+                }
+                (proj_vec(&h), mt.damping)
+            })
+            .collect();
+        if meshes.len() > 1 {
+            return Err("the reduced integrator handles one mesh; use the full order for gear trains".into());
+        }
+        // Φ is M-orthonormal, so M_r = I up to round-off: skip that product.
+        let m_identity = (0..r).all(|j| (0..r).all(|i| (m_r[j * r + i] - if i == j { 1.0 } else { 0.0 }).abs() < 1e-10));
+        let (a0, a1) = (4.0 / (opts.dt * opts.dt), 2.0 / opts.dt);
+        let eff = Mat::from_fn(r, r, |i, j| k_r[j * r + i] + a0 * m_r[j * r + i] + a1 * d_r[j * r + i]);
+        let inv = eff.partial_piv_lu().inverse();
+        let e: Vec<f64> = (0..r * r).map(|k| inv[(k % r, k / r)]).collect();
+        let mut w = vec![0.0; r];
+        let mut gamma = 0.0;
+        if let Some((h, _)) = meshes.first() {
+            gemv_add(&e, r, h, &mut w);
+            gamma = h.iter().zip(&w).map(|(a, b)| a * b).sum();
+        }
+        // Initial state: M-orthogonal projection of the full start.
+        let mq = |v: &[f64]| -> Vec<f64> {
+            let mut y = vec![0.0; n];
+            sys.m.mul_add(v, &mut y);
+            proj_vec(&y)
+        };
+        let mut q = mq(&full.state.q);
+        let mut v = mq(&full.state.v);
+        // Constant load (gravity, torque, journal film terms), projected.
+        let f_const_r = proj_vec(&self.linear_system(&opts.op)?.1);
+        let unb: Vec<(Vec<f64>, Vec<f64>, f64, f64, f64)> = self
+            .model
+            .unbalances
+            .iter()
+            .map(|u| {
+                let row = |d: usize| (0..r).map(|j| phi[(dof_index(u.node, d), j)]).collect::<Vec<f64>>();
+                (row(dof::X), row(dof::Y), u.magnitude_kg_m, u.phase_rad, self.topology.eta_of_node(u.node))
+            })
+            .collect();
+        let omega = opts.op.speed_rad_s;
+        let mesh_k = |phase: f64| -> f64 {
+            self.meshes.first().map_or(0.0, |m| match opts.mesh {
+                MeshModel::Mean => m.k_mean,
+                MeshModel::Cai => m.stiffness_at_angle(self.topology.eta_of_node(m.driver_node) * phase),
+            })
+        };
+        let load = |phase: f64, f: &mut [f64]| {
+            f.copy_from_slice(&f_const_r);
+            for (rx, ry, u, ph, eta) in &unb {
+                let ws = eta * omega;
+                let th = ph + eta * phase;
+                let (cx, cy) = (u * ws * ws * th.cos(), u * ws * ws * th.sin());
+                for j in 0..r {
+                    f[j] += cx * rx[j] + cy * ry[j];
+                }
+            }
+        };
+        let mut f = vec![0.0; r];
+        // Consistent initial acceleration of the reduced system:
+        // a = M_r⁻¹ (f − D_r v − (K_r + k h hᵀ) q).
+        let mut a = {
+            load(0.0, &mut f);
+            let mut res = f.clone();
+            let neg = |m: &[f64], x: &[f64], res: &mut [f64]| {
+                let mut t = vec![0.0; r];
+                gemv_add(m, r, x, &mut t);
+                for i in 0..r {
+                    res[i] -= t[i];
+                }
+            };
+            neg(&d_r, &v, &mut res);
+            neg(&k_r, &q, &mut res);
+            if let Some((h, c)) = meshes.first() {
+                let s =
+                    mesh_k(0.0) * h.iter().zip(&q).map(|(x, y)| x * y).sum::<f64>() + c * h.iter().zip(&v).map(|(x, y)| x * y).sum::<f64>();
+                for i in 0..r {
+                    res[i] -= s * h[i];
+                }
+            }
+            let mm = Mat::from_fn(r, r, |i, j| m_r[j * r + i]);
+            let mut b = Mat::from_fn(r, 1, |i, _| res[i]);
+            mm.partial_piv_lu().solve_in_place(&mut b);
+            (0..r).map(|i| b[(i, 0)]).collect::<Vec<f64>>()
+        };
+        let steps = (opts.t_end / opts.dt).round() as usize;
+        let keep = ((opts.keep_last.min(opts.t_end) / opts.dt).round() as usize).min(steps);
+        let first = steps - keep + 1;
+        let rows: Vec<Vec<f64>> =
+            opts.probes.iter().map(|p: &Probe| (0..r).map(|j| phi[(dof_index(p.node, p.dof), j)]).collect()).collect();
+        let mut values: Vec<Vec<f64>> = rows.iter().map(|_| Vec::with_capacity(keep)).collect();
+        let mut mesh_force = Vec::new();
+        let (mut u1, mut u2, mut rhs, mut qn) = (vec![0.0; r], vec![0.0; r], vec![0.0; r], vec![0.0; r]);
+        let (pm, pd, pe) = (Padded::new(&m_r, r), Padded::new(&d_r, r), Padded::new(&e, r));
+        let tick = (steps / 100).max(1);
+        let mut phase = 0.0;
+        // Unbalance force directions advance by a fixed rotation per step
+        // (no trigonometry in the loop), resynchronised from the exact
+        // phase every 1024 steps so no rounding drift accumulates.
+        let unb_vecs: Vec<(Vec<f64>, Vec<f64>)> = unb.iter().map(|(rx, ry, ..)| (rx.clone(), ry.clone())).collect();
+        let rot: Vec<(f64, f64, f64)> = unb
+            .iter()
+            .map(|&(_, _, u, _, eta)| (u * (eta * omega).powi(2), (eta * omega * opts.dt).cos(), (eta * omega * opts.dt).sin()))
+            .collect();
+        let exact = |phase: f64| -> Vec<(f64, f64)> {
+            unb.iter().map(|&(_, _, _, ph, eta)| ((ph + eta * phase).cos(), (ph + eta * phase).sin())).collect()
+        };
+        let mut dir = exact(0.0);
+        let mut coef = vec![(0.0, 0.0); unb.len()];
+        for step in 1..=steps {
+            phase += omega * opts.dt;
+            if step % 1024 == 0 {
+                dir = exact(phase);
+            } else {
+                for (d, &(_, c, s)) in dir.iter_mut().zip(&rot) {
+                    *d = (d.0 * c - d.1 * s, d.1 * c + d.0 * s);
+                }
+            }
+            for ((cf, d), &(amp, _, _)) in coef.iter_mut().zip(&dir).zip(&rot) {
+                *cf = (amp * d.0, amp * d.1);
+            }
+            let k = mesh_k(phase);
+            let mesh = meshes.first().map(|(h, c)| (h.as_slice(), *c, w.as_slice(), gamma));
+            reduced_step(
+                Coefficients { a0, a1, dt: opts.dt },
+                (&f_const_r, &unb_vecs, &coef),
+                if m_identity { None } else { Some(&pm) },
+                &pd,
+                &pe,
+                mesh,
+                k,
+                (&mut q, &mut v, &mut a),
+                (&mut u1, &mut u2, &mut rhs, &mut qn),
+            );
+            if step >= first {
+                for (col, row) in values.iter_mut().zip(&rows) {
+                    col.push(row.iter().zip(&q).map(|(x, y)| x * y).sum());
+                }
+                if let Some((h, _)) = meshes.first() {
+                    mesh_force.push(k * h.iter().zip(&q).map(|(x, y)| x * y).sum::<f64>());
+                }
+            }
+            if step % tick == 0 {
+                progress(step as f64 / steps as f64);
+            }
+        }
+        if q.iter().any(|x| !x.is_finite()) {
+            return Err("the reduced integration produced a non-finite state".into());
+        }
+        Ok((TimeResponse { dt: opts.dt, t0: first as f64 * opts.dt, probes: opts.probes.clone(), values, mesh_force, steps }, red))
+    }
+}
+
+/// Error of the reduced integration against the full order over a check run.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ReductionError {
+    pub check_time_s: f64,
+    /// max over time of |q_reduced − q_full| / max over time of |q_full|, per probe.
+    pub per_probe: Vec<(String, f64)>,
+    pub worst: f64,
+}
+
+impl Assembly {
+    /// Runs the full and the reduced model side by side for `check_time`
+    /// seconds (same options otherwise) and compares the probes.
+    pub fn reduction_error(self: &Arc<Self>, opts: &SimOptions, trunc: Truncation, check_time: f64) -> Result<ReductionError, String> {
+        let short = SimOptions { t_end: check_time, keep_last: check_time, ..opts.clone() };
+        let full = self.simulate(&short, |_| {})?;
+        let (red, _) = self.simulate_reduced(&short, trunc, |_| {})?;
+        let mut per_probe = Vec::new();
+        let mut worst: f64 = 0.0;
+        for (k, p) in short.probes.iter().enumerate() {
+            let scale = full.values[k].iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+            let diff = full.values[k].iter().zip(&red.values[k]).fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+            let e = if scale > 0.0 { diff / scale } else { diff };
+            worst = worst.max(e);
+            per_probe.push((p.column(), e));
+        }
+        Ok(ReductionError { check_time_s: check_time, per_probe, worst })
+    }
+}
