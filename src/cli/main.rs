@@ -41,8 +41,9 @@ pub struct Common {
     #[arg(long, global = true, value_enum, default_value = "roller")]
     bearings: commands::BearingArg,
     /// Input torque on the input node [N.m] (static load; journal coefficients; mesh flank).
-    #[arg(long, global = true, default_value_t = 0.0, allow_negative_numbers = true)]
-    torque: f64,
+    /// Default 0, except `paper`: 100.
+    #[arg(long, global = true, allow_negative_numbers = true)]
+    torque: Option<f64>,
 }
 
 #[derive(Subcommand)]
@@ -93,6 +94,8 @@ enum Command {
         #[arg(long)]
         node: Option<usize>,
     },
+    /// The main job: the paper's figures and a report for both bearing kinds.
+    Paper(commands::paper::PaperArgs),
     /// Time response (Newmark, Cai mesh stiffness) written as CSV.
     Simulate(commands::simulate::SimulateArgs),
     /// Amplitude spectrum and peak list of a stored time response.
@@ -131,6 +134,7 @@ fn main() -> ExitCode {
         Command::MeshStiffness { speed, mesh, samples } => commands::mesh_stiffness::run(&cli.common, speed, mesh, samples),
         Command::Static { speed } => commands::statics::run(&cli.common, speed),
         Command::Simulate(a) => commands::simulate::run(&cli.common, &a),
+        Command::Paper(a) => commands::paper::run(&cli.common, &a),
         Command::Spectrum(a) => commands::spectrum::run(&cli.common, &a),
         Command::Unbalance { speeds, nodes } => commands::unbalance::run(&cli.common, &speeds, &nodes),
         Command::Bearing { speed, speeds, load, node } => commands::bearing::run(&cli.common, speed, speeds.as_deref(), load, node),

@@ -43,7 +43,7 @@ pub fn run(c: &Common, speed: Option<f64>, speeds: Option<&str>, load_n: Option<
         // The model's own loads come from its equilibrium with journal bearings.
         let statics = match load_n {
             Some(_) => None,
-            None => match asm.statics(&OperatingPoint::new(w, c.torque, BearingKind::Journal)) {
+            None => match asm.statics(&OperatingPoint::new(w, c.torque.unwrap_or(0.0), BearingKind::Journal)) {
                 Ok(s) => Some(s),
                 Err(e) => {
                     refused.push(format!("{w} rad/s: {e}"));

@@ -5,6 +5,7 @@ pub mod campbell;
 pub mod mesh_stiffness;
 pub mod modal;
 pub mod model;
+pub mod paper;
 pub mod simulate;
 pub mod spectrum;
 pub mod statics;
@@ -51,10 +52,11 @@ impl From<BearingArg> for BearingKind {
 
 /// The operating point the options describe, at input speed `speed` [rad/s].
 pub fn operating_point(c: &Common, speed: f64) -> Result<OperatingPoint, String> {
-    if !c.torque.is_finite() {
-        return Err(format!("--torque = {}: must be a finite number", c.torque));
+    let torque = c.torque.unwrap_or(0.0);
+    if !torque.is_finite() {
+        return Err(format!("--torque = {torque}: must be a finite number"));
     }
-    Ok(OperatingPoint::new(speed, c.torque, c.bearings.into()))
+    Ok(OperatingPoint::new(speed, torque, c.bearings.into()))
 }
 
 pub const RPM_PER_RAD_S: f64 = 60.0 / (2.0 * PI);

@@ -48,7 +48,7 @@ pub fn run(c: &Common, speed: f64, n_modes: usize, solver: SolverArg) -> Result<
             w,
             w * RPM_PER_RAD_S,
             c.bearings,
-            c.torque
+            c.torque.unwrap_or(0.0)
         );
     }
     out += &t.render(c.format);

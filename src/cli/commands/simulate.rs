@@ -177,51 +177,29 @@ pub fn run(c: &Common, a: &SimulateArgs) -> Result<String, String> {
         ))
 }
 
-/// One panel per node: its stored DOFs against time.
+/// One panel per stored output against time (each on its own scale: the
+/// static offsets differ by orders of magnitude from the vibration).
 pub fn time_charts(s: &TimeSeries, what: &str) -> Vec<Chart> {
-    let mut nodes: Vec<String> = Vec::new();
-    for n in &s.names {
-        let node = n.split('_').next().unwrap_or("").to_string();
-        if !nodes.contains(&node) {
-            nodes.push(node);
-        }
-    }
     let (t0, t1) = (s.time[0], *s.time.last().unwrap());
-    // Thin long records for drawing: plotting a million points per curve
-    // adds nothing a reader can see.
+    // Thin long records for drawing: a million points per curve adds
+    // nothing a reader can see.
     let stride = (s.time.len() / 20_000).max(1);
-    nodes
+    s.names
         .iter()
-        .take(6)
-        .map(|node| {
-            let mut series = Vec::new();
-            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-            let mut unit = "m";
-            for (i, (name, col)) in
-                s.names.iter().zip(&s.columns).enumerate().filter(|(_, (n, _))| n.split('_').next() == Some(node.as_str()))
-            {
-                let pts: Vec<(f64, f64)> = s.time.iter().zip(col).step_by(stride).map(|(t, v)| (*t, *v)).collect();
-                for p in &pts {
-                    lo = lo.min(p.1);
-                    hi = hi.max(p.1);
-                }
-                unit = super::spectrum::unit_of(name);
-                series.push(Series::line(
-                    Some(name.clone()),
-                    pts,
-                    [plot::BLUE_, plot::RED_, plot::GREEN_, plot::ORANGE_, plot::PURPLE_][i % 5],
-                    1,
-                ));
-            }
-            let pad = 0.05 * (hi - lo).max(1e-30);
+        .zip(&s.columns)
+        .take(8)
+        .map(|(name, col)| {
+            let pts: Vec<(f64, f64)> = s.time.iter().zip(col).step_by(stride).map(|(t, v)| (*t, *v)).collect();
+            let (lo, hi) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p.1), h.max(p.1)));
+            let pad = 0.05 * (hi - lo).max(1e-12 * hi.abs().max(1e-30));
             Chart {
-                title: format!("Time response at {node} ({what})"),
+                title: format!("{name} ({what})"),
                 x_label: "Time [s]".into(),
-                y_label: format!("Displacement [{unit}]"),
+                y_label: format!("{} [{}]", if name.ends_with("_n") { "Force" } else { "Displacement" }, super::spectrum::unit_of(name)),
                 x_range: (t0, t1.max(t0 + 1e-12)),
                 y_range: (lo - pad, hi + pad),
                 log_y: false,
-                series,
+                series: vec![Series::line(None, pts, plot::BLUE_, 1)],
                 legend_upper_left: false,
             }
         })
