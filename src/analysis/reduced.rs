@@ -25,8 +25,9 @@ pub enum Truncation {
     CutoffHz(f64),
 }
 
-/// The documented default: 40 modes (up to about 3.5 kHz on the default
-/// model) plus the static load vectors.
+/// The documented default: 40 modes (up to 2.27 kHz on the default model at
+/// 100 rad/s) plus the static load vectors; its spectral lines agree with the
+/// full order to about 1e-3 (tests/time_response.rs).
 pub const DEFAULT_TRUNCATION: Truncation = Truncation::Modes(40);
 
 /// Column-major dense r×r matrix times vector, accumulated: y += A x.
