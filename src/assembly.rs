@@ -68,11 +68,14 @@ pub struct OperatingPoint {
     /// Input torque on the input node's θz [N·m], reacted by the torsional supports.
     pub torque_n_m: f64,
     pub bearings: BearingKind,
+    /// Below this |Ω_s| [rad/s] a journal film uses its coefficients at this
+    /// speed (same sign), so a run can start from rest; 0 = never.
+    pub journal_min_speed_rad_s: f64,
 }
 
 impl OperatingPoint {
     pub fn new(speed_rad_s: f64, torque_n_m: f64, bearings: BearingKind) -> OperatingPoint {
-        OperatingPoint { speed_rad_s, torque_n_m, bearings }
+        OperatingPoint { speed_rad_s, torque_n_m, bearings, journal_min_speed_rad_s: 0.0 }
     }
     /// Roller (linear) bearings at zero torque.
     pub fn roller(speed_rad_s: f64) -> OperatingPoint {

@@ -4,8 +4,8 @@
 //!
 //! The physics is plain Rust: [`model`] (file format, validation, the
 //! embedded default), [`elements`] (each element's M, K, C, G),
-//! [`assembly`] (global system) and [`analysis`]. The FMI layer (a later
-//! module) only calls into these.
+//! [`assembly`] (global system) and [`analysis`]. The FMI layer ([`fmi`])
+//! only calls into these.
 //!
 //! ```
 //! use drivetrain::{assembly::Assembly, model::Model, analysis::modal::ModalOptions};
@@ -17,5 +17,6 @@
 pub mod analysis;
 pub mod assembly;
 pub mod elements;
+pub mod fmi;
 pub mod linalg;
 pub mod model;

@@ -48,7 +48,7 @@ pub struct StepFactors {
 }
 
 /// Newmark state.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct State {
     pub t: f64,
     pub q: Vec<f64>,

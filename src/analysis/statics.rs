@@ -114,7 +114,10 @@ impl Assembly {
                         .zip(&jb)
                         .zip(reactions)
                         .map(|((site, j), r)| {
-                            let spin = self.topology.eta_of_node(site.node) * op.speed_rad_s;
+                            let mut spin = self.topology.eta_of_node(site.node) * op.speed_rad_s;
+                            if spin.abs() < op.journal_min_speed_rad_s {
+                                spin = if spin < 0.0 { -op.journal_min_speed_rad_s } else { op.journal_min_speed_rad_s };
+                            }
                             j.state(-*r, spin).map_err(|e| format!("journal bearing at node {}: {e}", site.node))
                         })
                         .collect()

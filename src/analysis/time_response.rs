@@ -9,7 +9,7 @@
 
 use super::newmark::{LinearSystem, MeshTerm, Scratch, State, StepFactors};
 use crate::assembly::{dof_index, Assembly, OperatingPoint};
-use crate::elements::bearing::BearingKind;
+use crate::elements::bearing::{BearingCoefficients, BearingKind};
 use crate::elements::dof;
 use crate::linalg::banded::BandMatrix;
 use serde::{Deserialize, Serialize};
@@ -72,6 +72,10 @@ pub struct Simulator {
     pub state: State,
     /// Input-shaft rotation angle φ = ∫Ω dt [rad].
     pub phase: f64,
+    /// Each bearing's coefficients and, for a journal film, its static film
+    /// force f₀ and journal centre e₀ (the force on the shaft is
+    /// f₀ − K(q − e₀) − Cq'; for a linear bearing f₀ = e₀ = 0).
+    bearing_terms: Vec<(BearingCoefficients, nalgebra::Vector2<f64>, nalgebra::Vector2<f64>)>,
     scratch: Scratch,
     f: Vec<f64>,
     k: Vec<f64>,
@@ -149,7 +153,9 @@ impl Simulator {
             })
             .collect();
         let r = sys.meshes.len();
+        let bearing_terms = bearing_terms(&asm, &op)?;
         let mut sim = Simulator {
+            bearing_terms,
             asm,
             op,
             mesh_model,
@@ -275,12 +281,53 @@ impl Simulator {
     pub fn set_operating_point(&mut self, op: OperatingPoint) -> Result<(), String> {
         let (sys, f_const) = self.asm.linear_system(&op)?;
         let factors = sys.factorise(self.dt)?;
+        self.bearing_terms = bearing_terms(&self.asm, &op)?;
         self.sys = sys;
         self.f_const = f_const;
         self.factors = factors;
         self.other = None;
         self.op = op;
         self.refresh_acceleration()
+    }
+}
+
+fn bearing_terms(
+    asm: &Assembly,
+    op: &OperatingPoint,
+) -> Result<Vec<(BearingCoefficients, nalgebra::Vector2<f64>, nalgebra::Vector2<f64>)>, String> {
+    let coeffs = asm.bearing_coefficients(op)?;
+    let zero = nalgebra::Vector2::zeros();
+    if op.bearings == BearingKind::Journal {
+        let st = asm.statics(op)?;
+        Ok(coeffs
+            .into_iter()
+            .zip(&st.bearings)
+            .map(|(c, b)| {
+                let js = b.journal.expect("journal statics");
+                (c, js.film_force_n, js.journal_centre_m)
+            })
+            .collect())
+    } else {
+        Ok(coeffs.into_iter().map(|c| (c, zero, zero)).collect())
+    }
+}
+
+impl Simulator {
+    /// Force of bearing `i` (model order) on the shaft at the current state [N].
+    pub fn bearing_force(&self, i: usize) -> (f64, f64) {
+        let node = self.asm.bearings[i].node;
+        let (ix, iy) = (dof_index(node, dof::X), dof_index(node, dof::Y));
+        let (c, f0, e0) = &self.bearing_terms[i];
+        let q = nalgebra::Vector2::new(self.state.q[ix], self.state.q[iy]);
+        let v = nalgebra::Vector2::new(self.state.v[ix], self.state.v[iy]);
+        let f = f0 - c.k * (q - e0) - c.c * v;
+        (f.x, f.y)
+    }
+
+    /// Mesh deflection hᵀq of mesh `i` [m].
+    pub fn mesh_deflection(&self, i: usize) -> f64 {
+        let m = &self.sys.meshes[i];
+        (0..10).map(|k| m.h[k] * self.state.q[m.dofs[k]]).sum()
     }
 }
 

@@ -94,6 +94,17 @@ enum Command {
         #[arg(long)]
         node: Option<usize>,
     },
+    /// Package the FMI 2.0 Co-Simulation FMU (GearedDrivetrain.fmu).
+    Fmu {
+        #[arg(long, default_value = "GearedDrivetrain.fmu")]
+        out: PathBuf,
+        /// The cdylib to package (default: libdrivetrain.so beside this executable).
+        #[arg(long)]
+        library: Option<PathBuf>,
+        /// Also write modelDescription.xml into this folder.
+        #[arg(long)]
+        description_dir: Option<PathBuf>,
+    },
     /// The main job: the paper's figures and a report for both bearing kinds.
     Paper(commands::paper::PaperArgs),
     /// Time response (Newmark, Cai mesh stiffness) written as CSV.
@@ -135,6 +146,7 @@ fn main() -> ExitCode {
         Command::Static { speed } => commands::statics::run(&cli.common, speed),
         Command::Simulate(a) => commands::simulate::run(&cli.common, &a),
         Command::Paper(a) => commands::paper::run(&cli.common, &a),
+        Command::Fmu { out, library, description_dir } => commands::fmu::run(&cli.common, &out, library.as_ref(), description_dir.as_ref()),
         Command::Spectrum(a) => commands::spectrum::run(&cli.common, &a),
         Command::Unbalance { speeds, nodes } => commands::unbalance::run(&cli.common, &speeds, &nodes),
         Command::Bearing { speed, speeds, load, node } => commands::bearing::run(&cli.common, speed, speeds.as_deref(), load, node),

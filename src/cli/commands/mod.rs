@@ -2,6 +2,7 @@
 
 pub mod bearing;
 pub mod campbell;
+pub mod fmu;
 pub mod mesh_stiffness;
 pub mod modal;
 pub mod model;

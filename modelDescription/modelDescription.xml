@@ -1,0 +1,254 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="GearedDrivetrain" guid="{115bb5c4-913d-53db-9832-b201f5893e45}" description="Finite-element multi-shaft helical-geared drivetrain: Paper two-shaft helical-geared drivetrain (SPEC section 8)" generationTool="drivetrain 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="GearedDrivetrain" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
+  <UnitDefinitions>
+    <Unit name="m">
+      <BaseUnit m="1"/>
+    </Unit>
+    <Unit name="N">
+      <BaseUnit kg="1" m="1" s="-2"/>
+    </Unit>
+    <Unit name="rad">
+      <BaseUnit rad="1"/>
+    </Unit>
+    <Unit name="rad/s">
+      <BaseUnit s="-1" rad="1"/>
+    </Unit>
+    <Unit name="N.m">
+      <BaseUnit kg="1" m="2" s="-2"/>
+    </Unit>
+    <Unit name="N/m">
+      <BaseUnit kg="1" s="-2"/>
+    </Unit>
+    <Unit name="s">
+      <BaseUnit s="1"/>
+    </Unit>
+    <Unit name="kg.m">
+      <BaseUnit kg="1" m="1"/>
+    </Unit>
+    <Unit name="m/s2">
+      <BaseUnit m="1" s="-2"/>
+    </Unit>
+    <Unit name="N.m/rad">
+      <BaseUnit kg="1" m="2" s="-2" rad="-1"/>
+    </Unit>
+    <Unit name="N.m.s/rad">
+      <BaseUnit kg="1" m="2" s="-1" rad="-1"/>
+    </Unit>
+  </UnitDefinitions>
+  <LogCategories>
+    <Category name="logEvents" description="Operating point changes, factorisations and held journal coefficients"/>
+    <Category name="logStatusWarning" description="Calls that return fmi2Warning"/>
+    <Category name="logStatusError" description="Calls that return fmi2Error, with the reason"/>
+    <Category name="logStatusFatal" description="Calls that return fmi2Fatal"/>
+    <Category name="logCalls" description="Every fmi2 function call"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0" stopTime="1" stepSize="0.005"/>
+  <ModelVariables>
+    <ScalarVariable name="input_speed" valueReference="0" description="Input shaft speed (held over a communication step)" causality="input" variability="continuous">
+      <Real unit="rad/s" start="100"/>
+    </ScalarVariable>
+    <ScalarVariable name="input_torque" valueReference="1" description="Input torque on the input node, reacted by the generator support" causality="input" variability="continuous">
+      <Real unit="N.m" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bearing_model" valueReference="2" description="Bearing model for all bearings: 1 roller (linear), 2 short journal" causality="parameter" variability="fixed" initial="exact">
+      <Integer start="1" min="1" max="2"/>
+    </ScalarVariable>
+    <ScalarVariable name="mesh_stiffness_model" valueReference="3" description="Mesh stiffness: 1 Cai time-varying, 2 constant mean" causality="parameter" variability="fixed" initial="exact">
+      <Integer start="1" min="1" max="2"/>
+    </ScalarVariable>
+    <ScalarVariable name="newmark_step" valueReference="4" description="Internal Newmark average-acceleration step" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" start="1e-5"/>
+    </ScalarVariable>
+    <ScalarVariable name="unbalance_disk_n1" valueReference="5" description="Unbalance m*e of the body on node 1" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg.m" start="0.001"/>
+    </ScalarVariable>
+    <ScalarVariable name="unbalance_disk_n56" valueReference="6" description="Unbalance m*e of the body on node 56" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg.m" start="0.00025"/>
+    </ScalarVariable>
+    <ScalarVariable name="gravity" valueReference="7" description="Gravitational acceleration along -Y" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m/s2" start="9.81"/>
+    </ScalarVariable>
+    <ScalarVariable name="generator_stiffness" valueReference="8" description="Torsional stiffness to ground at node 56" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m/rad" start="100000"/>
+    </ScalarVariable>
+    <ScalarVariable name="generator_damping" valueReference="9" description="Torsional damping to ground at node 56" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m.s/rad" start="50"/>
+    </ScalarVariable>
+    <ScalarVariable name="start_at_equilibrium" valueReference="10" description="Start from the static equilibrium plus the steady unbalance response (false: from rest)" causality="parameter" variability="fixed" initial="exact">
+      <Boolean start="true"/>
+    </ScalarVariable>
+    <ScalarVariable name="journal_min_speed" valueReference="11" description="Below this shaft speed journal coefficients are held at it" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad/s" start="10"/>
+    </ScalarVariable>
+    <ScalarVariable name="model_file" valueReference="12" description="Model JSON file; empty = the packaged resource" causality="parameter" variability="fixed" initial="exact">
+      <String start=""/>
+    </ScalarVariable>
+    <ScalarVariable name="bearing_n3.x" valueReference="13" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="bearing_n3.y" valueReference="14" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="bearing_n3.fx" valueReference="15" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <ScalarVariable name="bearing_n3.fy" valueReference="16" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <ScalarVariable name="bearing_n3.r_max" valueReference="17" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="bearing_n27.x" valueReference="18" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="bearing_n27.y" valueReference="19" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="bearing_n27.fx" valueReference="20" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <ScalarVariable name="bearing_n27.fy" valueReference="21" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <ScalarVariable name="bearing_n27.r_max" valueReference="22" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="bearing_n30.x" valueReference="23" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="bearing_n30.y" valueReference="24" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="bearing_n30.fx" valueReference="25" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <ScalarVariable name="bearing_n30.fy" valueReference="26" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <ScalarVariable name="bearing_n30.r_max" valueReference="27" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="bearing_n54.x" valueReference="28" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="bearing_n54.y" valueReference="29" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="bearing_n54.fx" valueReference="30" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <ScalarVariable name="bearing_n54.fy" valueReference="31" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <ScalarVariable name="bearing_n54.r_max" valueReference="32" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="gear_n23.x" valueReference="33" description="x of the gear node" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="gear_n23.y" valueReference="34" description="y of the gear node" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="gear_n23.theta_z" valueReference="35" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
+      <Real unit="rad"/>
+    </ScalarVariable>
+    <ScalarVariable name="gear_n34.x" valueReference="36" description="x of the gear node" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="gear_n34.y" valueReference="37" description="y of the gear node" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="gear_n34.theta_z" valueReference="38" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
+      <Real unit="rad"/>
+    </ScalarVariable>
+    <ScalarVariable name="mesh.deflection" valueReference="39" description="mesh deflection h&apos;q along the tooth normal, static part included" causality="output" variability="continuous">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="mesh.force" valueReference="40" description="mesh force k(t) h&apos;q, positive in compression" causality="output" variability="continuous">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <ScalarVariable name="mesh.stiffness" valueReference="41" description="mesh stiffness k(t)" causality="output" variability="continuous">
+      <Real unit="N/m"/>
+    </ScalarVariable>
+    <ScalarVariable name="mesh.force_rms" valueReference="42" description="RMS of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <ScalarVariable name="mesh.force_max" valueReference="43" description="max of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <ScalarVariable name="output_speed" valueReference="44" description="Speed of node 56 (signed): its shaft&apos;s ratio times input_speed plus its torsional velocity" causality="output" variability="continuous">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="14"/>
+      <Unknown index="15"/>
+      <Unknown index="16"/>
+      <Unknown index="17"/>
+      <Unknown index="18"/>
+      <Unknown index="19"/>
+      <Unknown index="20"/>
+      <Unknown index="21"/>
+      <Unknown index="22"/>
+      <Unknown index="23"/>
+      <Unknown index="24"/>
+      <Unknown index="25"/>
+      <Unknown index="26"/>
+      <Unknown index="27"/>
+      <Unknown index="28"/>
+      <Unknown index="29"/>
+      <Unknown index="30"/>
+      <Unknown index="31"/>
+      <Unknown index="32"/>
+      <Unknown index="33"/>
+      <Unknown index="34"/>
+      <Unknown index="35"/>
+      <Unknown index="36"/>
+      <Unknown index="37"/>
+      <Unknown index="38"/>
+      <Unknown index="39"/>
+      <Unknown index="40"/>
+      <Unknown index="41"/>
+      <Unknown index="42"/>
+      <Unknown index="43"/>
+      <Unknown index="44"/>
+      <Unknown index="45"/>
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="14"/>
+      <Unknown index="15"/>
+      <Unknown index="16"/>
+      <Unknown index="17"/>
+      <Unknown index="18"/>
+      <Unknown index="19"/>
+      <Unknown index="20"/>
+      <Unknown index="21"/>
+      <Unknown index="22"/>
+      <Unknown index="23"/>
+      <Unknown index="24"/>
+      <Unknown index="25"/>
+      <Unknown index="26"/>
+      <Unknown index="27"/>
+      <Unknown index="28"/>
+      <Unknown index="29"/>
+      <Unknown index="30"/>
+      <Unknown index="31"/>
+      <Unknown index="32"/>
+      <Unknown index="33"/>
+      <Unknown index="34"/>
+      <Unknown index="35"/>
+      <Unknown index="36"/>
+      <Unknown index="37"/>
+      <Unknown index="38"/>
+      <Unknown index="39"/>
+      <Unknown index="40"/>
+      <Unknown index="41"/>
+      <Unknown index="42"/>
+      <Unknown index="43"/>
+      <Unknown index="44"/>
+      <Unknown index="45"/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>

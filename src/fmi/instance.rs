@@ -1,0 +1,628 @@
+//! One FMU instance: the FMI 2.0 Co-Simulation state machine, parameters
+//! and inputs, logging, and the adapter that maps value references onto the
+//! library's [`Simulator`]. No physics here: every number comes from the
+//! library.
+
+use super::variables::{Causality, Role, Start as VarStart, VariableTable};
+use super::xml::LOG_CATEGORIES;
+use crate::analysis::time_response::{MeshModel, Simulator, Start};
+use crate::assembly::{dof_index, Assembly, OperatingPoint};
+use crate::elements::bearing::BearingKind;
+use crate::elements::dof;
+use crate::model::Model;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// fmi2Status values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+#[repr(i32)]
+pub enum Status {
+    Ok = 0,
+    Warning = 1,
+    Discard = 2,
+    Error = 3,
+    Fatal = 4,
+}
+
+/// The instance states of the FMI 2.0 Co-Simulation state machine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Mode {
+    Instantiated,
+    InitializationMode,
+    StepComplete,
+    StepFailed,
+    Terminated,
+    Error,
+}
+
+/// Where log messages go; the C layer supplies one that calls the
+/// environment's logger.
+pub type LogSink = Box<dyn Fn(Status, &str, &str) + Send>;
+
+/// Parameter values (settable until fmi2ExitInitializationMode).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Params {
+    pub bearing_model: i32,
+    pub mesh_stiffness_model: i32,
+    pub newmark_step: f64,
+    pub unbalances: Vec<f64>,
+    pub gravity: f64,
+    pub support_stiffness: Vec<f64>,
+    pub support_damping: Vec<f64>,
+    pub start_at_equilibrium: bool,
+    pub journal_min_speed: f64,
+    pub model_file: String,
+}
+
+/// Per-communication-step statistics over the internal steps.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Stats {
+    pub force_sq_sum: Vec<f64>,
+    pub force_max: Vec<f64>,
+    pub samples: usize,
+    pub r_max: Vec<f64>,
+}
+
+/// The dynamic part that a saved FMU state must restore.
+#[derive(Clone)]
+pub struct Plant {
+    pub sim: Simulator,
+    pub stats: Stats,
+    /// Inputs the simulator's operating point was built for.
+    pub built_for: (f64, f64),
+}
+
+#[derive(Clone)]
+pub struct Snapshot {
+    pub mode: Mode,
+    pub time: f64,
+    pub inputs: (f64, f64),
+    pub params: Params,
+    pub plant: Option<Plant>,
+}
+
+pub struct Instance {
+    pub name: String,
+    pub table: VariableTable,
+    base_model: Model,
+    pub mode: Mode,
+    pub params: Params,
+    pub inputs: (f64, f64),
+    pub start_time: f64,
+    pub time: f64,
+    pub plant: Option<Plant>,
+    logging_on: bool,
+    categories: Vec<String>,
+    log_sink: LogSink,
+    holding_journal: bool,
+}
+
+fn category_for(status: Status) -> &'static str {
+    match status {
+        Status::Ok | Status::Discard => "logEvents",
+        Status::Warning => "logStatusWarning",
+        Status::Error => "logStatusError",
+        Status::Fatal => "logStatusFatal",
+    }
+}
+
+fn default_params(model: &Model, table: &VariableTable) -> Params {
+    let real = |role: Role, fallback: f64| -> f64 {
+        table.variables.iter().find(|v| v.role == role).map_or(fallback, |v| if let VarStart::Real(x) = v.start { x } else { fallback })
+    };
+    Params {
+        bearing_model: 1,
+        mesh_stiffness_model: 1,
+        newmark_step: real(Role::NewmarkStep, 1e-5),
+        unbalances: model.unbalances.iter().map(|u| u.magnitude_kg_m).collect(),
+        gravity: model.gravity_m_s2,
+        support_stiffness: model.torsional_supports.iter().map(|t| t.stiffness_n_m_rad).collect(),
+        support_damping: model.torsional_supports.iter().map(|t| t.damping_n_m_s_rad).collect(),
+        start_at_equilibrium: true,
+        journal_min_speed: real(Role::JournalMinSpeed, 10.0),
+        model_file: String::new(),
+    }
+}
+
+impl Instance {
+    pub fn new(name: &str, model: Model, logging_on: bool, log_sink: LogSink) -> Instance {
+        let table = VariableTable::for_model(&model);
+        let params = default_params(&model, &table);
+        Instance {
+            name: name.to_string(),
+            params,
+            table,
+            base_model: model,
+            mode: Mode::Instantiated,
+            inputs: (100.0, 0.0),
+            start_time: 0.0,
+            time: 0.0,
+            plant: None,
+            logging_on,
+            categories: Vec::new(),
+            log_sink,
+            holding_journal: false,
+        }
+    }
+
+    pub fn log(&self, status: Status, msg: &str) {
+        let cat = category_for(status);
+        let enabled =
+            status >= Status::Error || (self.logging_on && (self.categories.is_empty() || self.categories.iter().any(|c| c == cat)));
+        if enabled {
+            (self.log_sink)(status, cat, msg);
+        }
+    }
+
+    pub fn log_call(&self, msg: &str) {
+        if self.logging_on && self.categories.iter().any(|c| c == "logCalls") {
+            (self.log_sink)(Status::Ok, "logCalls", msg);
+        }
+    }
+
+    /// Logs `msg` as an error and returns fmi2Error; the state is unchanged.
+    pub fn error(&self, msg: &str) -> Status {
+        self.log(Status::Error, msg);
+        Status::Error
+    }
+
+    /// Refuses a call outside the states it is allowed in.
+    pub fn check(&self, func: &str, allowed: &[Mode]) -> Result<(), Status> {
+        if allowed.contains(&self.mode) {
+            Ok(())
+        } else {
+            Err(self.error(&format!("{func}: not allowed in state {:?} (allowed: {allowed:?})", self.mode)))
+        }
+    }
+
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> Status {
+        for c in categories {
+            if !LOG_CATEGORIES.iter().any(|(n, _)| n == c) {
+                return self.error(&format!("fmi2SetDebugLogging: unknown log category {c:?}"));
+            }
+        }
+        self.logging_on = on;
+        self.categories = categories.to_vec();
+        Status::Ok
+    }
+
+    pub fn reset(&mut self) {
+        let table = self.table.clone();
+        self.params = default_params(&self.base_model, &table);
+        self.mode = Mode::Instantiated;
+        self.inputs = (100.0, 0.0);
+        self.start_time = 0.0;
+        self.time = 0.0;
+        self.plant = None;
+        self.holding_journal = false;
+    }
+
+    /// The model the parameters describe.
+    fn configured_model(&self) -> Result<Model, String> {
+        let mut m = if self.params.model_file.is_empty() {
+            self.base_model.clone()
+        } else {
+            let text =
+                std::fs::read_to_string(&self.params.model_file).map_err(|e| format!("model_file {:?}: {e}", self.params.model_file))?;
+            let m = Model::from_json(&text).map_err(|e| format!("model_file {:?}: {e}", self.params.model_file))?;
+            let sig = |m: &Model| {
+                let mut b: Vec<usize> = m.bearings.iter().map(|b| b.node).collect();
+                let mut g: Vec<usize> = m.gears.iter().map(|g| g.node).collect();
+                let mut me: Vec<(usize, usize)> = m.meshes.iter().map(|x| (x.driver_node, x.driven_node)).collect();
+                let u: Vec<usize> = m.unbalances.iter().map(|u| u.node).collect();
+                let t: Vec<usize> = m.torsional_supports.iter().map(|t| t.node).collect();
+                b.sort();
+                g.sort();
+                me.sort();
+                (b, g, me, u, t)
+            };
+            if sig(&m) != sig(&self.base_model) {
+                return Err(format!(
+                    "model_file {:?} does not have the packaged bearing, gear, mesh, unbalance and support nodes {:?}",
+                    self.params.model_file,
+                    sig(&self.base_model)
+                ));
+            }
+            m
+        };
+        for (u, &v) in m.unbalances.iter_mut().zip(&self.params.unbalances) {
+            u.magnitude_kg_m = v;
+        }
+        m.gravity_m_s2 = self.params.gravity;
+        for ((t, &k), &c) in m.torsional_supports.iter_mut().zip(&self.params.support_stiffness).zip(&self.params.support_damping) {
+            t.stiffness_n_m_rad = k;
+            t.damping_n_m_s_rad = c;
+        }
+        Ok(m)
+    }
+
+    fn operating_point(&self) -> OperatingPoint {
+        let kind = if self.params.bearing_model == 2 { BearingKind::Journal } else { BearingKind::Roller };
+        OperatingPoint { journal_min_speed_rad_s: self.params.journal_min_speed, ..OperatingPoint::new(self.inputs.0, self.inputs.1, kind) }
+    }
+
+    /// Builds the plant from the parameters and current inputs.
+    pub fn build_plant(&mut self) -> Result<(), String> {
+        let model = self.configured_model()?;
+        let asm = Arc::new(Assembly::new(&model).map_err(|e| e.to_string())?);
+        let mesh = if self.params.mesh_stiffness_model == 2 { MeshModel::Mean } else { MeshModel::Cai };
+        let start = if self.params.start_at_equilibrium { Start::Steady } else { Start::Rest };
+        let n_mesh = asm.meshes.len();
+        let n_b = asm.bearings.len();
+        let sim = Simulator::new(asm, self.operating_point(), self.params.newmark_step, mesh, start)?;
+        self.plant = Some(Plant {
+            sim,
+            stats: Stats { force_sq_sum: vec![0.0; n_mesh], force_max: vec![f64::NEG_INFINITY; n_mesh], samples: 0, r_max: vec![0.0; n_b] },
+            built_for: self.inputs,
+        });
+        self.note_journal_hold();
+        self.reset_stats_to_current();
+        Ok(())
+    }
+
+    fn note_journal_hold(&mut self) {
+        if self.params.bearing_model != 2 {
+            return;
+        }
+        let Some(p) = &self.plant else { return };
+        let asm = p.sim.assembly();
+        let slow = asm.bearings.iter().any(|b| (asm.topology.eta_of_node(b.node) * self.inputs.0).abs() < self.params.journal_min_speed);
+        if slow && !self.holding_journal {
+            self.log(
+                Status::Warning,
+                &format!(
+                    "input_speed {} rad/s: a journal bearing turns slower than journal_min_speed = {} rad/s; its coefficients are held at that speed",
+                    self.inputs.0, self.params.journal_min_speed
+                ),
+            );
+        }
+        self.holding_journal = slow;
+    }
+
+    /// Statistics outputs before any step: the current values.
+    fn reset_stats_to_current(&mut self) {
+        let Some(p) = &mut self.plant else { return };
+        let forces: Vec<f64> = (0..p.sim.assembly().meshes.len()).map(|i| p.sim.mesh_stiffness()[i] * p.sim.mesh_deflection(i)).collect();
+        p.stats.samples = 1;
+        p.stats.force_sq_sum = forces.iter().map(|f| f * f).collect();
+        p.stats.force_max = forces;
+        let asm = p.sim.assembly().clone();
+        p.stats.r_max =
+            asm.bearings.iter().map(|b| p.sim.state.q[dof_index(b.node, dof::X)].hypot(p.sim.state.q[dof_index(b.node, dof::Y)])).collect();
+    }
+
+    pub fn enter_initialization_mode(&mut self) -> Status {
+        if let Err(s) = self.check("fmi2EnterInitializationMode", &[Mode::Instantiated]) {
+            return s;
+        }
+        self.mode = Mode::InitializationMode;
+        self.time = self.start_time;
+        Status::Ok
+    }
+
+    pub fn exit_initialization_mode(&mut self) -> Status {
+        if let Err(s) = self.check("fmi2ExitInitializationMode", &[Mode::InitializationMode]) {
+            return s;
+        }
+        if let Err(e) = self.build_plant() {
+            return self.error(&format!("fmi2ExitInitializationMode: {e}"));
+        }
+        self.mode = Mode::StepComplete;
+        Status::Ok
+    }
+
+    pub fn do_step(&mut self, t: f64, h: f64) -> Status {
+        if let Err(s) = self.check("fmi2DoStep", &[Mode::StepComplete]) {
+            return s;
+        }
+        if !(h.is_finite() && h > 0.0) {
+            return self.error(&format!("fmi2DoStep: communicationStepSize = {h} must be finite and > 0"));
+        }
+        if !t.is_finite() || (t - self.time).abs() > 1e-9 * t.abs().max(1.0) {
+            return self.error(&format!("fmi2DoStep: currentCommunicationPoint = {t} s differs from the FMU time {} s", self.time));
+        }
+        let inputs = self.inputs;
+        let op = self.operating_point();
+        let Some(plant) = &mut self.plant else { return self.error("fmi2DoStep: no plant (internal state lost)") };
+        if plant.built_for != inputs {
+            if let Err(e) = plant.sim.set_operating_point(op) {
+                self.mode = Mode::Error;
+                return self.error(&format!("fmi2DoStep at t = {t} s: new operating point {} rad/s, {} N.m: {e}", inputs.0, inputs.1));
+            }
+            plant.built_for = inputs;
+            let msg = format!("t = {t} s: operating point {} rad/s, {} N.m: refactorised", inputs.0, inputs.1);
+            self.log(Status::Ok, &msg);
+            self.note_journal_hold();
+        }
+        let plant = self.plant.as_mut().expect("checked above");
+        let dt = plant.sim.dt();
+        let n = (h / dt).round();
+        let (whole, rest) =
+            if (h - n * dt).abs() <= 1e-9 * dt { (n as usize, 0.0) } else { ((h / dt).floor() as usize, h - (h / dt).floor() * dt) };
+        let asm = plant.sim.assembly().clone();
+        let n_mesh = asm.meshes.len();
+        let mut st = Stats {
+            force_sq_sum: vec![0.0; n_mesh],
+            force_max: vec![f64::NEG_INFINITY; n_mesh],
+            samples: 0,
+            r_max: vec![0.0; asm.bearings.len()],
+        };
+        let record = |sim: &Simulator, st: &mut Stats| {
+            let k = sim.mesh_stiffness();
+            for (i, &ki) in k.iter().enumerate() {
+                let f = ki * sim.mesh_deflection(i);
+                st.force_sq_sum[i] += f * f;
+                st.force_max[i] = st.force_max[i].max(f);
+            }
+            st.samples += 1;
+            for (j, b) in asm.bearings.iter().enumerate() {
+                let r = sim.state.q[dof_index(b.node, dof::X)].hypot(sim.state.q[dof_index(b.node, dof::Y)]);
+                st.r_max[j] = st.r_max[j].max(r);
+            }
+        };
+        for _ in 0..whole {
+            plant.sim.step();
+            record(&plant.sim, &mut st);
+        }
+        if rest > 0.0 {
+            if let Err(e) = plant.sim.step_by(rest) {
+                self.mode = Mode::Error;
+                return self.error(&format!("fmi2DoStep: remainder step {rest} s: {e}"));
+            }
+            record(&plant.sim, &mut st);
+        }
+        if plant.sim.state.q.iter().chain(&plant.sim.state.v).any(|x| !x.is_finite()) {
+            self.mode = Mode::Error;
+            return self.error(&format!("fmi2DoStep at t = {t} s: the integration produced a non-finite state"));
+        }
+        plant.stats = st;
+        self.time = t + h;
+        Status::Ok
+    }
+
+    /// Value of a Real variable.
+    pub fn get_real(&mut self, vr: u32) -> Result<f64, String> {
+        let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?.clone();
+        if v.type_name() != "Real" {
+            return Err(format!("value reference {vr} ({}) is not a Real", v.name));
+        }
+        let p = &self.params;
+        let value = match v.role {
+            Role::InputSpeed => self.inputs.0,
+            Role::InputTorque => self.inputs.1,
+            Role::NewmarkStep => p.newmark_step,
+            Role::Unbalance(i) => p.unbalances[i],
+            Role::Gravity => p.gravity,
+            Role::SupportStiffness(i) => p.support_stiffness[i],
+            Role::SupportDamping(i) => p.support_damping[i],
+            Role::JournalMinSpeed => p.journal_min_speed,
+            _ => {
+                if self.plant.is_none() {
+                    // Outputs asked for in initialization mode: build at the current settings.
+                    self.build_plant()?;
+                }
+                let plant = self.plant.as_ref().expect("built");
+                output(plant, v.role)
+            }
+        };
+        Ok(value)
+    }
+
+    pub fn set_real(&mut self, vr: u32, value: f64) -> Result<(), String> {
+        let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?.clone();
+        if v.type_name() != "Real" {
+            return Err(format!("value reference {vr} ({}) is not a Real", v.name));
+        }
+        if !value.is_finite() {
+            return Err(format!("{} = {value}: must be a finite number", v.name));
+        }
+        self.check_settable(&v.name, v.causality)?;
+        let p = &mut self.params;
+        let positive = |x: f64| if x > 0.0 { Ok(x) } else { Err(format!("{} = {x}: must be > 0", v.name)) };
+        let non_negative = |x: f64| if x >= 0.0 { Ok(x) } else { Err(format!("{} = {x}: must be >= 0", v.name)) };
+        match v.role {
+            Role::InputSpeed => self.inputs.0 = value,
+            Role::InputTorque => self.inputs.1 = value,
+            Role::NewmarkStep => p.newmark_step = positive(value)?,
+            Role::Unbalance(i) => p.unbalances[i] = non_negative(value)?,
+            Role::Gravity => p.gravity = non_negative(value)?,
+            Role::SupportStiffness(i) => p.support_stiffness[i] = non_negative(value)?,
+            Role::SupportDamping(i) => p.support_damping[i] = non_negative(value)?,
+            Role::JournalMinSpeed => p.journal_min_speed = non_negative(value)?,
+            _ => return Err(format!("{} is an output and cannot be set", v.name)),
+        }
+        if self.mode != Mode::StepComplete {
+            // Settings changed before the run: any provisional plant is stale.
+            self.plant = None;
+        }
+        Ok(())
+    }
+
+    fn check_settable(&self, name: &str, c: Causality) -> Result<(), String> {
+        match (c, self.mode) {
+            (Causality::Output, _) => Err(format!("{name} is an output and cannot be set")),
+            (Causality::Parameter, Mode::Instantiated | Mode::InitializationMode) => Ok(()),
+            (Causality::Parameter, m) => {
+                Err(format!("{name} is a fixed parameter: settable only before fmi2ExitInitializationMode (state {m:?})"))
+            }
+            (Causality::Input, Mode::Instantiated | Mode::InitializationMode | Mode::StepComplete) => Ok(()),
+            (Causality::Input, m) => Err(format!("{name}: inputs cannot be set in state {m:?}")),
+        }
+    }
+
+    pub fn get_integer(&self, vr: u32) -> Result<i32, String> {
+        let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
+        match v.role {
+            Role::BearingModel => Ok(self.params.bearing_model),
+            Role::MeshStiffnessModel => Ok(self.params.mesh_stiffness_model),
+            _ => Err(format!("value reference {vr} ({}) is not an Integer", v.name)),
+        }
+    }
+
+    pub fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), String> {
+        let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?.clone();
+        if !matches!(v.role, Role::BearingModel | Role::MeshStiffnessModel) {
+            return Err(format!("value reference {vr} ({}) is not an Integer", v.name));
+        }
+        self.check_settable(&v.name, v.causality)?;
+        if !(1..=2).contains(&value) {
+            return Err(format!("{} = {value}: must be 1 or 2", v.name));
+        }
+        if v.role == Role::BearingModel {
+            self.params.bearing_model = value;
+        } else {
+            self.params.mesh_stiffness_model = value;
+        }
+        self.plant = None;
+        Ok(())
+    }
+
+    pub fn get_boolean(&self, vr: u32) -> Result<bool, String> {
+        let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
+        match v.role {
+            Role::StartAtEquilibrium => Ok(self.params.start_at_equilibrium),
+            _ => Err(format!("value reference {vr} ({}) is not a Boolean", v.name)),
+        }
+    }
+
+    pub fn set_boolean(&mut self, vr: u32, value: bool) -> Result<(), String> {
+        let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?.clone();
+        if v.role != Role::StartAtEquilibrium {
+            return Err(format!("value reference {vr} ({}) is not a Boolean", v.name));
+        }
+        self.check_settable(&v.name, v.causality)?;
+        self.params.start_at_equilibrium = value;
+        self.plant = None;
+        Ok(())
+    }
+
+    pub fn get_string(&self, vr: u32) -> Result<String, String> {
+        let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
+        match v.role {
+            Role::ModelFile => Ok(self.params.model_file.clone()),
+            _ => Err(format!("value reference {vr} ({}) is not a String", v.name)),
+        }
+    }
+
+    pub fn set_string(&mut self, vr: u32, value: &str) -> Result<(), String> {
+        let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?.clone();
+        if v.role != Role::ModelFile {
+            return Err(format!("value reference {vr} ({}) is not a String", v.name));
+        }
+        self.check_settable(&v.name, v.causality)?;
+        self.params.model_file = value.to_string();
+        self.plant = None;
+        Ok(())
+    }
+
+    pub fn snapshot(&self) -> Snapshot {
+        Snapshot { mode: self.mode, time: self.time, inputs: self.inputs, params: self.params.clone(), plant: self.plant.clone() }
+    }
+
+    pub fn restore(&mut self, s: &Snapshot) {
+        self.mode = s.mode;
+        self.time = s.time;
+        self.inputs = s.inputs;
+        self.params = s.params.clone();
+        self.plant = s.plant.clone();
+    }
+}
+
+/// An output's value from the plant.
+fn output(p: &Plant, role: Role) -> f64 {
+    let sim = &p.sim;
+    let asm = sim.assembly();
+    let q = |node: usize, d: usize| sim.state.q[dof_index(node, d)];
+    match role {
+        Role::Bearing(i, k) => {
+            let node = asm.bearings[i].node;
+            match k {
+                0 => q(node, dof::X),
+                1 => q(node, dof::Y),
+                2 => sim.bearing_force(i).0,
+                3 => sim.bearing_force(i).1,
+                _ => p.stats.r_max[i],
+            }
+        }
+        Role::Gear(node, k) => q(node, [dof::X, dof::Y, dof::TZ][k as usize]),
+        Role::Mesh(i, k) => match k {
+            0 => sim.mesh_deflection(i),
+            1 => sim.mesh_stiffness()[i] * sim.mesh_deflection(i),
+            2 => sim.mesh_stiffness()[i],
+            3 => (p.stats.force_sq_sum[i] / p.stats.samples.max(1) as f64).sqrt(),
+            _ => p.stats.force_max[i],
+        },
+        Role::OutputSpeed => {
+            let node = asm.model.torsional_supports[0].node;
+            asm.topology.eta_of_node(node) * sim.operating_point().speed_rad_s + sim.state.v[dof_index(node, dof::TZ)]
+        }
+        _ => f64::NAN,
+    }
+}
+
+/// The serialisable part of a snapshot: enough to rebuild the plant in a
+/// fresh instance (of the same FMU) and continue bit for bit.
+#[derive(Serialize, Deserialize)]
+pub struct SerialState {
+    pub guid: String,
+    pub mode: Mode,
+    pub time: f64,
+    pub inputs: (f64, f64),
+    pub params: Params,
+    pub plant: Option<SerialPlant>,
+}
+
+#[derive(Serialize, Deserialize)]
+pub struct SerialPlant {
+    pub state: crate::analysis::newmark::State,
+    pub phase: f64,
+    pub built_for: (f64, f64),
+    pub stats: Stats,
+}
+
+impl Instance {
+    pub fn serialize(&self, s: &Snapshot) -> Vec<u8> {
+        let ser = SerialState {
+            guid: self.table.guid(),
+            mode: s.mode,
+            time: s.time,
+            inputs: s.inputs,
+            params: s.params.clone(),
+            plant: s.plant.as_ref().map(|p| SerialPlant {
+                state: p.sim.state.clone(),
+                phase: p.sim.phase,
+                built_for: p.built_for,
+                stats: p.stats.clone(),
+            }),
+        };
+        serde_json::to_vec(&ser).expect("state serialises")
+    }
+
+    pub fn deserialize(&mut self, bytes: &[u8]) -> Result<Snapshot, String> {
+        let ser: SerialState = serde_json::from_slice(bytes).map_err(|e| format!("serialized FMU state is corrupt: {e}"))?;
+        if ser.guid != self.table.guid() {
+            return Err(format!("serialized FMU state belongs to another FMU (GUID {})", ser.guid));
+        }
+        let plant = match ser.plant {
+            None => None,
+            Some(sp) => {
+                // Rebuild the operating point's system, then overwrite the state.
+                let saved = (self.params.clone(), self.inputs, self.plant.take());
+                self.params = ser.params.clone();
+                self.inputs = sp.built_for;
+                let built = self.build_plant();
+                let mut plant = self.plant.take();
+                self.params = saved.0;
+                self.inputs = saved.1;
+                self.plant = saved.2;
+                built?;
+                let p = plant.as_mut().expect("built");
+                p.sim.state = sp.state;
+                p.sim.phase = sp.phase;
+                p.stats = sp.stats;
+                plant
+            }
+        };
+        Ok(Snapshot { mode: ser.mode, time: ser.time, inputs: ser.inputs, params: ser.params, plant })
+    }
+}

@@ -1,0 +1,78 @@
+//! Packages the FMU: binaries/linux64/GearedDrivetrain.so, the generated
+//! modelDescription.xml, the model as a resource and an HTML page.
+
+use super::variables::{Causality, VariableTable};
+use super::xml::{model_description, MODEL_IDENTIFIER};
+use crate::model::Model;
+use std::io::Write;
+use std::path::Path;
+
+/// Writes `out` (.fmu) from the cdylib at `library` and `model`.
+pub fn write_fmu(out: &Path, library: &Path, model: &Model) -> Result<String, String> {
+    model.validate().map_err(|e| e.to_string())?;
+    let table = VariableTable::for_model(model);
+    let xml = model_description(&table, &model.name);
+    let so = std::fs::read(library)
+        .map_err(|e| format!("cannot read the FMU library {}: {e} (build it with `cargo build --release`)", library.display()))?;
+    let file = std::fs::File::create(out).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
+    let mut zip = zip::ZipWriter::new(file);
+    let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    let io = |e: zip::result::ZipError| format!("writing {}: {e}", out.display());
+    let mut put = |name: &str, data: &[u8]| -> Result<(), String> {
+        zip.start_file(name, opts).map_err(io)?;
+        zip.write_all(data).map_err(|e| format!("writing {}: {e}", out.display()))
+    };
+    put("modelDescription.xml", xml.as_bytes())?;
+    put(&format!("binaries/linux64/{MODEL_IDENTIFIER}.so"), &so)?;
+    put("resources/model.json", model.to_json_pretty().as_bytes())?;
+    put("documentation/index.html", documentation(&table, model).as_bytes())?;
+    zip.finish().map_err(io)?;
+    Ok(xml)
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+}
+
+fn documentation(table: &VariableTable, model: &Model) -> String {
+    let mut rows = String::new();
+    for v in &table.variables {
+        rows += &format!(
+            "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+            esc(&v.name),
+            v.vr,
+            v.causality.as_str(),
+            v.type_name(),
+            v.unit.unwrap_or("-"),
+            esc(&v.description)
+        );
+    }
+    let n_out = table.variables.iter().filter(|v| v.causality == Causality::Output).count();
+    format!(
+        r#"<!DOCTYPE html>
+<html><head><meta charset="utf-8"><title>{MODEL_IDENTIFIER}</title>
+<style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}}td,th{{border-bottom:1px solid #ccc;padding:.2em .5em;text-align:left}}</style></head>
+<body><h1>{MODEL_IDENTIFIER} — FMI 2.0 Co-Simulation</h1>
+<p>Finite-element model of a multi-shaft helical-geared drivetrain: Timoshenko shafts (5 DOF per node), rigid disks, roller or short journal bearings,
+a helical mesh with Cai's time-varying stiffness, integrated internally by Newmark average acceleration at <code>newmark_step</code>.
+Packaged model: <b>{}</b> (<code>resources/model.json</code>), {} shafts, {} bearings, {} meshes.</p>
+<h2>How to use it</h2>
+<ul>
+<li>Set parameters before <code>fmi2ExitInitializationMode</code>; inputs <code>input_speed</code> [rad/s] and <code>input_torque</code> [N.m] at any communication point: they are held over a step, and a change refactorises once.</li>
+<li>Any communication step size: it is split into internal steps of <code>newmark_step</code> (plus one exact remainder step when it is not a multiple).</li>
+<li>The start is the static equilibrium plus the steady unbalance response (<code>start_at_equilibrium</code>), or rest.</li>
+<li>The 796 Hz mesh content cannot be seen at a 5 ms step: <code>mesh.force_rms</code>, <code>mesh.force_max</code> and <code>bearing_n*.r_max</code> summarise the internal steps of each communication step.</li>
+<li>Get/set and serialise FMU state are supported; many instances per process.</li>
+</ul>
+<h2>Variables ({} in all, {n_out} outputs; SI units)</h2>
+<table><tr><th>name</th><th>vr</th><th>causality</th><th>type</th><th>unit</th><th>description</th></tr>
+{rows}</table>
+</body></html>
+"#,
+        esc(&model.name),
+        model.shafts.len(),
+        model.bearings.len(),
+        model.meshes.len(),
+        table.variables.len()
+    )
+}

@@ -1,0 +1,301 @@
+//! The FMU's variable table — the one place the interface is defined. The
+//! modelDescription.xml, the GUID and every get/set go through it. It
+//! follows from the model: one group of outputs per bearing, per gear node
+//! and per mesh (SPEC §9).
+
+use crate::model::Model;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    Parameter,
+    Input,
+    Output,
+}
+
+impl Causality {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Causality::Parameter => "parameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Start {
+    Real(f64),
+    Integer(i32),
+    Boolean(bool),
+    String(String),
+}
+
+/// What a variable reads or writes in the instance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    InputSpeed,
+    InputTorque,
+    BearingModel,
+    MeshStiffnessModel,
+    NewmarkStep,
+    /// Unbalance magnitude of the model's unbalance with this index.
+    Unbalance(usize),
+    Gravity,
+    /// Torsional support (generator) stiffness / damping, by index.
+    SupportStiffness(usize),
+    SupportDamping(usize),
+    StartAtEquilibrium,
+    JournalMinSpeed,
+    ModelFile,
+    /// Output of bearing `index` (model order): 0 x, 1 y, 2 fx, 3 fy, 4 r_max.
+    Bearing(usize, u8),
+    /// Output at a gear node: 0 x, 1 y, 2 θz.
+    Gear(usize, u8),
+    /// Output of mesh `index`: 0 deflection, 1 force, 2 stiffness, 3 force_rms, 4 force_max.
+    Mesh(usize, u8),
+    OutputSpeed,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Variable {
+    pub vr: u32,
+    pub name: String,
+    pub description: String,
+    pub causality: Causality,
+    /// SI unit of a Real, as declared in UnitDefinitions.
+    pub unit: Option<&'static str>,
+    pub start: Start,
+    pub role: Role,
+}
+
+impl Variable {
+    pub fn type_name(&self) -> &'static str {
+        match self.start {
+            Start::Real(_) => "Real",
+            Start::Integer(_) => "Integer",
+            Start::Boolean(_) => "Boolean",
+            Start::String(_) => "String",
+        }
+    }
+    pub fn variability(&self) -> &'static str {
+        match (self.causality, &self.start) {
+            (Causality::Parameter, _) => "fixed",
+            (_, Start::Real(_)) => "continuous",
+            _ => "discrete",
+        }
+    }
+}
+
+/// Every unit a variable may carry, with its SI base-unit exponents
+/// (kg, m, s, rad) for the UnitDefinitions.
+pub const UNITS: &[(&str, [i32; 4])] = &[
+    ("m", [0, 1, 0, 0]),
+    ("N", [1, 1, -2, 0]),
+    ("rad", [0, 0, 0, 1]),
+    ("rad/s", [0, 0, -1, 1]),
+    ("N.m", [1, 2, -2, 0]),
+    ("N/m", [1, 0, -2, 0]),
+    ("s", [0, 0, 1, 0]),
+    ("kg.m", [1, 1, 0, 0]),
+    ("m/s2", [0, 1, -2, 0]),
+    ("N.m/rad", [1, 2, -2, -1]),
+    ("N.m.s/rad", [1, 2, -1, -1]),
+];
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct VariableTable {
+    pub variables: Vec<Variable>,
+}
+
+impl VariableTable {
+    /// The table for `model` (its bearings, gears, meshes, unbalances and
+    /// torsional supports decide the variables).
+    pub fn for_model(model: &Model) -> VariableTable {
+        let mut v: Vec<Variable> = Vec::new();
+        let mut push = |name: String, description: String, causality: Causality, unit: Option<&'static str>, start: Start, role: Role| {
+            let vr = v.len() as u32;
+            v.push(Variable { vr, name, description, causality, unit, start, role });
+        };
+        use Causality::*;
+        push(
+            "input_speed".into(),
+            "Input shaft speed (held over a communication step)".into(),
+            Input,
+            Some("rad/s"),
+            Start::Real(100.0),
+            Role::InputSpeed,
+        );
+        push(
+            "input_torque".into(),
+            "Input torque on the input node, reacted by the generator support".into(),
+            Input,
+            Some("N.m"),
+            Start::Real(0.0),
+            Role::InputTorque,
+        );
+        push(
+            "bearing_model".into(),
+            "Bearing model for all bearings: 1 roller (linear), 2 short journal".into(),
+            Parameter,
+            None,
+            Start::Integer(1),
+            Role::BearingModel,
+        );
+        push(
+            "mesh_stiffness_model".into(),
+            "Mesh stiffness: 1 Cai time-varying, 2 constant mean".into(),
+            Parameter,
+            None,
+            Start::Integer(1),
+            Role::MeshStiffnessModel,
+        );
+        push(
+            "newmark_step".into(),
+            "Internal Newmark average-acceleration step".into(),
+            Parameter,
+            Some("s"),
+            Start::Real(1e-5),
+            Role::NewmarkStep,
+        );
+        for (i, u) in model.unbalances.iter().enumerate() {
+            push(
+                format!("unbalance_disk_n{}", u.node),
+                format!("Unbalance m*e of the body on node {}", u.node),
+                Parameter,
+                Some("kg.m"),
+                Start::Real(u.magnitude_kg_m),
+                Role::Unbalance(i),
+            );
+        }
+        push(
+            "gravity".into(),
+            "Gravitational acceleration along -Y".into(),
+            Parameter,
+            Some("m/s2"),
+            Start::Real(model.gravity_m_s2),
+            Role::Gravity,
+        );
+        let single = model.torsional_supports.len() == 1;
+        for (i, t) in model.torsional_supports.iter().enumerate() {
+            let base = if single { "generator".to_string() } else { format!("torsional_support_n{}", t.node) };
+            push(
+                format!("{base}_stiffness"),
+                format!("Torsional stiffness to ground at node {}", t.node),
+                Parameter,
+                Some("N.m/rad"),
+                Start::Real(t.stiffness_n_m_rad),
+                Role::SupportStiffness(i),
+            );
+            push(
+                format!("{base}_damping"),
+                format!("Torsional damping to ground at node {}", t.node),
+                Parameter,
+                Some("N.m.s/rad"),
+                Start::Real(t.damping_n_m_s_rad),
+                Role::SupportDamping(i),
+            );
+        }
+        push(
+            "start_at_equilibrium".into(),
+            "Start from the static equilibrium plus the steady unbalance response (false: from rest)".into(),
+            Parameter,
+            None,
+            Start::Boolean(true),
+            Role::StartAtEquilibrium,
+        );
+        push(
+            "journal_min_speed".into(),
+            "Below this shaft speed journal coefficients are held at it".into(),
+            Parameter,
+            Some("rad/s"),
+            Start::Real(10.0),
+            Role::JournalMinSpeed,
+        );
+        push(
+            "model_file".into(),
+            "Model JSON file; empty = the packaged resource".into(),
+            Parameter,
+            None,
+            Start::String(String::new()),
+            Role::ModelFile,
+        );
+        for (i, b) in model.bearings.iter().enumerate() {
+            let n = b.node;
+            for (k, (s, unit, d)) in [
+                ("x", "m", "x of the node from the bearing centre (static part included)"),
+                ("y", "m", "y of the node from the bearing centre (static part included)"),
+                ("fx", "N", "x force of the bearing on the shaft"),
+                ("fy", "N", "y force of the bearing on the shaft"),
+                ("r_max", "m", "max radial distance from the bearing centre over the internal steps of the last communication step"),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                push(format!("bearing_n{n}.{s}"), d.into(), Output, Some(unit), Start::Real(0.0), Role::Bearing(i, k as u8));
+            }
+        }
+        let mut gear_nodes: Vec<usize> = model.gears.iter().map(|g| g.node).collect();
+        gear_nodes.sort();
+        for n in gear_nodes {
+            for (k, (s, unit, d)) in [
+                ("x", "m", "x of the gear node"),
+                ("y", "m", "y of the gear node"),
+                ("theta_z", "rad", "torsional deflection relative to the spinning frame"),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                push(format!("gear_n{n}.{s}"), d.into(), Output, Some(unit), Start::Real(0.0), Role::Gear(n, k as u8));
+            }
+        }
+        let many = model.meshes.len() > 1;
+        for (i, m) in model.meshes.iter().enumerate() {
+            let base = if many { format!("mesh_n{}_n{}", m.driver_node, m.driven_node) } else { "mesh".to_string() };
+            for (k, (s, unit, d)) in [
+                ("deflection", "m", "mesh deflection h'q along the tooth normal, static part included"),
+                ("force", "N", "mesh force k(t) h'q, positive in compression"),
+                ("stiffness", "N/m", "mesh stiffness k(t)"),
+                ("force_rms", "N", "RMS of the mesh force over the internal steps of the last communication step"),
+                ("force_max", "N", "max of the mesh force over the internal steps of the last communication step"),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                push(format!("{base}.{s}"), d.into(), Output, Some(unit), Start::Real(0.0), Role::Mesh(i, k as u8));
+            }
+        }
+        if !model.torsional_supports.is_empty() {
+            push(
+                "output_speed".into(),
+                format!(
+                    "Speed of node {} (signed): its shaft's ratio times input_speed plus its torsional velocity",
+                    model.torsional_supports[0].node
+                ),
+                Output,
+                Some("rad/s"),
+                Start::Real(0.0),
+                Role::OutputSpeed,
+            );
+        }
+        VariableTable { variables: v }
+    }
+
+    pub fn get(&self, vr: u32) -> Option<&Variable> {
+        self.variables.get(vr as usize)
+    }
+
+    /// A stable fingerprint of the interface: every variable's reference,
+    /// name, type, causality and unit.
+    pub fn fingerprint(&self) -> String {
+        self.variables
+            .iter()
+            .map(|v| format!("{}|{}|{}|{}|{};", v.vr, v.name, v.type_name(), v.causality.as_str(), v.unit.unwrap_or("")))
+            .collect()
+    }
+
+    /// GUID derived from the interface (UUID v5 of the fingerprint).
+    pub fn guid(&self) -> String {
+        let ns = uuid::Uuid::from_bytes(*b"GearedDrivetrain");
+        format!("{{{}}}", uuid::Uuid::new_v5(&ns, self.fingerprint().as_bytes()))
+    }
+}

@@ -1,0 +1,97 @@
+//! The FMI layer from Rust: the variable table follows SPEC §9, the
+//! committed modelDescription.xml is the generated one, and the C ABI
+//! refuses bad calls without unwinding.
+
+use drivetrain::fmi::abi::*;
+use drivetrain::fmi::variables::{Causality, VariableTable};
+use drivetrain::fmi::xml::model_description;
+use drivetrain::model::Model;
+use std::ffi::CString;
+
+#[test]
+fn table_has_the_spec_interface() {
+    let t = VariableTable::for_model(&Model::paper_default());
+    let names: Vec<&str> = t.variables.iter().map(|v| v.name.as_str()).collect();
+    for n in [
+        "input_speed",
+        "input_torque",
+        "bearing_model",
+        "mesh_stiffness_model",
+        "newmark_step",
+        "unbalance_disk_n1",
+        "unbalance_disk_n56",
+        "gravity",
+        "generator_stiffness",
+        "generator_damping",
+        "start_at_equilibrium",
+        "journal_min_speed",
+        "model_file",
+        "bearing_n3.x",
+        "bearing_n54.fy",
+        "bearing_n30.r_max",
+        "gear_n23.theta_z",
+        "gear_n34.y",
+        "mesh.deflection",
+        "mesh.force",
+        "mesh.stiffness",
+        "mesh.force_rms",
+        "mesh.force_max",
+        "output_speed",
+    ] {
+        assert!(names.contains(&n), "missing {n}");
+    }
+    // 4 bearings × 5 + 2 gears × 3 + 5 mesh + output_speed.
+    assert_eq!(t.variables.iter().filter(|v| v.causality == Causality::Output).count(), 20 + 6 + 5 + 1);
+    // Every Real has a unit; value references are the table index.
+    for (i, v) in t.variables.iter().enumerate() {
+        assert_eq!(v.vr as usize, i);
+        if v.type_name() == "Real" {
+            assert!(v.unit.is_some(), "{} has no unit", v.name);
+        }
+    }
+    // The GUID follows the interface: another model, another GUID.
+    let mut m = Model::paper_default();
+    m.bearings.pop();
+    assert_ne!(VariableTable::for_model(&m).guid(), t.guid());
+    assert_eq!(VariableTable::for_model(&Model::paper_default()).guid(), t.guid());
+}
+
+#[test]
+fn committed_model_description_is_the_generated_one() {
+    let model = Model::paper_default();
+    let xml = model_description(&VariableTable::for_model(&model), &model.name);
+    let committed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/modelDescription/modelDescription.xml"))
+        .expect("modelDescription/modelDescription.xml (scripts/build-fmu writes it)");
+    assert_eq!(committed, xml, "modelDescription/modelDescription.xml is stale: run scripts/build-fmu");
+    assert!(xml.contains("<Outputs>") && xml.matches("<Unknown index=").count() == 2 * 32);
+}
+
+#[test]
+fn abi_refuses_bad_calls() {
+    let t = VariableTable::for_model(&Model::paper_default());
+    let name = CString::new("test").unwrap();
+    let guid = CString::new(t.guid()).unwrap();
+    let bad = CString::new("{00000000-0000-0000-0000-000000000000}").unwrap();
+    unsafe {
+        // Wrong GUID or Model Exchange: no instance.
+        assert!(fmi2Instantiate(name.as_ptr(), fmi2CoSimulation, bad.as_ptr(), std::ptr::null(), std::ptr::null(), 0, 0).is_null());
+        assert!(fmi2Instantiate(name.as_ptr(), fmi2ModelExchange, guid.as_ptr(), std::ptr::null(), std::ptr::null(), 0, 0).is_null());
+        let c = fmi2Instantiate(name.as_ptr(), fmi2CoSimulation, guid.as_ptr(), std::ptr::null(), std::ptr::null(), 0, 0);
+        assert!(!c.is_null());
+        // Out of sequence, unknown vr, NaN, NULL instance.
+        assert_eq!(fmi2DoStep(c, 0.0, 1e-3, 1), 3);
+        let vr = [9999u32];
+        let mut v = [0.0];
+        assert_eq!(fmi2EnterInitializationMode(c), 0);
+        assert_eq!(fmi2GetReal(c, vr.as_ptr(), 1, v.as_mut_ptr()), 3);
+        let nan = [f64::NAN];
+        assert_eq!(fmi2SetReal(c, [0u32].as_ptr(), 1, nan.as_ptr()), 3);
+        assert_eq!(fmi2DoStep(std::ptr::null_mut(), 0.0, 1e-3, 1), 3);
+        assert_eq!(fmi2ExitInitializationMode(c), 0);
+        assert_eq!(fmi2DoStep(c, 0.0, -1e-3, 1), 3);
+        assert_eq!(fmi2DoStep(c, 0.0, 1e-3, 1), 0);
+        assert_eq!(fmi2Terminate(c), 0);
+        assert_eq!(fmi2Terminate(c), 3);
+        fmi2FreeInstance(c);
+    }
+}
