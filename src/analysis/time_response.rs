@@ -238,6 +238,12 @@ impl Simulator {
         }
     }
 
+    /// Mesh stiffnesses the last step used (at the current time) [N/m],
+    /// without recomputing them: for per-step statistics.
+    pub fn last_mesh_stiffness(&self) -> &[f64] {
+        &self.k
+    }
+
     /// Mesh stiffness of each mesh at the current phase [N/m].
     pub fn mesh_stiffness(&self) -> Vec<f64> {
         self.asm

@@ -348,8 +348,7 @@ impl Instance {
             r_max: vec![0.0; asm.bearings.len()],
         };
         let record = |sim: &Simulator, st: &mut Stats| {
-            let k = sim.mesh_stiffness();
-            for (i, &ki) in k.iter().enumerate() {
+            for (i, &ki) in sim.last_mesh_stiffness().iter().enumerate() {
                 let f = ki * sim.mesh_deflection(i);
                 st.force_sq_sum[i] += f * f;
                 st.force_max[i] = st.force_max[i].max(f);
