@@ -114,9 +114,13 @@ impl Assembly {
                         .zip(&jb)
                         .zip(reactions)
                         .map(|((site, j), r)| {
-                            let mut spin = self.topology.eta_of_node(site.node) * op.speed_rad_s;
+                            let eta = self.topology.eta_of_node(site.node);
+                            let mut spin = eta * op.speed_rad_s;
                             if spin.abs() < op.journal_min_speed_rad_s {
-                                spin = if spin < 0.0 { -op.journal_min_speed_rad_s } else { op.journal_min_speed_rad_s };
+                                // Held at the floor in the shaft's own sense of
+                                // rotation (at standstill: the sense of positive input).
+                                let sense = if spin != 0.0 { spin.signum() } else { eta.signum() };
+                                spin = sense * op.journal_min_speed_rad_s;
                             }
                             j.state(-*r, spin).map_err(|e| format!("journal bearing at node {}: {e}", site.node))
                         })
