@@ -328,7 +328,7 @@ impl Assembly {
         let mut q = mq(&full.state.q);
         let mut v = mq(&full.state.v);
         // Constant load (gravity, torque, journal film terms), projected.
-        let f_const_r = proj_vec(&self.linear_system(&opts.op)?.1);
+        let f_const_r = proj_vec(full.constant_load());
         let unb: Vec<(Vec<f64>, Vec<f64>, f64, f64, f64)> = self
             .model
             .unbalances

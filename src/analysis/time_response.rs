@@ -187,6 +187,11 @@ impl Simulator {
     pub fn system(&self) -> &LinearSystem {
         &self.sys
     }
+    /// The constant part of the load: gravity, torque and the journal films'
+    /// static terms [N, N·m].
+    pub fn constant_load(&self) -> &[f64] {
+        &self.f_const
+    }
 
     /// Sets the initial state at the current time and phase.
     pub fn start(&mut self, start: Start) -> Result<(), String> {
