@@ -95,3 +95,49 @@ fn abi_refuses_bad_calls() {
         fmi2FreeInstance(c);
     }
 }
+
+// A remainder far below Δt is folded into the last internal step: steps of
+// 5 ms + 1e-12 s must track steps of exactly 5 ms (an exact 1e-12 s Newmark
+// step would amplify rounding by 4/rest² and diverge).
+#[test]
+fn tiny_remainders_stay_stable() {
+    let t = VariableTable::for_model(&Model::paper_default());
+    let name = CString::new("tiny").unwrap();
+    let guid = CString::new(t.guid()).unwrap();
+    let vr_x = t.variables.iter().find(|v| v.name == "gear_n23.x").unwrap().vr;
+    let run = |h: f64| -> f64 {
+        unsafe {
+            let c = fmi2Instantiate(name.as_ptr(), fmi2CoSimulation, guid.as_ptr(), std::ptr::null(), std::ptr::null(), 0, 0);
+            assert_eq!(fmi2EnterInitializationMode(c), 0);
+            assert_eq!(fmi2ExitInitializationMode(c), 0);
+            let mut time = 0.0;
+            for _ in 0..40 {
+                assert_eq!(fmi2DoStep(c, time, h, 1), 0);
+                time += h;
+            }
+            let mut x = [0.0];
+            assert_eq!(fmi2GetReal(c, [vr_x].as_ptr(), 1, x.as_mut_ptr()), 0);
+            fmi2FreeInstance(c);
+            x[0]
+        }
+    };
+    let (exact, tiny) = (run(0.005), run(0.005 + 1e-12));
+    assert!(tiny.is_finite());
+    // The folded step (Δt + 1e-12 s, its own factorisation) perturbs the
+    // discrete solution by ~1e-8 relative (measured 1.2e-8); the exact tiny
+    // step it replaces diverged to errors of 10× the vibration within 10
+    // steps. 1e-6 separates the two by orders of magnitude.
+    assert!((tiny - exact).abs() < 1e-6 * exact.abs(), "{tiny} vs {exact}");
+}
+
+// A resource location without the packaged model is refused, not replaced
+// by the built-in model.
+#[test]
+fn missing_packaged_model_is_refused() {
+    let t = VariableTable::for_model(&Model::paper_default());
+    let name = CString::new("nores").unwrap();
+    let guid = CString::new(t.guid()).unwrap();
+    let uri = CString::new("file:///nonexistent/resources").unwrap();
+    let c = unsafe { fmi2Instantiate(name.as_ptr(), fmi2CoSimulation, guid.as_ptr(), uri.as_ptr(), std::ptr::null(), 0, 0) };
+    assert!(c.is_null());
+}

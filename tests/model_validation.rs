@@ -149,3 +149,12 @@ fn assembly_reports_validation_errors() {
     let e = Assembly::new(&m).err().expect("refused");
     assert!(e.to_string().contains("disks[0].width_m"), "{e}");
 }
+
+#[test]
+fn two_unbalances_on_one_node_are_refused() {
+    let msg = refused(|v| {
+        let u = v["unbalances"][0].clone();
+        v["unbalances"].as_array_mut().unwrap().push(u);
+    });
+    assert_names(&msg, &["unbalances[2].node", "1", "unbalances[0]"]);
+}

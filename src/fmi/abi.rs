@@ -140,17 +140,18 @@ pub extern "C" fn fmi2GetVersion() -> fmi2String {
 /// Reads the packaged model from `resources/model.json` under the resource
 /// URI; the embedded default when there is none.
 fn packaged_model(resource_location: Option<&str>) -> Result<crate::model::Model, String> {
-    if let Some(uri) = resource_location {
-        let path = uri.strip_prefix("file://").unwrap_or(uri);
-        let path = path.strip_prefix("localhost").unwrap_or(path);
-        let decoded = percent_decode(path);
-        let file = std::path::Path::new(&decoded).join("model.json");
-        if file.exists() {
-            let text = std::fs::read_to_string(&file).map_err(|e| format!("{}: {e}", file.display()))?;
-            return crate::model::Model::from_json(&text).map_err(|e| format!("{}: {e}", file.display()));
-        }
-    }
-    Ok(crate::model::Model::paper_default())
+    let Some(uri) = resource_location.filter(|u| !u.is_empty()) else { return Ok(crate::model::Model::paper_default()) };
+    // file:///p, file://localhost/p and file:/p (RFC 8089) all name /p.
+    let path = if let Some(rest) = uri.strip_prefix("file://") {
+        rest.strip_prefix("localhost").unwrap_or(rest)
+    } else {
+        uri.strip_prefix("file:").unwrap_or(uri)
+    };
+    let decoded = percent_decode(path);
+    let file = std::path::Path::new(&decoded).join("model.json");
+    // A packaged FMU always has its model: never fall back silently to another.
+    let text = std::fs::read_to_string(&file).map_err(|e| format!("{} (from resource location {uri:?}): {e}", file.display()))?;
+    crate::model::Model::from_json(&text).map_err(|e| format!("{}: {e}", file.display()))
 }
 
 fn percent_decode(s: &str) -> String {
@@ -159,7 +160,7 @@ fn percent_decode(s: &str) -> String {
     let mut i = 0;
     while i < b.len() {
         if b[i] == b'%' && i + 2 < b.len() {
-            if let Ok(v) = u8::from_str_radix(&s[i + 1..i + 3], 16) {
+            if let Some(v) = std::str::from_utf8(&b[i + 1..i + 3]).ok().and_then(|h| u8::from_str_radix(h, 16).ok()) {
                 out.push(v);
                 i += 3;
                 continue;
@@ -323,8 +324,7 @@ getter!(fmi2GetBoolean, fmi2Boolean, get_boolean, |v: bool| if v { fmi2True } el
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetString(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *mut fmi2String) -> fmi2Status {
-    // The returned strings live in the instance until the next call.
-    thread_local! { static HOLD: std::cell::RefCell<Vec<CString>> = const { std::cell::RefCell::new(Vec::new()) }; }
+    // The returned strings live in the instance until its next fmi2GetString.
     guard(c, "fmi2GetString", |inst| {
         if let Err(s) = inst.check("fmi2GetString", GET_STATES) {
             return s as c_int;
@@ -342,7 +342,7 @@ pub unsafe extern "C" fn fmi2GetString(c: fmi2Component, vr: *const fmi2ValueRef
         for (o, s) in out.iter_mut().zip(&held) {
             *o = s.as_ptr();
         }
-        HOLD.with(|h| *h.borrow_mut() = held);
+        inst.string_buffer = held;
         OK
     })
 }
@@ -360,10 +360,10 @@ macro_rules! setter {
                 };
                 // All or nothing: validate on a copy so a refused value
                 // leaves the instance as it was.
-                let before = inst.snapshot();
+                let before = inst.settings();
                 for (r, v) in vrs.iter().zip(vals) {
                     if let Err(e) = inst.$method(*r, $conv(*v)) {
-                        inst.restore(&before);
+                        inst.restore_settings(before);
                         return inst.error(&format!("{}: {e}", stringify!($fname))) as c_int;
                     }
                 }
@@ -391,14 +391,14 @@ pub unsafe extern "C" fn fmi2SetString(
         let (Some(vrs), Some(vals)) = (slice(vr, nvr), slice(value, nvr)) else {
             return inst.error("fmi2SetString: vr or value is NULL") as c_int;
         };
-        let before = inst.snapshot();
+        let before = inst.settings();
         for (r, &v) in vrs.iter().zip(vals) {
             let Some(s) = c_str(v) else {
-                inst.restore(&before);
+                inst.restore_settings(before);
                 return inst.error("fmi2SetString: value is NULL or not UTF-8") as c_int;
             };
             if let Err(e) = inst.set_string(*r, s) {
-                inst.restore(&before);
+                inst.restore_settings(before);
                 return inst.error(&format!("fmi2SetString: {e}")) as c_int;
             }
         }

@@ -95,6 +95,8 @@ pub struct Instance {
     categories: Vec<String>,
     log_sink: LogSink,
     holding_journal: bool,
+    /// Strings handed out by the last fmi2GetString of this instance.
+    pub string_buffer: Vec<std::ffi::CString>,
 }
 
 fn category_for(status: Status) -> &'static str {
@@ -142,6 +144,7 @@ impl Instance {
             categories: Vec::new(),
             log_sink,
             holding_journal: false,
+            string_buffer: Vec::new(),
         }
     }
 
@@ -155,7 +158,7 @@ impl Instance {
     }
 
     pub fn log_call(&self, msg: &str) {
-        if self.logging_on && self.categories.iter().any(|c| c == "logCalls") {
+        if self.logging_on && (self.categories.is_empty() || self.categories.iter().any(|c| c == "logCalls")) {
             (self.log_sink)(Status::Ok, "logCalls", msg);
         }
     }
@@ -337,8 +340,16 @@ impl Instance {
         let plant = self.plant.as_mut().expect("checked above");
         let dt = plant.sim.dt();
         let n = (h / dt).round();
-        let (whole, rest) =
+        let (mut whole, mut rest) =
             if (h - n * dt).abs() <= 1e-9 * dt { (n as usize, 0.0) } else { ((h / dt).floor() as usize, h - (h / dt).floor() * dt) };
+        // A remainder far shorter than Δt would multiply rounding by
+        // 4/rest² in the acceleration update and destabilise the run: fold
+        // it into the last step instead (one step of Δt + rest; the
+        // communication step is still met exactly).
+        if rest > 0.0 && rest < 1e-3 * dt && whole > 0 {
+            whole -= 1;
+            rest += dt;
+        }
         let asm = plant.sim.assembly().clone();
         let n_mesh = asm.meshes.len();
         let mut st = Stats {
@@ -374,7 +385,9 @@ impl Instance {
             self.mode = Mode::Error;
             return self.error(&format!("fmi2DoStep at t = {t} s: the integration produced a non-finite state"));
         }
-        plant.stats = st;
+        if st.samples > 0 {
+            plant.stats = st;
+        }
         self.time = t + h;
         Status::Ok
     }
@@ -512,6 +525,17 @@ impl Instance {
         self.params.model_file = value.to_string();
         self.plant = None;
         Ok(())
+    }
+
+    /// Parameters and inputs: all a setter changes (besides dropping a
+    /// provisional plant, which is rebuilt on demand).
+    pub fn settings(&self) -> (Params, (f64, f64)) {
+        (self.params.clone(), self.inputs)
+    }
+
+    pub fn restore_settings(&mut self, s: (Params, (f64, f64))) {
+        self.params = s.0;
+        self.inputs = s.1;
     }
 
     pub fn snapshot(&self) -> Snapshot {

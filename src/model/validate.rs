@@ -243,9 +243,12 @@ impl Model {
             non_negative(&format!("{p}.damping_n_m_s_rad"), t.damping_n_m_s_rad)?;
             claim(&mut torsion_at, t.node, p, "a torsional support on its θz")?;
         }
+        let mut unbalance_at: HashMap<usize, String> = HashMap::new();
         for (i, u) in self.unbalances.iter().enumerate() {
             let p = format!("unbalances[{i}]");
             node_ok(&format!("{p}.node"), u.node)?;
+            // One per node: combine several into one magnitude and phase.
+            claim(&mut unbalance_at, u.node, p.clone(), "an unbalance")?;
             if !body_at.contains_key(&u.node) {
                 return Err(err(format!("{p}.node"), u.node, "an unbalance must sit on a node with a disk or gear"));
             }
