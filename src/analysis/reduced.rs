@@ -9,7 +9,7 @@
 //! average-acceleration scheme as the full model runs on the small dense
 //! system with the mesh again as a rank-one Sherman–Morrison update.
 
-use super::time_response::{MeshModel, Probe, SimOptions, Simulator, TimeResponse};
+use super::time_response::{Probe, SimOptions, Simulator, TimeResponse};
 use crate::assembly::{dof_index, Assembly};
 use crate::elements::dof;
 use faer::linalg::solvers::{DenseSolveCore, Solve};
@@ -340,10 +340,11 @@ impl Assembly {
             .collect();
         let omega = opts.op.speed_rad_s;
         let mesh_k = |phase: f64| -> f64 {
-            self.meshes.first().map_or(0.0, |m| match opts.mesh {
-                MeshModel::Mean => m.k_mean,
-                MeshModel::Cai => m.stiffness_at_angle(self.topology.eta_of_node(m.driver_node) * phase),
-            })
+            if self.meshes.is_empty() {
+                0.0
+            } else {
+                self.mesh_stiffness(0, opts.mesh, phase)
+            }
         };
         let load = |phase: f64, f: &mut [f64]| {
             f.copy_from_slice(&f_const_r);

@@ -86,6 +86,16 @@ fn band(a: &faer::Mat<f64>) -> Result<BandMatrix, String> {
 }
 
 impl Assembly {
+    /// Stiffness [N/m] of mesh `i` under `model` when the input shaft has
+    /// turned by `phi` [rad] (the driver turns by its shaft's η·φ).
+    pub fn mesh_stiffness(&self, i: usize, model: MeshModel, phi: f64) -> f64 {
+        let m = &self.meshes[i];
+        match model {
+            MeshModel::Mean => m.k_mean,
+            MeshModel::Cai => m.stiffness_at_angle(self.topology.eta_of_node(m.driver_node) * phi),
+        }
+    }
+
     /// The banded system of the time integration at `op`: M, D = C + Ω[η]G
     /// plus bearing damping, K₀ with the bearings but without the meshes,
     /// the mesh terms on the torque's flank, and the constant load.
@@ -226,11 +236,8 @@ impl Simulator {
 
     /// Mesh stiffnesses and load at input-shaft angle `phi` into `self.k`, `self.f`.
     fn load_at(&mut self, phi: f64) {
-        for (i, m) in self.asm.meshes.iter().enumerate() {
-            self.k[i] = match self.mesh_model {
-                MeshModel::Mean => m.k_mean,
-                MeshModel::Cai => m.stiffness_at_angle(self.asm.topology.eta_of_node(m.driver_node) * phi),
-            };
+        for i in 0..self.asm.meshes.len() {
+            self.k[i] = self.asm.mesh_stiffness(i, self.mesh_model, phi);
         }
         self.f.copy_from_slice(&self.f_const);
         let w = self.op.speed_rad_s;
@@ -251,14 +258,7 @@ impl Simulator {
 
     /// Mesh stiffness of each mesh at the current phase [N/m].
     pub fn mesh_stiffness(&self) -> Vec<f64> {
-        self.asm
-            .meshes
-            .iter()
-            .map(|m| match self.mesh_model {
-                MeshModel::Mean => m.k_mean,
-                MeshModel::Cai => m.stiffness_at_angle(self.asm.topology.eta_of_node(m.driver_node) * self.phase),
-            })
-            .collect()
+        (0..self.asm.meshes.len()).map(|i| self.asm.mesh_stiffness(i, self.mesh_model, self.phase)).collect()
     }
 
     /// One step of the simulator's own size.
