@@ -5,13 +5,13 @@
 
 use drivetrain::fmi::abi::*;
 use drivetrain::fmi::variables::VariableTable;
-use drivetrain::model::Model;
+use drivetrain::model::{Drive, Model};
 use std::ffi::CString;
 use std::time::Instant;
 
 fn main() {
     faer::set_global_parallelism(faer::Par::Seq);
-    let guid = CString::new(VariableTable::for_model(&Model::paper_default()).guid()).unwrap();
+    let guid = CString::new(VariableTable::for_model(&Model::paper_default(), Drive::Speed).guid()).unwrap();
     let name = CString::new("bench").unwrap();
     unsafe {
         let c = fmi2Instantiate(name.as_ptr(), fmi2CoSimulation, guid.as_ptr(), std::ptr::null(), std::ptr::null(), 0, 0);
@@ -25,7 +25,7 @@ fn main() {
         let mut t = 0.0;
         let n = 400; // 2 s simulated
         let mut times = Vec::with_capacity(n);
-        let table = VariableTable::for_model(&Model::paper_default());
+        let table = VariableTable::for_model(&Model::paper_default(), Drive::Speed);
         let real: Vec<u32> = table.variables.iter().filter(|v| v.type_name() == "Real").map(|v| v.vr).collect();
         let mut out = vec![0.0; real.len()];
         for _ in 0..n {

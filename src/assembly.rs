@@ -17,6 +17,7 @@ use crate::elements::shaft::ShaftElement;
 use crate::elements::{dof, Mat10, Mat5};
 use crate::model::{Hand, JournalBearing, Model, ModelError, Topology};
 use faer::sparse::{SparseColMat, Triplet};
+use crate::linalg::banded::BandMatrix;
 use faer::Mat;
 use std::collections::BTreeMap;
 
@@ -71,11 +72,15 @@ pub struct OperatingPoint {
     /// Below this |Ω_s| [rad/s] a journal film uses its coefficients at this
     /// speed (same sign), so a run can start from rest; 0 = never.
     pub journal_min_speed_rad_s: f64,
+    /// Generator torque on the generator node's θz [N·m], positive opposing
+    /// its shaft's sense of rotation sgn(η_g) (torque drive; 0 in the speed
+    /// drive, whose torsional supports react the input torque).
+    pub generator_torque_n_m: f64,
 }
 
 impl OperatingPoint {
     pub fn new(speed_rad_s: f64, torque_n_m: f64, bearings: BearingKind) -> OperatingPoint {
-        OperatingPoint { speed_rad_s, torque_n_m, bearings, journal_min_speed_rad_s: 0.0 }
+        OperatingPoint { speed_rad_s, torque_n_m, bearings, journal_min_speed_rad_s: 0.0, generator_torque_n_m: 0.0 }
     }
     /// Roller (linear) bearings at zero torque.
     pub fn roller(speed_rad_s: f64) -> OperatingPoint {
@@ -143,8 +148,40 @@ pub struct Assembly {
     pub stiffness: SparseColMat<usize, f64>,
     pub damping: SparseColMat<usize, f64>,
     pub gyroscopic: SparseColMat<usize, f64>,
+    /// The same M, K, C, G as band matrices (all lie within the band), for
+    /// building the time integration's system without dense intermediates.
+    pub bands: Bands,
+    /// Torsional bar of every shaft element, in node order.
+    pub torsion_elements: Vec<TorsionElement>,
+    /// The rigid-body rotation r of the whole train (SPEC §11.2): η_s at
+    /// every θz of shaft s, 0 elsewhere.
+    pub rigid_mode: Vec<f64>,
+    /// M r.
+    pub mass_rigid: Vec<f64>,
+    /// J_eq = rᵀ M r [kg·m²]: the train's polar inertia referred to the input shaft.
+    pub train_inertia: f64,
     pub bearings: Vec<BearingSite>,
     pub meshes: Vec<MeshCoupling>,
+}
+
+/// Band forms of the assembled M, K (shafts, bodies, torsional supports),
+/// C and G (η-scaled, unit speed).
+#[derive(Debug, Clone)]
+pub struct Bands {
+    pub m: BandMatrix,
+    pub k: BandMatrix,
+    pub c: BandMatrix,
+    pub g: BandMatrix,
+}
+
+/// The torsional bar of one shaft element from `node` to `node + 1`.
+#[derive(Debug, Clone, Copy)]
+pub struct TorsionElement {
+    pub node: usize,
+    /// GJ/L [N·m/rad].
+    pub stiffness_n_m_rad: f64,
+    /// β GJ/L from the shaft's Rayleigh β [N·m·s/rad].
+    pub damping_n_m_s_rad: f64,
 }
 
 /// Dense matrices at one operating point, for the modal analyses.
@@ -162,6 +199,7 @@ impl Assembly {
         let n_dof = DOF_PER_NODE * topology.n_nodes;
         let (mut mb, mut kb, mut cb, mut gb) = (Builder::default(), Builder::default(), Builder::default(), Builder::default());
 
+        let mut torsion_elements = Vec::new();
         for (s, shaft) in model.shafts.iter().enumerate() {
             let eta = topology.speed_ratio[s];
             let mut node = topology.shaft_nodes[s].0;
@@ -169,7 +207,9 @@ impl Assembly {
             for group in &shaft.elements {
                 let e = ShaftElement::new(group.length_m, group.outer_diameter_m, group.inner_diameter_m, shaft.material);
                 let (me, ke, ge): (Mat10, Mat10, Mat10) = (e.mass(), e.stiffness(), e.gyroscopic());
+                let kt = ke[(dof::TZ, dof::TZ)];
                 for _ in 0..group.count {
+                    torsion_elements.push(TorsionElement { node, stiffness_n_m_rad: kt, damping_n_m_s_rad: beta * kt });
                     let mut dofs = [0; 10];
                     for k in 0..5 {
                         dofs[k] = dof_index(node, k);
@@ -197,6 +237,12 @@ impl Assembly {
         }
         for g in &model.gears {
             add_body(g.node, RigidDisk::annulus(g.pitch_diameter_m, g.bore_diameter_m, g.face_width_m, g.density_kg_m3));
+        }
+        for b in &model.inertias {
+            add_body(
+                b.node,
+                RigidDisk { mass: b.mass_kg, polar_inertia: b.polar_inertia_kg_m2, diametral_inertia: b.diametral_inertia_kg_m2 },
+            );
         }
         for t in &model.torsional_supports {
             let i = dof_index(t.node, dof::TZ);
@@ -238,14 +284,31 @@ impl Assembly {
             })
             .collect();
 
+        let (mass, stiffness, damping, gyroscopic) = (mb.build(n_dof), kb.build(n_dof), cb.build(n_dof), gb.build(n_dof));
+        let band = |a: &SparseColMat<usize, f64>| {
+            BandMatrix::from_sparse(a).map_err(|e| ModelError { field: "shafts".into(), value: "-".into(), reason: e })
+        };
+        let bands = Bands { m: band(&mass)?, k: band(&stiffness)?, c: band(&damping)?, g: band(&gyroscopic)? };
+        let mut rigid_mode = vec![0.0; n_dof];
+        for n in 1..=topology.n_nodes {
+            rigid_mode[dof_index(n, dof::TZ)] = topology.eta_of_node(n);
+        }
+        let mut mass_rigid = vec![0.0; n_dof];
+        bands.m.mul_add(&rigid_mode, &mut mass_rigid);
+        let train_inertia = rigid_mode.iter().zip(&mass_rigid).map(|(a, b)| a * b).sum();
         Ok(Assembly {
             model: model.clone(),
             topology,
             n_dof,
-            mass: mb.build(n_dof),
-            stiffness: kb.build(n_dof),
-            damping: cb.build(n_dof),
-            gyroscopic: gb.build(n_dof),
+            mass,
+            stiffness,
+            damping,
+            gyroscopic,
+            bands,
+            torsion_elements,
+            rigid_mode,
+            mass_rigid,
+            train_inertia,
             bearings,
             meshes,
         })
@@ -338,5 +401,61 @@ impl Assembly {
         let m = self.mass.to_dense();
         let xs: Vec<usize> = (1..=self.topology.n_nodes).map(|n| dof_index(n, dof::X)).collect();
         xs.iter().map(|&i| xs.iter().map(|&j| m[(i, j)]).sum::<f64>()).sum()
+    }
+}
+
+impl Assembly {
+    /// True when no torsional support has stiffness: the train can turn as
+    /// a rigid body (K r = 0) and statics hold [`Assembly::torsion_reference_node`].
+    pub fn torsion_is_free(&self) -> bool {
+        !self.model.torsional_supports.iter().any(|t| t.stiffness_n_m_rad > 0.0)
+    }
+
+    /// The node whose θz is held when a free train is solved statically:
+    /// the generator node, else the input node (SPEC §11.2).
+    pub fn torsion_reference_node(&self) -> usize {
+        self.model.generator_node.unwrap_or(self.model.input_node)
+    }
+
+    /// Sense of rotation of `node`'s shaft for positive input speed: sgn(η_s).
+    pub fn spin_sense(&self, node: usize) -> f64 {
+        self.topology.eta_of_node(node).signum()
+    }
+
+    /// The shaft element that carries torque away from `node` into the
+    /// train: at a shaft end the one element there; inside a shaft the one
+    /// towards the nearest gear of that shaft (else towards the next node).
+    /// Returns (element, neighbour node).
+    pub fn element_into_train(&self, node: usize) -> Option<(TorsionElement, usize)> {
+        let s = self.topology.shaft_of(node);
+        let (first, last) = self.topology.shaft_nodes[s];
+        if first == last {
+            return None;
+        }
+        let up = if node == first {
+            true
+        } else if node == last {
+            false
+        } else {
+            let gear = self
+                .model
+                .gears
+                .iter()
+                .filter(|g| self.topology.shaft_of(g.node) == s && g.node != node)
+                .min_by_key(|g| g.node.abs_diff(node));
+            gear.is_none_or(|g| g.node > node)
+        };
+        let (from, nb) = if up { (node, node + 1) } else { (node - 1, node - 1) };
+        self.torsion_elements.iter().find(|e| e.node == from).map(|e| (*e, nb))
+    }
+
+    /// Torque [N·m] that the shaft element next to `node` (see
+    /// [`Assembly::element_into_train`]) carries away from `node`, elastic
+    /// plus damping part, positive in the shaft's sense of rotation:
+    /// `sgn(η_s)·(k_t(θ_n − θ_nb) + c_t(θ'_n − θ'_nb))`.
+    pub fn torque_leaving(&self, node: usize, q: &[f64], v: &[f64]) -> f64 {
+        let Some((e, nb)) = self.element_into_train(node) else { return 0.0 };
+        let (i, j) = (dof_index(node, dof::TZ), dof_index(nb, dof::TZ));
+        self.spin_sense(node) * (e.stiffness_n_m_rad * (q[i] - q[j]) + e.damping_n_m_s_rad * (v[i] - v[j]))
     }
 }

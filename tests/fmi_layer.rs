@@ -5,12 +5,12 @@
 use drivetrain::fmi::abi::*;
 use drivetrain::fmi::variables::{Causality, VariableTable};
 use drivetrain::fmi::xml::model_description;
-use drivetrain::model::Model;
+use drivetrain::model::{Drive, Model};
 use std::ffi::CString;
 
 #[test]
 fn table_has_the_spec_interface() {
-    let t = VariableTable::for_model(&Model::paper_default());
+    let t = VariableTable::for_model(&Model::paper_default(), Drive::Speed);
     let names: Vec<&str> = t.variables.iter().map(|v| v.name.as_str()).collect();
     for n in [
         "input_speed",
@@ -52,14 +52,14 @@ fn table_has_the_spec_interface() {
     // The GUID follows the interface: another model, another GUID.
     let mut m = Model::paper_default();
     m.bearings.pop();
-    assert_ne!(VariableTable::for_model(&m).guid(), t.guid());
-    assert_eq!(VariableTable::for_model(&Model::paper_default()).guid(), t.guid());
+    assert_ne!(VariableTable::for_model(&m, Drive::Speed).guid(), t.guid());
+    assert_eq!(VariableTable::for_model(&Model::paper_default(), Drive::Speed).guid(), t.guid());
 }
 
 #[test]
 fn committed_model_description_is_the_generated_one() {
     let model = Model::paper_default();
-    let xml = model_description(&VariableTable::for_model(&model), &model.name);
+    let xml = model_description(&VariableTable::for_model(&model, Drive::Speed), &model.name);
     let committed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/modelDescription/modelDescription.xml"))
         .expect("modelDescription/modelDescription.xml (scripts/build-fmu writes it)");
     assert_eq!(committed, xml, "modelDescription/modelDescription.xml is stale: run scripts/build-fmu");
@@ -68,7 +68,7 @@ fn committed_model_description_is_the_generated_one() {
 
 #[test]
 fn abi_refuses_bad_calls() {
-    let t = VariableTable::for_model(&Model::paper_default());
+    let t = VariableTable::for_model(&Model::paper_default(), Drive::Speed);
     let name = CString::new("test").unwrap();
     let guid = CString::new(t.guid()).unwrap();
     let bad = CString::new("{00000000-0000-0000-0000-000000000000}").unwrap();
@@ -101,7 +101,7 @@ fn abi_refuses_bad_calls() {
 // step would amplify rounding by 4/rest² and diverge).
 #[test]
 fn tiny_remainders_stay_stable() {
-    let t = VariableTable::for_model(&Model::paper_default());
+    let t = VariableTable::for_model(&Model::paper_default(), Drive::Speed);
     let name = CString::new("tiny").unwrap();
     let guid = CString::new(t.guid()).unwrap();
     let vr_x = t.variables.iter().find(|v| v.name == "gear_n23.x").unwrap().vr;
@@ -134,7 +134,7 @@ fn tiny_remainders_stay_stable() {
 // by the built-in model.
 #[test]
 fn missing_packaged_model_is_refused() {
-    let t = VariableTable::for_model(&Model::paper_default());
+    let t = VariableTable::for_model(&Model::paper_default(), Drive::Speed);
     let name = CString::new("nores").unwrap();
     let guid = CString::new(t.guid()).unwrap();
     let uri = CString::new("file:///nonexistent/resources").unwrap();

@@ -112,6 +112,7 @@ fn shaft_alone(model: &Model, shaft: usize) -> Model {
         .collect();
     m.meshes = vec![];
     m.unbalances = vec![];
+    m.generator_node = model.generator_node.filter(|&n| on(n)).map(re);
     m
 }
 

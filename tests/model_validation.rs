@@ -119,7 +119,7 @@ fn wrong_centre_distance_is_refused() {
 #[test]
 fn unbalance_without_body_is_refused() {
     let msg = refused(|v| v["unbalances"][0]["node"] = Value::from(5));
-    assert_names(&msg, &["unbalances[0].node", "5", "disk or gear"]);
+    assert_names(&msg, &["unbalances[0].node", "5", "disk, gear or lumped inertia"]);
 }
 
 #[test]

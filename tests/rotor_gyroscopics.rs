@@ -51,6 +51,10 @@ fn rotor() -> Model {
         torsional_supports: vec![TorsionalSupport { node: 1, stiffness_n_m_rad: 1e5, damping_n_m_s_rad: 0.0 }],
         meshes: vec![],
         unbalances: vec![],
+        inertias: vec![],
+        generator_node: None,
+        rated_input_speed_rad_s: None,
+        newmark_step_s: None,
     }
 }
 

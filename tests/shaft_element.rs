@@ -37,6 +37,10 @@ fn shaft_model(n_el: usize, length: f64, outer: f64, inner: f64) -> Model {
         torsional_supports: vec![],
         meshes: vec![],
         unbalances: vec![],
+        inertias: vec![],
+        generator_node: None,
+        rated_input_speed_rad_s: None,
+        newmark_step_s: None,
     }
 }
 

@@ -13,6 +13,7 @@ use crate::elements::bearing::journal::JournalState;
 use crate::elements::bearing::{BearingCoefficients, BearingKind};
 use crate::elements::dof;
 use faer::linalg::solvers::Solve;
+use faer::sparse::{SparseColMat, Triplet};
 use faer::Mat;
 use nalgebra::Vector2;
 use serde::Serialize;
@@ -69,21 +70,47 @@ impl Assembly {
         f
     }
 
+    /// The constant load at `op`: [`Assembly::static_load`] plus the generator
+    /// torque on the generator node (`−sgn(η_g)·T_gen`, braking).
+    pub fn static_load_at(&self, op: &OperatingPoint) -> Vec<f64> {
+        let mut f = self.static_load(op.torque_n_m);
+        if op.generator_torque_n_m != 0.0 {
+            let g = self.model.generator_node.unwrap_or_else(|| self.torsion_reference_node());
+            f[dof_index(g, dof::TZ)] -= self.spin_sense(g) * op.generator_torque_n_m;
+        }
+        f
+    }
+
     /// Static equilibrium at `op` (speed matters only for journal bearings).
     pub fn statics(&self, op: &OperatingPoint) -> Result<StaticSolution, String> {
+        self.statics_from(op, None)
+    }
+
+    /// [`Assembly::statics`] with the journal load iteration started from
+    /// `reactions` (bearing forces on the shafts, model order), e.g. the
+    /// last operating point's: a speed change on statically determinate
+    /// shafts then converges in one round.
+    pub fn statics_from(&self, op: &OperatingPoint, reactions: Option<&[Vector2<f64>]>) -> Result<StaticSolution, String> {
         if !op.torque_n_m.is_finite() {
             return Err(format!("torque must be finite, got {} N.m", op.torque_n_m));
         }
-        let f_ext = self.static_load(op.torque_n_m);
+        let f_ext = self.static_load_at(op);
         let n = self.n_dof;
+        // A free train (no torsional support with stiffness) is held at the
+        // reference node's θz: the solve then gives the lateral equilibrium
+        // and the twist under the input torque, the hold reacting it.
+        let hold = self.torsion_is_free().then(|| dof_index(self.torsion_reference_node(), dof::TZ));
         let solve = |coeffs: &[BearingCoefficients], rhs: &[f64]| -> Result<Vec<f64>, String> {
-            let sys = self.dense_with(0.0, op.torque_n_m, &coeffs.iter().copied().map(Some).collect::<Vec<_>>());
-            let lu = sys.k.partial_piv_lu();
-            let mut b = Mat::from_fn(n, 1, |i, _| rhs[i]);
+            let k = self.static_stiffness(op.torque_n_m, coeffs, hold);
+            let singular = || {
+                "the static stiffness matrix is singular: some DOF is not held (a shaft without bearings?)".to_string()
+            };
+            let lu = k.sp_lu().map_err(|_| singular())?;
+            let mut b = Mat::from_fn(n, 1, |i, _| if Some(i) == hold { 0.0 } else { rhs[i] });
             lu.solve_in_place(&mut b);
             let q: Vec<f64> = (0..n).map(|i| b[(i, 0)]).collect();
             if q.iter().any(|v| !v.is_finite()) {
-                return Err("the static stiffness matrix is singular: some DOF is not held (a shaft without bearings, or no torsional support to react the torque)".into());
+                return Err(singular());
             }
             Ok(q)
         };
@@ -103,10 +130,17 @@ impl Assembly {
                             .ok_or_else(|| format!("bearing at node {}: the model gives no `journal` data; use --bearings roller", b.node))
                     })
                     .collect::<Result<_, _>>()?;
-                let guess =
-                    BearingCoefficients { k: nalgebra::Matrix2::identity() * JOURNAL_START_STIFFNESS, c: nalgebra::Matrix2::zeros() };
-                let q0 = solve(&vec![guess; jb.len()], &f_ext)?;
-                let mut reactions: Vec<Vector2<f64>> = self.bearings.iter().map(|b| -(guess.k * xy(&q0, b.node))).collect();
+                let mut reactions: Vec<Vector2<f64>> = match reactions {
+                    Some(r) if r.len() == jb.len() && r.iter().all(|v| v.norm() > 0.0) => r.to_vec(),
+                    _ => {
+                        let guess = BearingCoefficients {
+                            k: nalgebra::Matrix2::identity() * JOURNAL_START_STIFFNESS,
+                            c: nalgebra::Matrix2::zeros(),
+                        };
+                        let q0 = solve(&vec![guess; jb.len()], &f_ext)?;
+                        self.bearings.iter().map(|b| -(guess.k * xy(&q0, b.node))).collect()
+                    }
+                };
                 // Each bearing's state under the load its reaction implies.
                 let states_for = |reactions: &[Vector2<f64>]| -> Result<Vec<JournalState>, String> {
                     self.bearings
@@ -208,5 +242,43 @@ impl Assembly {
             meshes,
             iterations,
         })
+    }
+}
+
+impl Assembly {
+    /// Sparse static stiffness: shafts, bodies and supports, the bearings'
+    /// `coeffs`, every mesh at its mean stiffness on the flank of `torque`;
+    /// with `hold`, that DOF's row and column replaced by the identity.
+    pub fn static_stiffness(&self, torque: f64, coeffs: &[BearingCoefficients], hold: Option<usize>) -> SparseColMat<usize, f64> {
+        let mut t: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(self.stiffness.compute_nnz() + 4 * coeffs.len() + 100 * self.meshes.len() + 1);
+        let keep = |i: usize, j: usize| hold != Some(i) && hold != Some(j);
+        for e in self.stiffness.triplet_iter() {
+            if keep(e.row, e.col) {
+                t.push(Triplet::new(e.row, e.col, *e.val));
+            }
+        }
+        for (b, c) in self.bearings.iter().zip(coeffs) {
+            let ix = [dof_index(b.node, dof::X), dof_index(b.node, dof::Y)];
+            for r in 0..2 {
+                for cc in 0..2 {
+                    t.push(Triplet::new(ix[r], ix[cc], c.k[(r, cc)]));
+                }
+            }
+        }
+        for m in &self.meshes {
+            let (dofs, h) = (m.dofs(), m.h10_for_torque(torque));
+            for r in 0..10 {
+                for c in 0..10 {
+                    let v = m.k_mean * h[r] * h[c];
+                    if v != 0.0 && keep(dofs[r], dofs[c]) {
+                        t.push(Triplet::new(dofs[r], dofs[c], v));
+                    }
+                }
+            }
+        }
+        if let Some(i) = hold {
+            t.push(Triplet::new(i, i, 1.0));
+        }
+        SparseColMat::try_new_from_triplets(self.n_dof, self.n_dof, &t).expect("indices are within the DOF count")
     }
 }

@@ -11,7 +11,7 @@ use super::newmark::{LinearSystem, MeshTerm, Scratch, State, StepFactors};
 use crate::assembly::{dof_index, Assembly, OperatingPoint};
 use crate::elements::bearing::{BearingCoefficients, BearingKind};
 use crate::elements::dof;
-use crate::linalg::banded::BandMatrix;
+use crate::model::Drive;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -55,34 +55,38 @@ impl Probe {
 }
 
 /// The stepping engine at one operating point (rebuilt on a change).
+///
+/// In the speed drive the input speed Ω is imposed: q's θz are deflections
+/// relative to a frame turning at Ω. In the torque drive (SPEC §11.2) the
+/// same frame turns at a reference speed Ω_ref held over a communication
+/// step; [`Simulator::rebase`] then moves the rigid-body part of q into the
+/// reference, so Ω_ref follows the train and q stays small.
 #[derive(Clone)]
 pub struct Simulator {
     asm: Arc<Assembly>,
     op: OperatingPoint,
+    drive: Drive,
     mesh_model: MeshModel,
     dt: f64,
     sys: LinearSystem,
     factors: StepFactors,
     /// Factorisation for a step of another size (the FMU's remainder step).
     other: Option<StepFactors>,
-    /// Gravity, torque and (journal) the films' static terms f₀ + K e₀.
+    /// Gravity, torques and (journal) the films' static terms f₀ + K e₀.
     f_const: Vec<f64>,
     /// (x DOF, y DOF, U [kg·m], phase [rad], η of its shaft).
     unbalances: Vec<(usize, usize, f64, f64, f64)>,
     pub state: State,
-    /// Input-shaft rotation angle φ = ∫Ω dt [rad].
+    /// Input-shaft rotation angle φ = ∫Ω dt [rad] (torque drive: the
+    /// accumulated rigid angle ∫Ω_ref dt + Σφ_rb).
     pub phase: f64,
-    /// Each bearing's coefficients and, for a journal film, its static film
-    /// force f₀ and journal centre e₀ (the force on the shaft is
-    /// f₀ − K(q − e₀) − Cq'; for a linear bearing f₀ = e₀ = 0).
-    bearing_terms: Vec<(BearingCoefficients, nalgebra::Vector2<f64>, nalgebra::Vector2<f64>)>,
+    /// Each bearing's coefficients, static film force and journal centre.
+    bearing_terms: Vec<BearingTerm>,
+    /// Journal reactions of the last static solve (warm start).
+    reactions: Option<Vec<nalgebra::Vector2<f64>>>,
     scratch: Scratch,
     f: Vec<f64>,
     k: Vec<f64>,
-}
-
-fn band(a: &faer::Mat<f64>) -> Result<BandMatrix, String> {
-    BandMatrix::from_dense(a).map_err(|e| format!("system matrix is not banded as assembled: {e}"))
 }
 
 impl Assembly {
@@ -100,58 +104,103 @@ impl Assembly {
     /// plus bearing damping, K₀ with the bearings but without the meshes,
     /// the mesh terms on the torque's flank, and the constant load.
     pub fn linear_system(&self, op: &OperatingPoint) -> Result<(LinearSystem, Vec<f64>), String> {
-        let coeffs = self.bearing_coefficients(op)?;
-        let no_mesh = self.dense_without_meshes(op.speed_rad_s, &coeffs);
-        let meshes =
-            self.meshes.iter().map(|m| MeshTerm { dofs: m.dofs(), h: m.h10_for_torque(op.torque_n_m), damping: m.damping }).collect();
-        let sys = LinearSystem { m: band(&no_mesh.m)?, d: band(&no_mesh.d)?, k0: band(&no_mesh.k)?, meshes };
-        let mut f = self.static_load(op.torque_n_m);
-        if op.bearings == BearingKind::Journal {
-            // The film about its equilibrium: f₀ − K(q − e₀).
-            let st = self.statics(op)?;
-            for b in &st.bearings {
-                let js = b.journal.expect("journal statics");
-                let extra = js.film_force_n + js.coefficients.k * js.journal_centre_m;
-                f[dof_index(b.node, dof::X)] += extra.x;
-                f[dof_index(b.node, dof::Y)] += extra.y;
-            }
-        }
-        Ok((sys, f))
+        let bs = self.bearing_state(op, None)?;
+        Ok(self.linear_system_with(op, &bs.terms))
     }
 
-    fn dense_without_meshes(&self, omega: f64, coeffs: &[crate::elements::bearing::BearingCoefficients]) -> crate::assembly::DenseSystem {
-        let mut bare = self.dense_with(omega, 0.0, &coeffs.iter().copied().map(Some).collect::<Vec<_>>());
-        for mesh in &self.meshes {
-            let (dofs, h) = (mesh.dofs(), mesh.h10());
-            for r in 0..10 {
-                for c in 0..10 {
-                    bare.k[(dofs[r], dofs[c])] -= mesh.k_mean * h[r] * h[c];
-                    bare.d[(dofs[r], dofs[c])] -= mesh.damping * h[r] * h[c];
-                }
+    /// Each bearing's terms at `op` (for journal bearings from the static
+    /// equilibrium, its iteration started from `warm` reactions).
+    pub fn bearing_state(&self, op: &OperatingPoint, warm: Option<&[nalgebra::Vector2<f64>]>) -> Result<BearingState, String> {
+        let zero = nalgebra::Vector2::zeros();
+        match op.bearings {
+            BearingKind::Roller => {
+                Ok(BearingState { terms: self.bearing_coefficients(op)?.into_iter().map(|c| (c, zero, zero)).collect(), reactions: None })
+            }
+            BearingKind::Journal => {
+                let st = self.statics_from(op, warm)?;
+                let terms = st
+                    .bearings
+                    .iter()
+                    .map(|b| {
+                        let js = b.journal.expect("journal statics give journal states");
+                        (js.coefficients, js.film_force_n, js.journal_centre_m)
+                    })
+                    .collect();
+                let reactions = st.bearings.iter().map(|b| nalgebra::Vector2::new(b.reaction_x_n, b.reaction_y_n)).collect();
+                Ok(BearingState { terms, reactions: Some(reactions) })
             }
         }
-        // Remove round-off left where the mesh entries were subtracted, so
-        // the matrices are exactly banded again.
-        for mesh in &self.meshes {
-            let dofs = mesh.dofs();
-            for &r in &dofs {
-                for &c in &dofs {
-                    if r.abs_diff(c) > crate::linalg::banded::BW {
-                        bare.k[(r, c)] = 0.0;
-                        bare.d[(r, c)] = 0.0;
-                    }
-                }
-            }
-        }
-        bare
     }
+
+    /// The banded system at `op` from the bearing terms, built from the
+    /// assembly's band matrices without dense intermediates.
+    pub fn linear_system_with(&self, op: &OperatingPoint, terms: &[BearingTerm]) -> (LinearSystem, Vec<f64>) {
+        let (mut k0, mut d) = (self.bands.k.clone(), self.bands.c.add_scaled(op.speed_rad_s, &self.bands.g));
+        for (site, (c, _, _)) in self.bearings.iter().zip(terms) {
+            let ix = [dof_index(site.node, dof::X), dof_index(site.node, dof::Y)];
+            for r in 0..2 {
+                for cc in 0..2 {
+                    k0.add(ix[r], ix[cc], c.k[(r, cc)]);
+                    d.add(ix[r], ix[cc], c.c[(r, cc)]);
+                }
+            }
+        }
+        let meshes =
+            self.meshes.iter().map(|m| MeshTerm { dofs: m.dofs(), h: m.h10_for_torque(op.torque_n_m), damping: m.damping }).collect();
+        let sys = LinearSystem { m: self.bands.m.clone(), d, k0, meshes };
+        (sys, self.constant_load(op, terms))
+    }
+
+    /// Gravity, the torques and the journal films' static terms `f₀ + K e₀`
+    /// (the film about its equilibrium: f₀ − K(q − e₀)).
+    pub fn constant_load(&self, op: &OperatingPoint, terms: &[BearingTerm]) -> Vec<f64> {
+        let mut f = self.static_load_at(op);
+        for (site, (c, f0, e0)) in self.bearings.iter().zip(terms) {
+            let extra = f0 + c.k * e0;
+            f[dof_index(site.node, dof::X)] += extra.x;
+            f[dof_index(site.node, dof::Y)] += extra.y;
+        }
+        f
+    }
+}
+
+/// A bearing's coefficients, and for a journal film its static force f₀ and
+/// journal centre e₀ (the force on the shaft is f₀ − K(q − e₀) − Cq'; for a
+/// linear bearing f₀ = e₀ = 0).
+pub type BearingTerm = (BearingCoefficients, nalgebra::Vector2<f64>, nalgebra::Vector2<f64>);
+
+/// The bearings at an operating point.
+#[derive(Debug, Clone)]
+pub struct BearingState {
+    pub terms: Vec<BearingTerm>,
+    /// Journal reactions of the static solve (warm start of the next one).
+    pub reactions: Option<Vec<nalgebra::Vector2<f64>>>,
 }
 
 impl Simulator {
     /// A simulator at `op` with step `dt`, started as `start` at t = 0 with
-    /// the input shaft at angle 0.
+    /// the input shaft at angle 0, in the speed drive.
     pub fn new(asm: Arc<Assembly>, op: OperatingPoint, dt: f64, mesh_model: MeshModel, start: Start) -> Result<Simulator, String> {
-        let (sys, f_const) = asm.linear_system(&op)?;
+        Simulator::with_drive(asm, op, dt, mesh_model, start, Drive::Speed)
+    }
+
+    /// A simulator in `drive`; for the torque drive `asm` must be assembled
+    /// from [`crate::model::Model::for_torque_drive`] (a free train) and
+    /// `op.speed_rad_s` is the initial rotor speed.
+    pub fn with_drive(
+        asm: Arc<Assembly>,
+        op: OperatingPoint,
+        dt: f64,
+        mesh_model: MeshModel,
+        start: Start,
+        drive: Drive,
+    ) -> Result<Simulator, String> {
+        if drive == Drive::Torque && !asm.torsion_is_free() {
+            return Err("torque drive: the train has a torsional support with stiffness, so it cannot turn freely".into());
+        }
+        check_inputs(&op)?;
+        let bs = asm.bearing_state(&op, None)?;
+        let (sys, f_const) = asm.linear_system_with(&op, &bs.terms);
         let factors = sys.factorise(dt)?;
         let n = asm.n_dof;
         let unbalances = asm
@@ -163,11 +212,12 @@ impl Simulator {
             })
             .collect();
         let r = sys.meshes.len();
-        let bearing_terms = bearing_terms(&asm, &op)?;
         let mut sim = Simulator {
-            bearing_terms,
+            bearing_terms: bs.terms,
+            reactions: bs.reactions,
             asm,
             op,
+            drive,
             mesh_model,
             dt,
             sys,
@@ -191,14 +241,17 @@ impl Simulator {
     pub fn operating_point(&self) -> OperatingPoint {
         self.op
     }
+    pub fn drive(&self) -> Drive {
+        self.drive
+    }
     pub fn dt(&self) -> f64 {
         self.dt
     }
     pub fn system(&self) -> &LinearSystem {
         &self.sys
     }
-    /// The constant part of the load: gravity, torque and the journal films'
-    /// static terms [N, N·m].
+    /// The constant part of the load: gravity, torques and the journal
+    /// films' static terms [N, N·m].
     pub fn constant_load(&self) -> &[f64] {
         &self.f_const
     }
@@ -208,7 +261,7 @@ impl Simulator {
         let n = self.asm.n_dof;
         let (mut q, mut v) = (vec![0.0; n], vec![0.0; n]);
         if start != Start::Rest {
-            q = self.asm.statics(&self.op)?.q;
+            q = self.asm.statics_from(&self.op, self.reactions.as_deref())?.q;
         }
         if start == Start::Steady {
             for h in self.asm.unbalance_response(&self.op)? {
@@ -287,40 +340,139 @@ impl Simulator {
         Ok(())
     }
 
+    /// Advances by a communication step `h` [s]: `round(h/Δt)` steps when h
+    /// is a multiple of Δt to 1e-9·Δt, else `⌊h/Δt⌋` steps plus one exact
+    /// remainder step (a remainder under 1e-3·Δt is folded into the last
+    /// step: an exact step that short amplifies rounding by 4/rest²).
+    /// `each` sees the state after every internal step. In the torque drive
+    /// the rigid-body part then moves into the reference ([`Simulator::rebase`]).
+    pub fn advance(&mut self, h: f64, mut each: impl FnMut(&Simulator)) -> Result<(), String> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(format!("step {h} s must be finite and > 0"));
+        }
+        let dt = self.dt;
+        let n = (h / dt).round();
+        let (mut whole, mut rest) =
+            if (h - n * dt).abs() <= 1e-9 * dt { (n as usize, 0.0) } else { ((h / dt).floor() as usize, h - (h / dt).floor() * dt) };
+        if rest > 0.0 && rest < 1e-3 * dt && whole > 0 {
+            whole -= 1;
+            rest += dt;
+        }
+        for _ in 0..whole {
+            self.step();
+            each(self);
+        }
+        if rest > 0.0 {
+            self.step_by(rest).map_err(|e| format!("remainder step {rest} s: {e}"))?;
+            each(self);
+        }
+        if self.state.q.iter().chain(&self.state.v).any(|x| !x.is_finite()) {
+            return Err("the integration produced a non-finite state".into());
+        }
+        if self.drive == Drive::Torque {
+            self.rebase()?;
+        }
+        Ok(())
+    }
+
+    /// Torque drive: moves the rigid-body part of the state into the
+    /// reference (SPEC §11.2): `ω_rb = rᵀMq'/J_eq`, `φ_rb = rᵀMq/J_eq`,
+    /// `q' −= ω_rb r`, `q −= φ_rb r`, `Ω_ref += ω_rb`, `φ += φ_rb`, and
+    /// updates the operating point to the new Ω_ref. Returns ω_rb [rad/s].
+    pub fn rebase(&mut self) -> Result<f64, String> {
+        let (w_rb, phi_rb) = (self.rigid_speed(), self.rigid_angle());
+        let r = &self.asm.rigid_mode;
+        for i in 0..r.len() {
+            if r[i] != 0.0 {
+                self.state.v[i] -= w_rb * r[i];
+                self.state.q[i] -= phi_rb * r[i];
+            }
+        }
+        self.phase += phi_rb;
+        let speed = self.op.speed_rad_s + w_rb;
+        let limit = 10.0 * self.asm.model.rated_input_speed_rad_s.unwrap_or(100.0);
+        if !(speed.abs() <= limit) {
+            return Err(format!(
+                "the train runs away: rotor speed {speed} rad/s is beyond 10 x the rated {} rad/s",
+                limit / 10.0
+            ));
+        }
+        if w_rb != 0.0 {
+            self.set_operating_point(OperatingPoint { speed_rad_s: speed, ..self.op })?;
+        }
+        Ok(w_rb)
+    }
+
+    /// Rigid-body speed of the relative state, `rᵀMq'/J_eq` [rad/s].
+    pub fn rigid_speed(&self) -> f64 {
+        dot(&self.asm.mass_rigid, &self.state.v) / self.asm.train_inertia
+    }
+    /// Rigid-body angle of the relative state, `rᵀMq/J_eq` [rad].
+    pub fn rigid_angle(&self) -> f64 {
+        dot(&self.asm.mass_rigid, &self.state.q) / self.asm.train_inertia
+    }
+
+    /// The train's rigid-body speed referred to the input shaft: its angular
+    /// momentum over J_eq, `Ω_ref + rᵀMq'/J_eq` [rad/s].
+    pub fn train_speed(&self) -> f64 {
+        self.op.speed_rad_s + self.rigid_speed()
+    }
+
+    /// Absolute speed of `node` in its shaft's sense of rotation [rad/s]:
+    /// `sgn(η)(η Ω + θz')`.
+    pub fn node_speed(&self, node: usize) -> f64 {
+        let eta = self.asm.topology.eta_of_node(node);
+        eta.signum() * (eta * self.op.speed_rad_s + self.state.v[dof_index(node, dof::TZ)])
+    }
+
+    /// Absolute angle of the input node [rad]: the rigid angle plus its
+    /// torsional deflection (continuous, not wrapped).
+    pub fn input_angle(&self) -> f64 {
+        self.phase + self.state.q[dof_index(self.asm.model.input_node, dof::TZ)]
+    }
+
     /// Moves to a new operating point, keeping the state (q, q') and phase:
-    /// rebuilds and refactorises once, and makes q'' consistent.
+    /// updates only what changed, and makes q'' consistent. A torque change
+    /// on roller bearings that keeps the loaded flank only changes the load;
+    /// anything else rebuilds the system from the assembly's bands and
+    /// refactorises once (journal loads from a warm-started static solve).
     pub fn set_operating_point(&mut self, op: OperatingPoint) -> Result<(), String> {
-        let (sys, f_const) = self.asm.linear_system(&op)?;
-        let factors = sys.factorise(self.dt)?;
-        self.bearing_terms = bearing_terms(&self.asm, &op)?;
-        self.sys = sys;
-        self.f_const = f_const;
-        self.factors = factors;
-        self.other = None;
+        check_inputs(&op)?;
+        let same_flank = (op.torque_n_m < 0.0) == (self.op.torque_n_m < 0.0);
+        let only_loads = op.speed_rad_s == self.op.speed_rad_s
+            && op.bearings == self.op.bearings
+            && op.journal_min_speed_rad_s == self.op.journal_min_speed_rad_s
+            && same_flank;
+        if only_loads && op.bearings == BearingKind::Roller {
+            self.f_const = self.asm.constant_load(&op, &self.bearing_terms);
+        } else {
+            let bs = self.asm.bearing_state(&op, self.reactions.as_deref())?;
+            let (sys, f_const) = self.asm.linear_system_with(&op, &bs.terms);
+            let factors = sys.factorise(self.dt)?;
+            self.bearing_terms = bs.terms;
+            self.reactions = bs.reactions;
+            self.sys = sys;
+            self.f_const = f_const;
+            self.factors = factors;
+            self.other = None;
+        }
         self.op = op;
         self.refresh_acceleration()
     }
 }
 
-fn bearing_terms(
-    asm: &Assembly,
-    op: &OperatingPoint,
-) -> Result<Vec<(BearingCoefficients, nalgebra::Vector2<f64>, nalgebra::Vector2<f64>)>, String> {
-    let coeffs = asm.bearing_coefficients(op)?;
-    let zero = nalgebra::Vector2::zeros();
-    if op.bearings == BearingKind::Journal {
-        let st = asm.statics(op)?;
-        Ok(coeffs
-            .into_iter()
-            .zip(&st.bearings)
-            .map(|(c, b)| {
-                let js = b.journal.expect("journal statics");
-                (c, js.film_force_n, js.journal_centre_m)
-            })
-            .collect())
-    } else {
-        Ok(coeffs.into_iter().map(|c| (c, zero, zero)).collect())
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Inputs of an operating point that no analysis can use.
+fn check_inputs(op: &OperatingPoint) -> Result<(), String> {
+    for (name, v) in [("speed", op.speed_rad_s), ("torque", op.torque_n_m), ("generator torque", op.generator_torque_n_m)] {
+        if !v.is_finite() {
+            return Err(format!("{name} must be finite, got {v}"));
+        }
     }
+    Ok(())
 }
 
 impl Simulator {

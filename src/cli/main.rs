@@ -96,8 +96,13 @@ enum Command {
     },
     /// Package the FMI 2.0 Co-Simulation FMU (GearedDrivetrain.fmu).
     Fmu {
-        #[arg(long, default_value = "GearedDrivetrain.fmu")]
-        out: PathBuf,
+        /// speed: the paper's rig (input speed imposed, GearedDrivetrain);
+        /// torque: rotor and generator torques in, free rotation (GearedDrivetrainTorque).
+        #[arg(long, value_enum, default_value = "speed")]
+        drive: commands::fmu::DriveArg,
+        /// Default: <modelIdentifier>.fmu, i.e. GearedDrivetrain.fmu or GearedDrivetrainTorque.fmu.
+        #[arg(long)]
+        out: Option<PathBuf>,
         /// The cdylib to package (default: libdrivetrain.so beside this executable).
         #[arg(long)]
         library: Option<PathBuf>,
@@ -146,7 +151,9 @@ fn main() -> ExitCode {
         Command::Static { speed } => commands::statics::run(&cli.common, speed),
         Command::Simulate(a) => commands::simulate::run(&cli.common, &a),
         Command::Paper(a) => commands::paper::run(&cli.common, &a),
-        Command::Fmu { out, library, description_dir } => commands::fmu::run(&cli.common, &out, library.as_ref(), description_dir.as_ref()),
+        Command::Fmu { drive, out, library, description_dir } => {
+            commands::fmu::run(&cli.common, drive.into(), out.as_ref(), library.as_ref(), description_dir.as_ref())
+        }
         Command::Spectrum(a) => commands::spectrum::run(&cli.common, &a),
         Command::Unbalance { speeds, nodes } => commands::unbalance::run(&cli.common, &speeds, &nodes),
         Command::Bearing { speed, speeds, load, node } => commands::bearing::run(&cli.common, speed, speeds.as_deref(), load, node),

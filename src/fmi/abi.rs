@@ -6,7 +6,6 @@
 #![allow(non_snake_case, non_camel_case_types, non_upper_case_globals, clippy::missing_safety_doc)]
 
 use super::instance::{Instance, Mode, Snapshot, Status};
-use super::xml::MODEL_IDENTIFIER;
 use libc::{c_char, c_int, c_uint, c_void, size_t};
 use std::ffi::{CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -209,12 +208,28 @@ pub unsafe extern "C" fn fmi2Instantiate(
             say(&format!("fmi2Instantiate: packaged model: {e}"));
             return std::ptr::null_mut();
         }
-        let inst = Instance::new(&name, model, loggingOn != fmi2False, sink(&name, logger));
-        let guid = inst.table.guid();
-        if c_str(fmuGUID) != Some(guid.as_str()) {
-            say(&format!("fmi2Instantiate: GUID {:?} does not match this {MODEL_IDENTIFIER} FMU's {guid}", c_str(fmuGUID)));
+        // One binary serves both drives: the GUID the importer read from
+        // modelDescription.xml says which interface it was packaged with.
+        use crate::fmi::variables::{model_identifier, VariableTable};
+        use crate::model::Drive;
+        let tables: Vec<(Drive, String)> =
+            [Drive::Speed, Drive::Torque].into_iter().map(|d| (d, VariableTable::for_model(&model, d).guid())).collect();
+        let Some(&(drive, _)) = tables.iter().find(|(_, g)| c_str(fmuGUID) == Some(g.as_str())) else {
+            say(&format!(
+                "fmi2Instantiate: GUID {:?} matches neither this FMU's speed drive ({}, {}) nor its torque drive ({}, {})",
+                c_str(fmuGUID),
+                model_identifier(Drive::Speed),
+                tables[0].1,
+                model_identifier(Drive::Torque),
+                tables[1].1
+            ));
+            return std::ptr::null_mut();
+        };
+        if let Err(e) = model.for_drive(drive) {
+            say(&format!("fmi2Instantiate: packaged model, {} drive: {e}", drive.name()));
             return std::ptr::null_mut();
         }
+        let inst = Instance::new(&name, model, drive, loggingOn != fmi2False, sink(&name, logger));
         Box::into_raw(Box::new(Component { inst })) as fmi2Component
     }));
     result.unwrap_or(std::ptr::null_mut())

@@ -3,13 +3,13 @@
 //! library's [`Simulator`]. No physics here: every number comes from the
 //! library.
 
-use super::variables::{Causality, Role, Start as VarStart, VariableTable};
+use super::variables::{generator_node_of, Causality, Role, Start as VarStart, VariableTable};
 use super::xml::LOG_CATEGORIES;
 use crate::analysis::time_response::{MeshModel, Simulator, Start};
 use crate::assembly::{dof_index, Assembly, OperatingPoint};
 use crate::elements::bearing::BearingKind;
 use crate::elements::dof;
-use crate::model::Model;
+use crate::model::{Drive, Model};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -52,6 +52,9 @@ pub struct Params {
     pub start_at_equilibrium: bool,
     pub journal_min_speed: f64,
     pub model_file: String,
+    /// Torque drive: rotor speed at the start [rad/s].
+    #[serde(default)]
+    pub initial_rotor_speed: f64,
 }
 
 /// Per-communication-step statistics over the internal steps.
@@ -79,11 +82,18 @@ pub struct Snapshot {
     pub inputs: (f64, f64),
     pub params: Params,
     pub plant: Option<Plant>,
+    pub first_step_pending: bool,
 }
 
 pub struct Instance {
     pub name: String,
     pub table: VariableTable,
+    /// Speed drive: inputs = (input_speed, input_torque); torque drive:
+    /// (rotor_torque, generator_torque).
+    pub drive: Drive,
+    /// No fmi2DoStep yet since fmi2ExitInitializationMode: inputs set in
+    /// between recompute the start (SPEC §11.3).
+    first_step_pending: bool,
     base_model: Model,
     pub mode: Mode,
     pub params: Params,
@@ -123,20 +133,30 @@ fn default_params(model: &Model, table: &VariableTable) -> Params {
         start_at_equilibrium: true,
         journal_min_speed: real(Role::JournalMinSpeed, 10.0),
         model_file: String::new(),
+        initial_rotor_speed: model.rated_input_speed_rad_s.unwrap_or(100.0),
+    }
+}
+
+fn default_inputs(drive: Drive) -> (f64, f64) {
+    match drive {
+        Drive::Speed => (100.0, 0.0),
+        Drive::Torque => (0.0, 0.0),
     }
 }
 
 impl Instance {
-    pub fn new(name: &str, model: Model, logging_on: bool, log_sink: LogSink) -> Instance {
-        let table = VariableTable::for_model(&model);
+    pub fn new(name: &str, model: Model, drive: Drive, logging_on: bool, log_sink: LogSink) -> Instance {
+        let table = VariableTable::for_model(&model, drive);
         let params = default_params(&model, &table);
         Instance {
             name: name.to_string(),
             params,
             table,
+            drive,
+            first_step_pending: false,
             base_model: model,
             mode: Mode::Instantiated,
-            inputs: (100.0, 0.0),
+            inputs: default_inputs(drive),
             start_time: 0.0,
             time: 0.0,
             plant: None,
@@ -193,7 +213,8 @@ impl Instance {
         let table = self.table.clone();
         self.params = default_params(&self.base_model, &table);
         self.mode = Mode::Instantiated;
-        self.inputs = (100.0, 0.0);
+        self.inputs = default_inputs(self.drive);
+        self.first_step_pending = false;
         self.start_time = 0.0;
         self.time = 0.0;
         self.plant = None;
@@ -236,12 +257,25 @@ impl Instance {
             t.stiffness_n_m_rad = k;
             t.damping_n_m_s_rad = c;
         }
-        Ok(m)
+        m.for_drive(self.drive).map_err(|e| format!("{} drive: {e}", self.drive.name()))
     }
 
+    /// The operating point of the current inputs; in the torque drive at
+    /// the plant's reference speed (at the start: `initial_rotor_speed`).
     fn operating_point(&self) -> OperatingPoint {
         let kind = if self.params.bearing_model == 2 { BearingKind::Journal } else { BearingKind::Roller };
-        OperatingPoint { journal_min_speed_rad_s: self.params.journal_min_speed, ..OperatingPoint::new(self.inputs.0, self.inputs.1, kind) }
+        let (speed, torque, gen) = match self.drive {
+            Drive::Speed => (self.inputs.0, self.inputs.1, 0.0),
+            Drive::Torque => {
+                let w = self.plant.as_ref().map_or(self.params.initial_rotor_speed, |p| p.sim.operating_point().speed_rad_s);
+                (w, self.inputs.0, self.inputs.1)
+            }
+        };
+        OperatingPoint {
+            journal_min_speed_rad_s: self.params.journal_min_speed,
+            generator_torque_n_m: gen,
+            ..OperatingPoint::new(speed, torque, kind)
+        }
     }
 
     /// Builds the plant from the parameters and current inputs.
@@ -252,7 +286,8 @@ impl Instance {
         let start = if self.params.start_at_equilibrium { Start::Steady } else { Start::Rest };
         let n_mesh = asm.meshes.len();
         let n_b = asm.bearings.len();
-        let sim = Simulator::new(asm, self.operating_point(), self.params.newmark_step, mesh, start)?;
+        self.plant = None;
+        let sim = Simulator::with_drive(asm, self.operating_point(), self.params.newmark_step, mesh, start, self.drive)?;
         self.plant = Some(Plant {
             sim,
             stats: Stats { force_sq_sum: vec![0.0; n_mesh], force_max: vec![f64::NEG_INFINITY; n_mesh], samples: 0, r_max: vec![0.0; n_b] },
@@ -269,13 +304,14 @@ impl Instance {
         }
         let Some(p) = &self.plant else { return };
         let asm = p.sim.assembly();
-        let slow = asm.bearings.iter().any(|b| (asm.topology.eta_of_node(b.node) * self.inputs.0).abs() < self.params.journal_min_speed);
+        let w = p.sim.operating_point().speed_rad_s;
+        let slow = asm.bearings.iter().any(|b| (asm.topology.eta_of_node(b.node) * w).abs() < self.params.journal_min_speed);
         if slow && !self.holding_journal {
             self.log(
                 Status::Warning,
                 &format!(
-                    "input_speed {} rad/s: a journal bearing turns slower than journal_min_speed = {} rad/s; its coefficients are held at that speed",
-                    self.inputs.0, self.params.journal_min_speed
+                    "input shaft speed {w} rad/s: a journal bearing turns slower than journal_min_speed = {} rad/s; its coefficients are held at that speed",
+                    self.params.journal_min_speed
                 ),
             );
         }
@@ -311,6 +347,7 @@ impl Instance {
             return self.error(&format!("fmi2ExitInitializationMode: {e}"));
         }
         self.mode = Mode::StepComplete;
+        self.first_step_pending = true;
         Status::Ok
     }
 
@@ -327,29 +364,29 @@ impl Instance {
         let inputs = self.inputs;
         let op = self.operating_point();
         let Some(plant) = &mut self.plant else { return self.error("fmi2DoStep: no plant (internal state lost)") };
+        let first = std::mem::take(&mut self.first_step_pending);
         if plant.built_for != inputs {
-            if let Err(e) = plant.sim.set_operating_point(op) {
+            // Masters that connect inputs only after fmi2ExitInitializationMode
+            // (SPEC §11.3) get the start equilibrium of those inputs, not a torque step.
+            let restart = first && self.params.start_at_equilibrium;
+            let result = plant.sim.set_operating_point(op).and_then(|_| if restart { plant.sim.start(Start::Steady) } else { Ok(()) });
+            if let Err(e) = result {
                 self.mode = Mode::Error;
-                return self.error(&format!("fmi2DoStep at t = {t} s: new operating point {} rad/s, {} N.m: {e}", inputs.0, inputs.1));
+                return self.error(&format!("fmi2DoStep at t = {t} s: new inputs {} and {}: {e}", inputs.0, inputs.1));
             }
             plant.built_for = inputs;
-            let msg = format!("t = {t} s: operating point {} rad/s, {} N.m: refactorised", inputs.0, inputs.1);
+            let msg = if restart {
+                format!("t = {t} s: inputs {} and {} set after fmi2ExitInitializationMode: start equilibrium recomputed", inputs.0, inputs.1)
+            } else {
+                format!("t = {t} s: new inputs {} and {}: operating point updated", inputs.0, inputs.1)
+            };
             self.log(Status::Ok, &msg);
+            if restart {
+                self.reset_stats_to_current();
+            }
             self.note_journal_hold();
         }
         let plant = self.plant.as_mut().expect("checked above");
-        let dt = plant.sim.dt();
-        let n = (h / dt).round();
-        let (mut whole, mut rest) =
-            if (h - n * dt).abs() <= 1e-9 * dt { (n as usize, 0.0) } else { ((h / dt).floor() as usize, h - (h / dt).floor() * dt) };
-        // A remainder far shorter than Δt would multiply rounding by
-        // 4/rest² in the acceleration update and destabilise the run: fold
-        // it into the last step instead (one step of Δt + rest; the
-        // communication step is still met exactly).
-        if rest > 0.0 && rest < 1e-3 * dt && whole > 0 {
-            whole -= 1;
-            rest += dt;
-        }
         let asm = plant.sim.assembly().clone();
         let n_mesh = asm.meshes.len();
         let mut st = Stats {
@@ -358,7 +395,7 @@ impl Instance {
             samples: 0,
             r_max: vec![0.0; asm.bearings.len()],
         };
-        let record = |sim: &Simulator, st: &mut Stats| {
+        let record = |sim: &Simulator| {
             for (i, &ki) in sim.last_mesh_stiffness().iter().enumerate() {
                 let f = ki * sim.mesh_deflection(i);
                 st.force_sq_sum[i] += f * f;
@@ -370,25 +407,17 @@ impl Instance {
                 st.r_max[j] = st.r_max[j].max(r);
             }
         };
-        for _ in 0..whole {
-            plant.sim.step();
-            record(&plant.sim, &mut st);
-        }
-        if rest > 0.0 {
-            if let Err(e) = plant.sim.step_by(rest) {
-                self.mode = Mode::Error;
-                return self.error(&format!("fmi2DoStep: remainder step {rest} s: {e}"));
-            }
-            record(&plant.sim, &mut st);
-        }
-        if plant.sim.state.q.iter().chain(&plant.sim.state.v).any(|x| !x.is_finite()) {
+        if let Err(e) = plant.sim.advance(h, record) {
             self.mode = Mode::Error;
-            return self.error(&format!("fmi2DoStep at t = {t} s: the integration produced a non-finite state"));
+            return self.error(&format!("fmi2DoStep at t = {t} s, step {h} s: {e}"));
         }
         if st.samples > 0 {
             plant.stats = st;
         }
         self.time = t + h;
+        if self.drive == Drive::Torque {
+            self.note_journal_hold();
+        }
         Status::Ok
     }
 
@@ -400,8 +429,9 @@ impl Instance {
         }
         let p = &self.params;
         let value = match v.role {
-            Role::InputSpeed => self.inputs.0,
-            Role::InputTorque => self.inputs.1,
+            Role::InputSpeed | Role::RotorTorque => self.inputs.0,
+            Role::InputTorque | Role::GeneratorTorqueInput => self.inputs.1,
+            Role::InitialRotorSpeed => p.initial_rotor_speed,
             Role::NewmarkStep => p.newmark_step,
             Role::Unbalance(i) => p.unbalances[i],
             Role::Gravity => p.gravity,
@@ -433,8 +463,15 @@ impl Instance {
         let positive = |x: f64| if x > 0.0 { Ok(x) } else { Err(format!("{} = {x}: must be > 0", v.name)) };
         let non_negative = |x: f64| if x >= 0.0 { Ok(x) } else { Err(format!("{} = {x}: must be >= 0", v.name)) };
         match v.role {
-            Role::InputSpeed => self.inputs.0 = value,
-            Role::InputTorque => self.inputs.1 = value,
+            Role::InputSpeed | Role::RotorTorque => self.inputs.0 = value,
+            Role::InputTorque | Role::GeneratorTorqueInput => self.inputs.1 = value,
+            Role::InitialRotorSpeed => {
+                let limit = 10.0 * self.base_model.rated_input_speed_rad_s.unwrap_or(100.0);
+                if value.abs() > limit {
+                    return Err(format!("{} = {value}: beyond 10 x the rated speed ({limit} rad/s)", v.name));
+                }
+                p.initial_rotor_speed = value
+            }
             Role::NewmarkStep => p.newmark_step = positive(value)?,
             Role::Unbalance(i) => p.unbalances[i] = non_negative(value)?,
             Role::Gravity => p.gravity = non_negative(value)?,
@@ -539,7 +576,14 @@ impl Instance {
     }
 
     pub fn snapshot(&self) -> Snapshot {
-        Snapshot { mode: self.mode, time: self.time, inputs: self.inputs, params: self.params.clone(), plant: self.plant.clone() }
+        Snapshot {
+            mode: self.mode,
+            time: self.time,
+            inputs: self.inputs,
+            params: self.params.clone(),
+            plant: self.plant.clone(),
+            first_step_pending: self.first_step_pending,
+        }
     }
 
     pub fn restore(&mut self, s: &Snapshot) {
@@ -548,6 +592,7 @@ impl Instance {
         self.inputs = s.inputs;
         self.params = s.params.clone();
         self.plant = s.plant.clone();
+        self.first_step_pending = s.first_step_pending;
     }
 }
 
@@ -576,9 +621,34 @@ fn output(p: &Plant, role: Role) -> f64 {
             _ => p.stats.force_max[i],
         },
         Role::OutputSpeed => {
-            let node = asm.model.torsional_supports[0].node;
+            let node = generator_node_of(&asm.model).expect("the table has output_speed only with a generator node");
             asm.topology.eta_of_node(node) * sim.operating_point().speed_rad_s + sim.state.v[dof_index(node, dof::TZ)]
         }
+        Role::InputShaftTorque => asm.torque_leaving(asm.model.input_node, &sim.state.q, &sim.state.v),
+        Role::GeneratorShaftTorque => {
+            let node = generator_node_of(&asm.model).expect("the table has it only with a generator node");
+            -asm.torque_leaving(node, &sim.state.q, &sim.state.v)
+        }
+        Role::GeneratorTorqueOutput => {
+            let node = generator_node_of(&asm.model).expect("the table has it only with a generator node");
+            let i = dof_index(node, dof::TZ);
+            // The support's torque on the shaft is −kθ − cθ'; positive output opposes the spin.
+            let t: f64 = asm
+                .model
+                .torsional_supports
+                .iter()
+                .filter(|t| t.node == node)
+                .map(|t| t.stiffness_n_m_rad * sim.state.q[i] + t.damping_n_m_s_rad * sim.state.v[i])
+                .sum();
+            asm.spin_sense(node) * t
+        }
+        Role::RotorSpeed => sim.node_speed(asm.model.input_node),
+        Role::RotorAzimuth => sim.input_angle(),
+        Role::GeneratorSpeed => {
+            let node = generator_node_of(&asm.model).expect("the torque drive has a generator node");
+            sim.node_speed(node)
+        }
+        Role::TrainSpeed => sim.train_speed(),
         _ => f64::NAN,
     }
 }
@@ -589,6 +659,8 @@ fn output(p: &Plant, role: Role) -> f64 {
 pub struct SerialState {
     pub guid: String,
     pub mode: Mode,
+    #[serde(default)]
+    pub first_step_pending: bool,
     pub time: f64,
     pub inputs: (f64, f64),
     pub params: Params,
@@ -599,6 +671,8 @@ pub struct SerialState {
 pub struct SerialPlant {
     pub state: crate::analysis::newmark::State,
     pub phase: f64,
+    /// Input-shaft speed of the operating point (torque drive: Ω_ref) [rad/s].
+    pub reference_speed: f64,
     pub built_for: (f64, f64),
     pub stats: Stats,
 }
@@ -608,12 +682,14 @@ impl Instance {
         let ser = SerialState {
             guid: self.table.guid(),
             mode: s.mode,
+            first_step_pending: s.first_step_pending,
             time: s.time,
             inputs: s.inputs,
             params: s.params.clone(),
             plant: s.plant.as_ref().map(|p| SerialPlant {
                 state: p.sim.state.clone(),
                 phase: p.sim.phase,
+                reference_speed: p.sim.operating_point().speed_rad_s,
                 built_for: p.built_for,
                 stats: p.stats.clone(),
             }),
@@ -633,7 +709,14 @@ impl Instance {
                 let saved = (self.params.clone(), self.inputs, self.plant.take());
                 self.params = ser.params.clone();
                 self.inputs = sp.built_for;
-                let built = self.build_plant();
+                let built = self.build_plant().and_then(|_| {
+                    let p = self.plant.as_mut().expect("built");
+                    let op = p.sim.operating_point();
+                    if op.speed_rad_s != sp.reference_speed {
+                        p.sim.set_operating_point(crate::assembly::OperatingPoint { speed_rad_s: sp.reference_speed, ..op })?;
+                    }
+                    Ok(())
+                });
                 let mut plant = self.plant.take();
                 self.params = saved.0;
                 self.inputs = saved.1;
@@ -646,6 +729,6 @@ impl Instance {
                 plant
             }
         };
-        Ok(Snapshot { mode: ser.mode, time: ser.time, inputs: ser.inputs, params: ser.params, plant })
+        Ok(Snapshot { mode: ser.mode, time: ser.time, inputs: ser.inputs, params: ser.params, plant, first_step_pending: ser.first_step_pending })
     }
 }

@@ -1,16 +1,19 @@
 //! Packages the FMU: binaries/linux64/GearedDrivetrain.so, the generated
 //! modelDescription.xml, the model as a resource and an HTML page.
 
-use super::variables::{Causality, VariableTable};
-use super::xml::{model_description, MODEL_IDENTIFIER};
-use crate::model::Model;
+use super::variables::{model_identifier, Causality, VariableTable};
+use super::xml::model_description;
+use crate::model::{Drive, Model};
 use std::io::Write;
 use std::path::Path;
 
-/// Writes `out` (.fmu) from the cdylib at `library` and `model`.
-pub fn write_fmu(out: &Path, library: &Path, model: &Model) -> Result<String, String> {
+/// Writes `out` (.fmu) for `drive` from the cdylib at `library` and `model`.
+pub fn write_fmu(out: &Path, library: &Path, model: &Model, drive: Drive) -> Result<String, String> {
     model.validate().map_err(|e| e.to_string())?;
-    let table = VariableTable::for_model(model);
+    // A model the drive refuses is refused here, not at the user's first run.
+    model.for_drive(drive).map_err(|e| format!("{} drive: {e}", drive.name()))?;
+    let table = VariableTable::for_model(model, drive);
+    let id = model_identifier(drive);
     let xml = model_description(&table, &model.name);
     let so = std::fs::read(library)
         .map_err(|e| format!("cannot read the FMU library {}: {e} (build it with `cargo build --release`)", library.display()))?;
@@ -23,9 +26,9 @@ pub fn write_fmu(out: &Path, library: &Path, model: &Model) -> Result<String, St
         zip.write_all(data).map_err(|e| format!("writing {}: {e}", out.display()))
     };
     put("modelDescription.xml", xml.as_bytes())?;
-    put(&format!("binaries/linux64/{MODEL_IDENTIFIER}.so"), &so)?;
+    put(&format!("binaries/linux64/{id}.so"), &so)?;
     put("resources/model.json", model.to_json_pretty().as_bytes())?;
-    put("documentation/index.html", documentation(&table, model).as_bytes())?;
+    put("documentation/index.html", documentation(&table, model, id).as_bytes())?;
     zip.finish().map_err(io)?;
     Ok(xml)
 }
@@ -34,7 +37,7 @@ fn esc(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
-fn documentation(table: &VariableTable, model: &Model) -> String {
+fn documentation(table: &VariableTable, model: &Model, id: &str) -> String {
     let mut rows = String::new();
     for v in &table.variables {
         rows += &format!(
@@ -50,15 +53,15 @@ fn documentation(table: &VariableTable, model: &Model) -> String {
     let n_out = table.variables.iter().filter(|v| v.causality == Causality::Output).count();
     format!(
         r#"<!DOCTYPE html>
-<html><head><meta charset="utf-8"><title>{MODEL_IDENTIFIER}</title>
+<html><head><meta charset="utf-8"><title>{id}</title>
 <style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}}td,th{{border-bottom:1px solid #ccc;padding:.2em .5em;text-align:left}}</style></head>
-<body><h1>{MODEL_IDENTIFIER} — FMI 2.0 Co-Simulation</h1>
+<body><h1>{id} — FMI 2.0 Co-Simulation, {} drive</h1>
 <p>Finite-element model of a multi-shaft helical-geared drivetrain: Timoshenko shafts (5 DOF per node), rigid disks, roller or short journal bearings,
 a helical mesh with Cai's time-varying stiffness, integrated internally by Newmark average acceleration at <code>newmark_step</code>.
 Packaged model: <b>{}</b> (<code>resources/model.json</code>), {} shafts, {} bearings, {} meshes.</p>
 <h2>How to use it</h2>
 <ul>
-<li>Set parameters before <code>fmi2ExitInitializationMode</code>; inputs <code>input_speed</code> [rad/s] and <code>input_torque</code> [N.m] at any communication point: they are held over a step, and a change refactorises once.</li>
+<li>Set parameters before <code>fmi2ExitInitializationMode</code>; inputs {} at any communication point: they are held over a step.</li>
 <li>Any communication step size: it is split into internal steps of <code>newmark_step</code> (plus one exact remainder step when it is not a multiple).</li>
 <li>The start is the static equilibrium plus the steady unbalance response (<code>start_at_equilibrium</code>), or rest.</li>
 <li>The 796 Hz mesh content cannot be seen at a 5 ms step: <code>mesh.force_rms</code>, <code>mesh.force_max</code> and <code>bearing_n*.r_max</code> summarise the internal steps of each communication step.</li>
@@ -69,10 +72,15 @@ Packaged model: <b>{}</b> (<code>resources/model.json</code>), {} shafts, {} bea
 {rows}</table>
 </body></html>
 "#,
+        table.drive.name(),
         esc(&model.name),
         model.shafts.len(),
         model.bearings.len(),
         model.meshes.len(),
+        match table.drive {
+            Drive::Speed => "<code>input_speed</code> [rad/s] and <code>input_torque</code> [N.m] (reacted by the generator support)",
+            Drive::Torque => "<code>rotor_torque</code> [N.m] (driving) and <code>generator_torque</code> [N.m] (braking); the train turns freely and <code>rotor_speed</code>, <code>generator_speed</code> come out",
+        },
         table.variables.len()
     )
 }

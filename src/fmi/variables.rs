@@ -3,7 +3,7 @@
 //! follows from the model: one group of outputs per bearing, per gear node
 //! and per mesh (SPEC §9).
 
-use crate::model::Model;
+use crate::model::{Drive, Model};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Causality {
@@ -54,6 +54,32 @@ pub enum Role {
     /// Output of mesh `index`: 0 deflection, 1 force, 2 stiffness, 3 force_rms, 4 force_max.
     Mesh(usize, u8),
     OutputSpeed,
+    /// Torque drive inputs: rotor torque, generator torque.
+    RotorTorque,
+    GeneratorTorqueInput,
+    InitialRotorSpeed,
+    InputShaftTorque,
+    GeneratorShaftTorque,
+    /// Speed drive: the generator support's reaction, positive opposing the spin.
+    GeneratorTorqueOutput,
+    RotorSpeed,
+    RotorAzimuth,
+    GeneratorSpeed,
+    TrainSpeed,
+}
+
+/// The generator node of `model`: its `generator_node`, else the node of
+/// its single torsional support.
+pub fn generator_node_of(model: &Model) -> Option<usize> {
+    model.generator_node.or(if model.torsional_supports.len() == 1 { Some(model.torsional_supports[0].node) } else { None })
+}
+
+/// The FMU's modelIdentifier (and binary name) for `drive`.
+pub fn model_identifier(drive: Drive) -> &'static str {
+    match drive {
+        Drive::Speed => "GearedDrivetrain",
+        Drive::Torque => "GearedDrivetrainTorque",
+    }
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -104,35 +130,59 @@ pub const UNITS: &[(&str, [i32; 4])] = &[
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct VariableTable {
+    pub drive: Drive,
     pub variables: Vec<Variable>,
 }
 
 impl VariableTable {
-    /// The table for `model` (its bearings, gears, meshes, unbalances and
-    /// torsional supports decide the variables).
-    pub fn for_model(model: &Model) -> VariableTable {
+    /// The table for `model` in `drive` (its bearings, gears, meshes,
+    /// unbalances and torsional supports decide the variables).
+    pub fn for_model(model: &Model, drive: Drive) -> VariableTable {
         let mut v: Vec<Variable> = Vec::new();
         let mut push = |name: String, description: String, causality: Causality, unit: Option<&'static str>, start: Start, role: Role| {
             let vr = v.len() as u32;
             v.push(Variable { vr, name, description, causality, unit, start, role });
         };
         use Causality::*;
-        push(
-            "input_speed".into(),
-            "Input shaft speed (held over a communication step)".into(),
-            Input,
-            Some("rad/s"),
-            Start::Real(100.0),
-            Role::InputSpeed,
-        );
-        push(
-            "input_torque".into(),
-            "Input torque on the input node, reacted by the generator support".into(),
-            Input,
-            Some("N.m"),
-            Start::Real(0.0),
-            Role::InputTorque,
-        );
+        let gen = generator_node_of(model);
+        match drive {
+            Drive::Speed => {
+                push(
+                    "input_speed".into(),
+                    "Input shaft speed (held over a communication step)".into(),
+                    Input,
+                    Some("rad/s"),
+                    Start::Real(100.0),
+                    Role::InputSpeed,
+                );
+                push(
+                    "input_torque".into(),
+                    "Input torque on the input node, reacted by the generator support".into(),
+                    Input,
+                    Some("N.m"),
+                    Start::Real(0.0),
+                    Role::InputTorque,
+                );
+            }
+            Drive::Torque => {
+                push(
+                    "rotor_torque".into(),
+                    format!("Rotor torque on node {}, positive driving the input shaft in its spin direction (held over a communication step)", model.input_node),
+                    Input,
+                    Some("N.m"),
+                    Start::Real(0.0),
+                    Role::RotorTorque,
+                );
+                push(
+                    "generator_torque".into(),
+                    format!("Generator torque on node {}, positive opposing the generator shaft's rotation (held over a communication step)", gen.unwrap_or(0)),
+                    Input,
+                    Some("N.m"),
+                    Start::Real(0.0),
+                    Role::GeneratorTorqueInput,
+                );
+            }
+        }
         push(
             "bearing_model".into(),
             "Bearing model for all bearings: 1 roller (linear), 2 short journal".into(),
@@ -154,7 +204,7 @@ impl VariableTable {
             "Internal Newmark average-acceleration step".into(),
             Parameter,
             Some("s"),
-            Start::Real(1e-5),
+            Start::Real(model.newmark_step_s.unwrap_or(1e-5)),
             Role::NewmarkStep,
         );
         for (i, u) in model.unbalances.iter().enumerate() {
@@ -177,6 +227,10 @@ impl VariableTable {
         );
         let single = model.torsional_supports.len() == 1;
         for (i, t) in model.torsional_supports.iter().enumerate() {
+            // The torque drive's generator node is free: the rig's spring there is inactive.
+            if drive == Drive::Torque && Some(t.node) == gen {
+                continue;
+            }
             let base = if single { "generator".to_string() } else { format!("torsional_support_n{}", t.node) };
             push(
                 format!("{base}_stiffness"),
@@ -193,6 +247,16 @@ impl VariableTable {
                 Some("N.m.s/rad"),
                 Start::Real(t.damping_n_m_s_rad),
                 Role::SupportDamping(i),
+            );
+        }
+        if drive == Drive::Torque {
+            push(
+                "initial_rotor_speed".into(),
+                "Rotor (input shaft) speed at the start".into(),
+                Parameter,
+                Some("rad/s"),
+                Start::Real(model.rated_input_speed_rad_s.unwrap_or(100.0)),
+                Role::InitialRotorSpeed,
             );
         }
         push(
@@ -264,20 +328,67 @@ impl VariableTable {
                 push(format!("{base}.{s}"), d.into(), Output, Some(unit), Start::Real(0.0), Role::Mesh(i, k as u8));
             }
         }
-        if !model.torsional_supports.is_empty() {
+        if let Some(g) = gen {
             push(
                 "output_speed".into(),
-                format!(
-                    "Speed of node {} (signed): its shaft's ratio times input_speed plus its torsional velocity",
-                    model.torsional_supports[0].node
-                ),
+                format!("Speed of node {g} (signed): its shaft's ratio times the input shaft's reference speed plus its torsional velocity"),
                 Output,
                 Some("rad/s"),
                 Start::Real(0.0),
                 Role::OutputSpeed,
             );
         }
-        VariableTable { variables: v }
+        push(
+            "input_shaft_torque".into(),
+            format!(
+                "Torque in the input shaft's element next to node {} (elastic plus damping), positive transmitting drive torque into the train",
+                model.input_node
+            ),
+            Output,
+            Some("N.m"),
+            Start::Real(0.0),
+            Role::InputShaftTorque,
+        );
+        if let Some(g) = gen {
+            push(
+                "generator_shaft_torque".into(),
+                format!("Torque in the shaft element next to the generator node {g} (elastic plus damping), positive driving the generator"),
+                Output,
+                Some("N.m"),
+                Start::Real(0.0),
+                Role::GeneratorShaftTorque,
+            );
+        }
+        match drive {
+            Drive::Speed => {
+                if gen.is_some_and(|g| model.torsional_supports.iter().any(|t| t.node == g)) {
+                    push(
+                        "generator_torque".into(),
+                        "Reaction torque of the generator support, positive opposing the generator shaft's rotation".into(),
+                        Output,
+                        Some("N.m"),
+                        Start::Real(0.0),
+                        Role::GeneratorTorqueOutput,
+                    );
+                }
+            }
+            Drive::Torque => {
+                for (name, unit, d, role) in [
+                    ("rotor_speed", "rad/s", "Absolute speed of the input (rotor) node", Role::RotorSpeed),
+                    ("rotor_azimuth", "rad", "Absolute angle of the input (rotor) node, continuous (not wrapped)", Role::RotorAzimuth),
+                    ("generator_speed", "rad/s", "Absolute speed of the generator node, positive in its sense of rotation", Role::GeneratorSpeed),
+                    (
+                        "train_speed",
+                        "rad/s",
+                        "Rigid-body speed of the whole train referred to the input shaft: its angular momentum over J_eq",
+                        Role::TrainSpeed,
+                    ),
+                ] {
+                    push(name.into(), d.into(), Output, Some(unit), Start::Real(0.0), role);
+                }
+            }
+        }
+        VariableTable { drive, variables: v }
     }
 
     pub fn get(&self, vr: u32) -> Option<&Variable> {
@@ -290,7 +401,8 @@ impl VariableTable {
         self.variables
             .iter()
             .map(|v| format!("{}|{}|{}|{}|{};", v.vr, v.name, v.type_name(), v.causality.as_str(), v.unit.unwrap_or("")))
-            .collect()
+            .collect::<String>()
+            + model_identifier(self.drive)
     }
 
     /// GUID derived from the interface (UUID v5 of the fingerprint).

@@ -1,10 +1,9 @@
 //! modelDescription.xml, generated from the variable table with quick-xml.
 
-use super::variables::{Causality, Start, VariableTable, UNITS};
+use super::variables::{model_identifier, Causality, Start, VariableTable, UNITS};
 use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
 use quick_xml::Writer;
 
-pub const MODEL_IDENTIFIER: &str = "GearedDrivetrain";
 
 /// Log categories the FMU declares; fmi2SetDebugLogging takes these names.
 pub const LOG_CATEGORIES: &[(&str, &str)] = &[
@@ -27,14 +26,19 @@ pub fn model_description(table: &VariableTable, model_name: &str) -> String {
     let ok = "writing XML to memory cannot fail";
     w.write_event(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None))).expect(ok);
     let guid = table.guid();
+    let id = model_identifier(table.drive);
     // The version only: the committed modelDescription/ copy must not change
     // with every commit.
     let tool = format!("drivetrain {}", env!("CARGO_PKG_VERSION"));
     let mut root = BytesStart::new("fmiModelDescription");
     root.push_attribute(("fmiVersion", "2.0"));
-    root.push_attribute(("modelName", MODEL_IDENTIFIER));
+    root.push_attribute(("modelName", id));
     root.push_attribute(("guid", guid.as_str()));
-    root.push_attribute(("description", format!("Finite-element multi-shaft helical-geared drivetrain: {model_name}").as_str()));
+    let drive = match table.drive {
+        crate::model::Drive::Speed => "speed drive (input speed imposed, torque reacted by the generator support)",
+        crate::model::Drive::Torque => "torque drive (rotor and generator torques in, free rotation)",
+    };
+    root.push_attribute(("description", format!("Finite-element multi-shaft helical-geared drivetrain, {drive}: {model_name}").as_str()));
     root.push_attribute(("generationTool", tool.as_str()));
     root.push_attribute(("variableNamingConvention", "structured"));
     root.push_attribute(("numberOfEventIndicators", "0"));
@@ -42,7 +46,7 @@ pub fn model_description(table: &VariableTable, model_name: &str) -> String {
 
     let mut cs = BytesStart::new("CoSimulation");
     for (k, v) in [
-        ("modelIdentifier", MODEL_IDENTIFIER),
+        ("modelIdentifier", id),
         ("needsExecutionTool", "false"),
         ("canHandleVariableCommunicationStepSize", "true"),
         ("canInterpolateInputs", "false"),
@@ -130,6 +134,13 @@ pub fn model_description(table: &VariableTable, model_name: &str) -> String {
         for v in table.variables.iter().filter(|v| v.causality == Causality::Output) {
             let mut u = BytesStart::new("Unknown");
             u.push_attribute(("index", (v.vr + 1).to_string().as_str()));
+            // Within a step no output depends directly on an input (inputs
+            // act through the integration), so masters find no algebraic
+            // loop. Initial values do depend on inputs (the start
+            // equilibrium): there the dependencies stay undeclared (= all).
+            if section == "Outputs" {
+                u.push_attribute(("dependencies", ""));
+            }
             w.write_event(Event::Empty(u)).expect(ok);
         }
         w.write_event(Event::End(BytesEnd::new(section))).expect(ok);

@@ -47,6 +47,25 @@ impl BandMatrix {
         Ok(b)
     }
 
+    /// From a sparse matrix; fails if an entry lies outside the band.
+    pub fn from_sparse(a: &faer::sparse::SparseColMat<usize, f64>) -> Result<BandMatrix, String> {
+        let mut b = BandMatrix::zeros(a.nrows());
+        for t in a.triplet_iter() {
+            let (i, j) = (t.row, t.col);
+            if i.abs_diff(j) > BW {
+                return Err(format!("entry ({i}, {j}) lies outside the half-bandwidth {BW}"));
+            }
+            b.data[i * W + (j + BW - i)] += *t.val;
+        }
+        Ok(b)
+    }
+
+    /// `self[i, j] += v`.
+    pub fn add(&mut self, i: usize, j: usize, v: f64) {
+        assert!(i.abs_diff(j) <= BW, "({i}, {j}) outside the band");
+        self.data[i * W + (j + BW - i)] += v;
+    }
+
     pub fn get(&self, i: usize, j: usize) -> f64 {
         if i.abs_diff(j) > BW {
             0.0

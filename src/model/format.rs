@@ -33,6 +33,32 @@ pub struct Model {
     pub meshes: Vec<Mesh>,
     #[serde(default)]
     pub unbalances: Vec<Unbalance>,
+    /// Lumped rigid bodies given by their inertias (a wind rotor, a
+    /// generator rotor), SPEC §11.4.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub inertias: Vec<LumpedInertia>,
+    /// Node where the generator torque acts (torque drive, SPEC §11.1); its
+    /// torsional support, if any, is the speed-drive rig's generator.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub generator_node: Option<usize>,
+    /// Rated speed of the input shaft [rad/s]: the torque drive's default
+    /// start speed and the scale of its runaway guard.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rated_input_speed_rad_s: Option<f64>,
+    /// Newmark step the FMU uses by default for this model [s] (1e-5 when absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub newmark_step_s: Option<f64>,
+}
+
+/// A rigid body on one node given by its inertias: `M = diag(m, m, Id, Id, Ip)`,
+/// gyroscopic coupling from Ip (SPEC §3, §11.4).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LumpedInertia {
+    pub node: usize,
+    pub mass_kg: f64,
+    pub polar_inertia_kg_m2: f64,
+    pub diametral_inertia_kg_m2: f64,
 }
 
 /// Isotropic linear-elastic material.

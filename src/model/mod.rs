@@ -1,9 +1,11 @@
 //! The model: its file format, its validation, and the embedded default
 //! (the paper's two-shaft case, SPEC §8).
 
+pub mod drive;
 pub mod format;
 pub mod validate;
 
+pub use drive::Drive;
 pub use format::*;
 pub use validate::{normal_module, ModelError, Topology};
 

@@ -168,7 +168,24 @@ impl Model {
             }
             positive(&format!("{p}.width_m"), d.width_m)?;
             positive(&format!("{p}.density_kg_m3"), d.density_kg_m3)?;
-            claim(&mut body_at, d.node, p, "a disk or gear")?;
+            claim(&mut body_at, d.node, p, "a body (disk, gear or lumped inertia)")?;
+        }
+        for (i, b) in self.inertias.iter().enumerate() {
+            let p = format!("inertias[{i}]");
+            node_ok(&format!("{p}.node"), b.node)?;
+            non_negative(&format!("{p}.mass_kg"), b.mass_kg)?;
+            non_negative(&format!("{p}.polar_inertia_kg_m2"), b.polar_inertia_kg_m2)?;
+            non_negative(&format!("{p}.diametral_inertia_kg_m2"), b.diametral_inertia_kg_m2)?;
+            claim(&mut body_at, b.node, p, "a body (disk, gear or lumped inertia)")?;
+        }
+        if let Some(g) = self.generator_node {
+            node_ok("generator_node", g)?;
+        }
+        if let Some(w) = self.rated_input_speed_rad_s {
+            positive("rated_input_speed_rad_s", w)?;
+        }
+        if let Some(dt) = self.newmark_step_s {
+            positive("newmark_step_s", dt)?;
         }
         let mut gear_at: HashMap<usize, usize> = HashMap::new();
         for (i, g) in self.gears.iter().enumerate() {
@@ -192,7 +209,7 @@ impl Model {
                 return Err(err(format!("{p}.bore_diameter_m"), g.bore_diameter_m, "must be smaller than pitch_diameter_m"));
             }
             positive(&format!("{p}.density_kg_m3"), g.density_kg_m3)?;
-            claim(&mut body_at, g.node, p, "a disk or gear")?;
+            claim(&mut body_at, g.node, p, "a body (disk, gear or lumped inertia)")?;
             gear_at.insert(g.node, i);
         }
         let mut lateral_at: HashMap<usize, String> = HashMap::new();
@@ -250,7 +267,7 @@ impl Model {
             // One per node: combine several into one magnitude and phase.
             claim(&mut unbalance_at, u.node, p.clone(), "an unbalance")?;
             if !body_at.contains_key(&u.node) {
-                return Err(err(format!("{p}.node"), u.node, "an unbalance must sit on a node with a disk or gear"));
+                return Err(err(format!("{p}.node"), u.node, "an unbalance must sit on a node with a disk, gear or lumped inertia"));
             }
             non_negative(&format!("{p}.magnitude_kg_m"), u.magnitude_kg_m)?;
             finite(&format!("{p}.phase_rad"), u.phase_rad)?;

@@ -1,0 +1,90 @@
+"""One PNG of a closed-loop run (no pyplot: safe without a display)."""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+RATED_GENERATOR_SPEED_RAD_S = 122.90967  # NREL-5MW, DISCON.IN PC_RefSpd
+RATED_POWER_W = 5.0e6  # NREL-5MW, DISCON.IN VS_RtPwr
+
+
+def _missing(ax, what):
+    ax.text(0.5, 0.5, f"{what}: not provided by this plant", transform=ax.transAxes,
+            ha="center", va="center", color="0.4")
+    ax.set_yticks([])
+
+
+def plot_run(ts: dict, path: str, title: str = "", rated_speed: float = RATED_GENERATOR_SPEED_RAD_S,
+             rated_power: float = RATED_POWER_W) -> None:
+    """Panels: wind; rotor and generator speed; generator torque; pitch;
+    electrical power; mesh force RMS per stage; main-bearing radial forces."""
+    t = ts["time_s"]
+    fig = Figure(figsize=(11, 16), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(7, 1, sharex=True)
+    if title:
+        fig.suptitle(title, fontsize=11)
+
+    ax = axes[0]
+    ax.plot(t, ts["wind_m_s"], color="tab:blue", lw=1)
+    ax.set_ylabel("wind [m/s]")
+
+    ax = axes[1]
+    ax.plot(t, ts["generator_speed_rad_s"], color="tab:red", lw=1.2, label="generator")
+    ax.axhline(rated_speed, color="k", ls="--", lw=0.8, label=f"rated {rated_speed:.2f} rad/s")
+    ax.set_ylabel("generator speed\n[rad/s]")
+    ax2 = ax.twinx()
+    ax2.plot(t, ts["rotor_speed_rad_s"], color="tab:green", lw=1, ls=":", label="rotor (right axis)")
+    ax2.set_ylabel("rotor speed [rad/s]", color="tab:green")
+    ax2.tick_params(axis="y", colors="tab:green")
+    # same relative scale on both axes when the ratio is constant, so the curves overlay
+    lo, hi = ax.get_ylim()
+    ratio = np.median(ts["generator_speed_rad_s"] / np.where(ts["rotor_speed_rad_s"] != 0,
+                                                               ts["rotor_speed_rad_s"], np.nan))
+    if np.isfinite(ratio) and ratio > 0:
+        ax2.set_ylim(lo / ratio, hi / ratio)
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    ax.legend(h1 + h2, l1 + l2, loc="lower right", fontsize=8)
+
+    ax = axes[2]
+    ax.plot(t, ts["generator_torque_n_m"] / 1e3, color="tab:purple", lw=1)
+    ax.set_ylabel("generator torque\n[kN m]")
+
+    ax = axes[3]
+    ax.plot(t, ts["pitch_deg"], color="tab:orange", lw=1)
+    ax.set_ylabel("pitch [deg]")
+
+    ax = axes[4]
+    ax.plot(t, ts["electrical_power_w"] / 1e6, color="tab:brown", lw=1, label="electrical")
+    ax.axhline(rated_power / 1e6, color="k", ls="--", lw=0.8, label=f"rated {rated_power / 1e6:g} MW")
+    ax.set_ylabel("power [MW]")
+    ax.legend(loc="lower right", fontsize=8)
+
+    ax = axes[5]
+    mesh = [k for k in ts if k.startswith("mesh_") and k.endswith("_force_rms_n")]
+    if mesh:
+        for i, key in enumerate(mesh, 1):
+            ax.plot(t, ts[key] / 1e3, lw=1, label=f"stage {i}: {key[:-len('_force_rms_n')]}")
+        ax.legend(loc="upper right", fontsize=8)
+    else:
+        _missing(ax, "mesh force RMS")
+    ax.set_ylabel("mesh force RMS\n[kN]")
+
+    ax = axes[6]
+    bearings = [k for k in ts if k.startswith("main_bearing_") and k.endswith("_radial_n")]
+    if bearings:
+        for key in bearings:
+            ax.plot(t, ts[key] / 1e3, lw=1, label=key[:-len("_radial_n")].replace("_", " "))
+        ax.legend(loc="upper right", fontsize=8)
+    else:
+        _missing(ax, "main-bearing forces")
+    ax.set_ylabel("main-bearing radial\nforce [kN]")
+    ax.set_xlabel("time [s]")
+    ax.set_xlim(t[0], t[-1])
+
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    fig.savefig(path, dpi=110)
