@@ -453,9 +453,65 @@ impl Assembly {
     /// [`Assembly::element_into_train`]) carries away from `node`, elastic
     /// plus damping part, positive in the shaft's sense of rotation:
     /// `sgn(η_s)·(k_t(θ_n − θ_nb) + c_t(θ'_n − θ'_nb))`.
-    pub fn torque_leaving(&self, node: usize, q: &[f64], v: &[f64]) -> f64 {
-        let Some((e, nb)) = self.element_into_train(node) else { return 0.0 };
+    pub fn torque_leaving(&self, node: usize) -> Option<TorqueProbe> {
+        let (e, nb) = self.element_into_train(node)?;
         let (i, j) = (dof_index(node, dof::TZ), dof_index(nb, dof::TZ));
-        self.spin_sense(node) * (e.stiffness_n_m_rad * (q[i] - q[j]) + e.damping_n_m_s_rad * (v[i] - v[j]))
+        let s = self.spin_sense(node);
+        Some(TorqueProbe {
+            name: String::new(),
+            q: vec![(i, s * e.stiffness_n_m_rad), (j, -s * e.stiffness_n_m_rad)],
+            v: vec![(i, s * e.damping_n_m_s_rad), (j, -s * e.damping_n_m_s_rad)],
+        })
+    }
+
+    /// The shaft torques of SPEC §11.1 as linear functionals of (q, q'):
+    /// `input_shaft_torque` (positive transmitting drive torque from the
+    /// input node into the train), `generator_shaft_torque` (positive
+    /// driving the generator) and, when the generator node has a torsional
+    /// support, `generator_torque` (its reaction `sgn(η_g)(kθ + cθ')`,
+    /// positive opposing the spin). The generator node is `generator_node`,
+    /// else the node of the single torsional support.
+    pub fn torque_probes(&self) -> Vec<TorqueProbe> {
+        let mut out = Vec::new();
+        if let Some(mut p) = self.torque_leaving(self.model.input_node) {
+            p.name = "input_shaft_torque".into();
+            out.push(p);
+        }
+        let supports = &self.model.torsional_supports;
+        let gen = self.model.generator_node.or(if supports.len() == 1 { Some(supports[0].node) } else { None });
+        if let Some(g) = gen {
+            if let Some(p) = self.torque_leaving(g) {
+                let neg = |v: Vec<(usize, f64)>| v.into_iter().map(|(i, c)| (i, -c)).collect();
+                out.push(TorqueProbe { name: "generator_shaft_torque".into(), q: neg(p.q), v: neg(p.v) });
+            }
+            let at: Vec<_> = supports.iter().filter(|t| t.node == g).collect();
+            if !at.is_empty() {
+                let (i, s) = (dof_index(g, dof::TZ), self.spin_sense(g));
+                out.push(TorqueProbe {
+                    name: "generator_torque".into(),
+                    q: vec![(i, s * at.iter().map(|t| t.stiffness_n_m_rad).sum::<f64>())],
+                    v: vec![(i, s * at.iter().map(|t| t.damping_n_m_s_rad).sum::<f64>())],
+                });
+            }
+        }
+        out
+    }
+}
+
+/// A torque [N·m] that is linear in the state: `Σ c_i q_i + Σ d_i q'_i`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TorqueProbe {
+    pub name: String,
+    pub q: Vec<(usize, f64)>,
+    pub v: Vec<(usize, f64)>,
+}
+
+impl TorqueProbe {
+    pub fn value(&self, q: &[f64], v: &[f64]) -> f64 {
+        self.q.iter().map(|&(i, c)| c * q[i]).sum::<f64>() + self.v.iter().map(|&(i, c)| c * v[i]).sum::<f64>()
+    }
+    /// CSV column name with unit.
+    pub fn column(&self) -> String {
+        format!("{}_n_m", self.name)
     }
 }

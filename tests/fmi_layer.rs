@@ -37,11 +37,14 @@ fn table_has_the_spec_interface() {
         "mesh.force_rms",
         "mesh.force_max",
         "output_speed",
+        "input_shaft_torque",
+        "generator_shaft_torque",
+        "generator_torque",
     ] {
         assert!(names.contains(&n), "missing {n}");
     }
-    // 4 bearings × 5 + 2 gears × 3 + 5 mesh + output_speed.
-    assert_eq!(t.variables.iter().filter(|v| v.causality == Causality::Output).count(), 20 + 6 + 5 + 1);
+    // 4 bearings × 5 + 2 gears × 3 + 5 mesh + output_speed + 3 torques (SPEC §11.1).
+    assert_eq!(t.variables.iter().filter(|v| v.causality == Causality::Output).count(), 20 + 6 + 5 + 1 + 3);
     // Every Real has a unit; value references are the table index.
     for (i, v) in t.variables.iter().enumerate() {
         assert_eq!(v.vr as usize, i);
@@ -54,6 +57,31 @@ fn table_has_the_spec_interface() {
     m.bearings.pop();
     assert_ne!(VariableTable::for_model(&m, Drive::Speed).guid(), t.guid());
     assert_eq!(VariableTable::for_model(&Model::paper_default(), Drive::Speed).guid(), t.guid());
+}
+
+// SPEC §11.1: the torque drive's interface from the same table code.
+#[test]
+fn torque_drive_table() {
+    let t = VariableTable::for_model(&Model::paper_default(), Drive::Torque);
+    let names: Vec<&str> = t.variables.iter().map(|v| v.name.as_str()).collect();
+    let inputs: Vec<&str> = t.variables.iter().filter(|v| v.causality == Causality::Input).map(|v| v.name.as_str()).collect();
+    assert_eq!(inputs, ["rotor_torque", "generator_torque"]);
+    for n in ["initial_rotor_speed", "rotor_speed", "rotor_azimuth", "generator_speed", "input_shaft_torque", "generator_shaft_torque", "output_speed", "mesh.force_rms", "bearing_n3.fx"] {
+        assert!(names.contains(&n), "missing {n}");
+    }
+    // The rig's generator spring is not part of the torque drive.
+    for n in ["generator_stiffness", "generator_damping", "input_speed", "input_torque"] {
+        assert!(!names.contains(&n), "{n} must not be in the torque drive");
+    }
+    assert_ne!(t.guid(), VariableTable::for_model(&Model::paper_default(), Drive::Speed).guid());
+    let xml = model_description(&t, "x");
+    assert!(xml.contains(r#"modelIdentifier="GearedDrivetrainTorque""#));
+    // No output depends directly on an input within a step (ModelStructure).
+    let outputs = &xml[xml.find("<Outputs>").unwrap()..xml.find("</Outputs>").unwrap()];
+    assert_eq!(outputs.matches("<Unknown").count(), outputs.matches(r#"dependencies="""#).count());
+    let committed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/modelDescription/torque/modelDescription.xml"))
+        .expect("modelDescription/torque/modelDescription.xml (scripts/build-fmu writes it)");
+    assert_eq!(committed, model_description(&t, &Model::paper_default().name), "modelDescription/torque is stale: run scripts/build-fmu");
 }
 
 #[test]

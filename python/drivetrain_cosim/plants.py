@@ -139,7 +139,8 @@ class FmuPlant(Plant):
       ``generator_torque`` [N.m] (positive braking, on the high-speed shaft);
     * outputs ``rotor_speed``, ``generator_speed`` [rad/s], ``rotor_azimuth``
       [rad]; optional ``input_shaft_torque``, ``generator_shaft_torque``
-      [N.m], ``mesh_n<i>_n<j>.force_rms`` [N] (one per mesh) and
+      [N.m], ``mesh_n<i>_n<j>.force_rms`` [N] (one per mesh; a lone
+      ``mesh.force_rms`` is accepted too) and
       ``bearing_n<k>.fx``/``.fy`` [N], discovered from the model description;
     * optional parameter ``initial_rotor_speed`` [rad/s], set in
       initialization mode.
@@ -181,6 +182,7 @@ class FmuPlant(Plant):
         self._slave = None
         self._unzipdir = None
         self._t = 0.0
+        self._failed = False
         self.signed_ratio = float("nan")
         self._gen_sign = 1.0
 
@@ -188,6 +190,8 @@ class FmuPlant(Plant):
         meshes = sorted((tuple(map(int, m.groups())), name) for name in self.vr
                         if (m := _MESH_RE.match(name)))
         self.mesh_outputs = [(f"mesh_n{i}_n{j}_force_rms_n", name) for (i, j), name in meshes]
+        if not meshes and "mesh.force_rms" in self.vr:  # single-mesh naming of the two-shaft FMU
+            self.mesh_outputs = [("mesh_force_rms_n", "mesh.force_rms")]
         bearing_nodes = sorted({int(m.group(1)) for name in self.vr if (m := _BEARING_RE.match(name))})
         bearing_nodes = [k for k in bearing_nodes
                          if f"bearing_n{k}.fx" in self.vr and f"bearing_n{k}.fy" in self.vr]
@@ -232,8 +236,11 @@ class FmuPlant(Plant):
             from fmpy import extract
             from fmpy.fmi2 import FMU2Slave
 
-            self._unzipdir = extract(self.fmu_path, tempfile.mkdtemp(prefix="drivetrain_fmu_"))
-            self._slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self._unzipdir,
+            if os.path.isdir(str(self.fmu_path)):  # an already extracted FMU
+                unzipdir = str(self.fmu_path)
+            else:
+                unzipdir = self._unzipdir = extract(self.fmu_path, tempfile.mkdtemp(prefix="drivetrain_fmu_"))
+            self._slave = FMU2Slave(guid=self.md.guid, unzipDirectory=unzipdir,
                                     modelIdentifier=self.md.coSimulation.modelIdentifier,
                                     instanceName=self.instance_name)
         s = self._slave
@@ -279,7 +286,12 @@ class FmuPlant(Plant):
                             [float(rotor_torque), float(generator_torque)])
 
     def step(self, h):
-        self._slave.doStep(currentCommunicationPoint=self._t, communicationStepSize=h)
+        try:
+            self._slave.doStep(currentCommunicationPoint=self._t, communicationStepSize=h)
+        except Exception as err:  # fmpy raises FMICallException on fmi2Error/fmi2Fatal
+            self._failed = True
+            raise RuntimeError(f"FMU doStep from t = {self._t:.6g} s by {h:g} s failed ({err}); "
+                               f"the FMU's own message is in its log above") from err
         self._t += h
         self._read()
 
@@ -307,11 +319,14 @@ class FmuPlant(Plant):
 
     def close(self):
         if self._slave is not None:
-            try:
-                self._slave.terminate()
-            finally:
-                self._slave.freeInstance()
-                self._slave = None
+            # fmi2Terminate is not allowed in the Error state; fmi2FreeInstance always is
+            if not self._failed:
+                try:
+                    self._slave.terminate()
+                except Exception:  # do not mask the error that ended the run
+                    pass
+            self._slave.freeInstance()
+            self._slave = None
         if self._unzipdir is not None:
             shutil.rmtree(self._unzipdir, ignore_errors=True)
             self._unzipdir = None

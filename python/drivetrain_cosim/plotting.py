@@ -32,11 +32,14 @@ def plot_run(ts: dict, path: str, title: str = "", rated_speed: float = RATED_GE
     ax.set_ylabel("wind [m/s]")
 
     ax = axes[1]
-    ax.plot(t, ts["generator_speed_rad_s"], color="tab:red", lw=1.2, label="generator")
+    ax.plot(t, ts["generator_speed_rad_s"], color="tab:red", lw=1, label="generator")
     ax.axhline(rated_speed, color="k", ls="--", lw=0.8, label=f"rated {rated_speed:.2f} rad/s")
     ax.set_ylabel("generator speed\n[rad/s]")
     ax2 = ax.twinx()
-    ax2.plot(t, ts["rotor_speed_rad_s"], color="tab:green", lw=1, ls=":", label="rotor (right axis)")
+    # rotor speed as a wide pale band behind the generator speed: visible where they overlay
+    ax2.plot(t, ts["rotor_speed_rad_s"], color="tab:green", lw=4, alpha=0.35, label="rotor (right axis)")
+    ax.set_zorder(ax2.get_zorder() + 1)
+    ax.patch.set_visible(False)
     ax2.set_ylabel("rotor speed [rad/s]", color="tab:green")
     ax2.tick_params(axis="y", colors="tab:green")
     # same relative scale on both axes when the ratio is constant, so the curves overlay
@@ -47,7 +50,7 @@ def plot_run(ts: dict, path: str, title: str = "", rated_speed: float = RATED_GE
         ax2.set_ylim(lo / ratio, hi / ratio)
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
-    ax.legend(h1 + h2, l1 + l2, loc="lower right", fontsize=8)
+    ax.legend(h1 + h2, l1 + l2, loc="best", fontsize=8, framealpha=0.9)
 
     ax = axes[2]
     ax.plot(t, ts["generator_torque_n_m"] / 1e3, color="tab:purple", lw=1)
@@ -61,14 +64,14 @@ def plot_run(ts: dict, path: str, title: str = "", rated_speed: float = RATED_GE
     ax.plot(t, ts["electrical_power_w"] / 1e6, color="tab:brown", lw=1, label="electrical")
     ax.axhline(rated_power / 1e6, color="k", ls="--", lw=0.8, label=f"rated {rated_power / 1e6:g} MW")
     ax.set_ylabel("power [MW]")
-    ax.legend(loc="lower right", fontsize=8)
+    ax.legend(loc="best", fontsize=8, framealpha=0.9)
 
     ax = axes[5]
     mesh = [k for k in ts if k.startswith("mesh_") and k.endswith("_force_rms_n")]
     if mesh:
         for i, key in enumerate(mesh, 1):
             ax.plot(t, ts[key] / 1e3, lw=1, label=f"stage {i}: {key[:-len('_force_rms_n')]}")
-        ax.legend(loc="upper right", fontsize=8)
+        ax.legend(loc="best", fontsize=8, framealpha=0.9)
     else:
         _missing(ax, "mesh force RMS")
     ax.set_ylabel("mesh force RMS\n[kN]")
@@ -78,7 +81,7 @@ def plot_run(ts: dict, path: str, title: str = "", rated_speed: float = RATED_GE
     if bearings:
         for key in bearings:
             ax.plot(t, ts[key] / 1e3, lw=1, label=key[:-len("_radial_n")].replace("_", " "))
-        ax.legend(loc="upper right", fontsize=8)
+        ax.legend(loc="best", fontsize=8, framealpha=0.9)
     else:
         _missing(ax, "main-bearing forces")
     ax.set_ylabel("main-bearing radial\nforce [kN]")

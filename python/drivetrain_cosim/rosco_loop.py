@@ -100,23 +100,32 @@ def run_closed_loop(plant, wind, t_end: float = 60.0, dt: float = 0.01, workdir:
 
     # initial operating point: plant first, then the torque scaled to the plant's own ratio
     v0 = float(wind(0.0))
-    op = steady_operating_point(rotor, discon, v0 if initial_wind is None else float(initial_wind))
+    v_init = v0 if initial_wind is None else float(initial_wind)
+    op = steady_operating_point(rotor, discon, v_init)
     plant.initialize(op.rotor_speed_rad_s, op.aero_torque_n_m, op.generator_torque_n_m, 0.0)
-    omega, omega_g = plant.rotor_speed(), plant.generator_speed()
-    ratio = omega_g / omega if omega > 0.0 else nominal_ratio
-    if abs(ratio / nominal_ratio - 1.0) > 0.01:
-        warnings.warn(f"plant gearbox ratio {ratio:.4g} differs from DISCON.IN WE_GearboxRatio "
-                      f"{nominal_ratio:g}; ROSCO still regulates the generator speed to "
-                      f"{discon['PC_RefSpd']:g} rad/s")
-    pitch = op.pitch_rad
-    gen_torque = rotor.torque(omega, pitch, v0) / ratio  # torque balance: zero initial acceleration
+    try:
+        omega, omega_g = plant.rotor_speed(), plant.generator_speed()
+        ratio = omega_g / omega if omega > 0.0 else nominal_ratio
+        if not ratio > 0.0:
+            raise RuntimeError(f"plant starts at rotor speed {omega:g} rad/s and generator speed "
+                               f"{omega_g:g} rad/s: no positive gearbox ratio for ROSCO")
+        if abs(ratio / nominal_ratio - 1.0) > 0.01:
+            warnings.warn(f"plant gearbox ratio {ratio:.4g} differs from DISCON.IN WE_GearboxRatio "
+                          f"{nominal_ratio:g}; ROSCO still regulates the generator speed to "
+                          f"{discon['PC_RefSpd']:g} rad/s")
+        pitch = op.pitch_rad
+        # balance the rotor torque of the initial operating point: zero initial acceleration
+        gen_torque = rotor.torque(omega, pitch, v_init) / ratio
 
-    lib = lib_path or rosco.discon_lib_path
-    ci = _Discon(lib, param_filename=discon_path, DT=dt, pitch=np.rad2deg(pitch),
-                 sim_name=os.path.join(os.path.abspath(workdir), "rosco"), avr_size=AVR_SIZE,
-                 initial_avr={_AVR_GEN_SPEED: omega_g, _AVR_ROT_SPEED: omega, _AVR_GEN_TQ: gen_torque,
-                              _AVR_WIND: v0, _AVR_MEAS_PWR: gen_eff * gen_torque * omega_g})
-    # ControllerInterface swallows the init error; check it here
+        ci = _Discon(lib_path or rosco.discon_lib_path, param_filename=discon_path, DT=dt,
+                     pitch=np.rad2deg(pitch), sim_name=os.path.join(os.path.abspath(workdir), "rosco"),
+                     avr_size=AVR_SIZE,
+                     initial_avr={_AVR_GEN_SPEED: omega_g, _AVR_ROT_SPEED: omega, _AVR_GEN_TQ: gen_torque,
+                                  _AVR_WIND: v0, _AVR_MEAS_PWR: gen_eff * gen_torque * omega_g})
+    except BaseException:
+        plant.close()
+        raise
+    # ControllerInterface swallows ROSCO's init error (ValueError); check it here
     if ci.aviFAIL.value < 0:
         msg = _message(ci)
         ci.kill_discon()

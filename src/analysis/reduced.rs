@@ -391,6 +391,11 @@ impl Assembly {
             opts.probes.iter().map(|p: &Probe| (0..r).map(|j| phi[(dof_index(p.node, p.dof), j)]).collect()).collect();
         let mut values: Vec<Vec<f64>> = rows.iter().map(|_| Vec::with_capacity(keep)).collect();
         let mut mesh_force = Vec::new();
+        // Shaft torques are linear in (q, q'): project their functionals on the basis.
+        let probes = self.torque_probes();
+        let project = |c: &[(usize, f64)]| -> Vec<f64> { (0..r).map(|j| c.iter().map(|&(i, x)| x * phi[(i, j)]).sum()).collect() };
+        let torque_rows: Vec<(Vec<f64>, Vec<f64>)> = probes.iter().map(|p| (project(&p.q), project(&p.v))).collect();
+        let mut torques: Vec<(String, Vec<f64>)> = probes.iter().map(|p| (p.column(), Vec::with_capacity(keep))).collect();
         let (mut u1, mut u2, mut rhs, mut qn) = (vec![0.0; r], vec![0.0; r], vec![0.0; r], vec![0.0; r]);
         let (pm, pd, pe) = (Padded::new(&m_r, r), Padded::new(&d_r, r), Padded::new(&e, r));
         let tick = (steps / 100).max(1);
@@ -440,6 +445,9 @@ impl Assembly {
                 if let Some((h, _)) = meshes.first() {
                     mesh_force.push(k * h.iter().zip(&q).map(|(x, y)| x * y).sum::<f64>());
                 }
+                for ((_, col), (lq, lv)) in torques.iter_mut().zip(&torque_rows) {
+                    col.push(lq.iter().zip(&q).map(|(x, y)| x * y).sum::<f64>() + lv.iter().zip(&v).map(|(x, y)| x * y).sum::<f64>());
+                }
             }
             if step % tick == 0 {
                 progress(step as f64 / steps as f64);
@@ -448,7 +456,7 @@ impl Assembly {
         if q.iter().any(|x| !x.is_finite()) {
             return Err("the reduced integration produced a non-finite state".into());
         }
-        Ok((TimeResponse { dt: opts.dt, t0: first as f64 * opts.dt, probes: opts.probes.clone(), values, mesh_force, steps }, red))
+        Ok((TimeResponse { dt: opts.dt, t0: first as f64 * opts.dt, probes: opts.probes.clone(), values, mesh_force, torques, steps }, red))
     }
 }
 

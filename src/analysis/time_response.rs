@@ -517,6 +517,8 @@ pub struct TimeResponse {
     pub values: Vec<Vec<f64>>,
     /// Mesh force k(t)·hᵀq of the first mesh [N], if the model has a mesh.
     pub mesh_force: Vec<f64>,
+    /// Shaft torques ([`Assembly::torque_probes`]) by CSV column name [N·m].
+    pub torques: Vec<(String, Vec<f64>)>,
     pub steps: usize,
 }
 
@@ -555,6 +557,8 @@ impl Assembly {
         let mut values: Vec<Vec<f64>> = idx.iter().map(|_| Vec::with_capacity(keep)).collect();
         let mut mesh_force = Vec::with_capacity(if self.meshes.is_empty() { 0 } else { keep });
         let mesh = self.meshes.first().map(|m| (m.dofs(), m.h10_for_torque(opts.op.torque_n_m)));
+        let probes = self.torque_probes();
+        let mut torques: Vec<(String, Vec<f64>)> = probes.iter().map(|p| (p.column(), Vec::with_capacity(keep))).collect();
         let tick = (steps / 100).max(1);
         for n in 1..=steps {
             sim.step();
@@ -566,6 +570,9 @@ impl Assembly {
                     let delta: f64 = (0..10).map(|k| h[k] * sim.state.q[dofs[k]]).sum();
                     mesh_force.push(sim.k[0] * delta);
                 }
+                for ((_, col), p) in torques.iter_mut().zip(&probes) {
+                    col.push(p.value(&sim.state.q, &sim.state.v));
+                }
             }
             if n % tick == 0 {
                 progress(n as f64 / steps as f64);
@@ -574,6 +581,6 @@ impl Assembly {
         if sim.state.q.iter().any(|v| !v.is_finite()) {
             return Err("the time integration produced a non-finite state".into());
         }
-        Ok(TimeResponse { dt: opts.dt, t0: first as f64 * opts.dt, probes: opts.probes.clone(), values, mesh_force, steps })
+        Ok(TimeResponse { dt: opts.dt, t0: first as f64 * opts.dt, probes: opts.probes.clone(), values, mesh_force, torques, steps })
     }
 }

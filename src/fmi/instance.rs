@@ -70,6 +70,8 @@ pub struct Stats {
 #[derive(Clone)]
 pub struct Plant {
     pub sim: Simulator,
+    /// The shaft-torque outputs as functionals of the state.
+    pub torques: Vec<crate::assembly::TorqueProbe>,
     pub stats: Stats,
     /// Inputs the simulator's operating point was built for.
     pub built_for: (f64, f64),
@@ -289,6 +291,7 @@ impl Instance {
         self.plant = None;
         let sim = Simulator::with_drive(asm, self.operating_point(), self.params.newmark_step, mesh, start, self.drive)?;
         self.plant = Some(Plant {
+            torques: sim.assembly().torque_probes(),
             sim,
             stats: Stats { force_sq_sum: vec![0.0; n_mesh], force_max: vec![f64::NEG_INFINITY; n_mesh], samples: 0, r_max: vec![0.0; n_b] },
             built_for: self.inputs,
@@ -624,23 +627,13 @@ fn output(p: &Plant, role: Role) -> f64 {
             let node = generator_node_of(&asm.model).expect("the table has output_speed only with a generator node");
             asm.topology.eta_of_node(node) * sim.operating_point().speed_rad_s + sim.state.v[dof_index(node, dof::TZ)]
         }
-        Role::InputShaftTorque => asm.torque_leaving(asm.model.input_node, &sim.state.q, &sim.state.v),
-        Role::GeneratorShaftTorque => {
-            let node = generator_node_of(&asm.model).expect("the table has it only with a generator node");
-            -asm.torque_leaving(node, &sim.state.q, &sim.state.v)
-        }
-        Role::GeneratorTorqueOutput => {
-            let node = generator_node_of(&asm.model).expect("the table has it only with a generator node");
-            let i = dof_index(node, dof::TZ);
-            // The support's torque on the shaft is −kθ − cθ'; positive output opposes the spin.
-            let t: f64 = asm
-                .model
-                .torsional_supports
-                .iter()
-                .filter(|t| t.node == node)
-                .map(|t| t.stiffness_n_m_rad * sim.state.q[i] + t.damping_n_m_s_rad * sim.state.v[i])
-                .sum();
-            asm.spin_sense(node) * t
+        Role::InputShaftTorque | Role::GeneratorShaftTorque | Role::GeneratorTorqueOutput => {
+            let name = match role {
+                Role::InputShaftTorque => "input_shaft_torque",
+                Role::GeneratorShaftTorque => "generator_shaft_torque",
+                _ => "generator_torque",
+            };
+            p.torques.iter().find(|t| t.name == name).map_or(f64::NAN, |t| t.value(&sim.state.q, &sim.state.v))
         }
         Role::RotorSpeed => sim.node_speed(asm.model.input_node),
         Role::RotorAzimuth => sim.input_angle(),

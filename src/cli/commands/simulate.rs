@@ -129,6 +129,10 @@ pub fn to_series(r: &TimeResponse) -> TimeSeries {
         names.push("mesh_force_n".into());
         columns.push(r.mesh_force.clone());
     }
+    for (name, col) in &r.torques {
+        names.push(name.clone());
+        columns.push(col.clone());
+    }
     TimeSeries { names, time: (0..r.len()).map(|i| r.time(i)).collect(), columns }
 }
 
@@ -195,7 +199,7 @@ pub fn time_charts(s: &TimeSeries, what: &str) -> Vec<Chart> {
             Chart {
                 title: format!("{name} ({what})"),
                 x_label: "Time [s]".into(),
-                y_label: format!("{} [{}]", if name.ends_with("_n") { "Force" } else { "Displacement" }, super::spectrum::unit_of(name)),
+                y_label: format!("{} [{}]", super::spectrum::quantity_of(name), super::spectrum::unit_of(name)),
                 x_range: (t0, t1.max(t0 + 1e-12)),
                 y_range: (lo - pad, hi + pad),
                 log_y: false,

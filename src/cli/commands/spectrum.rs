@@ -131,11 +131,24 @@ pub fn run(c: &Common, a: &SpectrumArgs) -> Result<String, String> {
 
 /// The unit a column name ends with (`node23_x_m` → m, `mesh_force_n` → N).
 pub fn unit_of(name: &str) -> &'static str {
+    if name.ends_with("_n_m") {
+        return "N·m";
+    }
     match name.rsplit('_').next().unwrap_or("") {
         "m" => "m",
         "rad" => "rad",
         "n" => "N",
         _ => "-",
+    }
+}
+
+/// What a column holds, from its unit suffix, for axis labels.
+pub fn quantity_of(name: &str) -> &'static str {
+    match unit_of(name) {
+        "N·m" => "Torque",
+        "N" => "Force",
+        "rad" => "Angle",
+        _ => "Displacement",
     }
 }
 
