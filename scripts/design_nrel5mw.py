@@ -63,9 +63,7 @@ HELIX_DEG = (10.0, 12.0, 14.0)   # stage 1 lowest: smallest axial load on the bi
 Z_E = 189.8                      # elasticity factor, steel/steel [√MPa]
 K_HBETA = 1.15                   # face load factor (helix-corrected, crowned teeth)
 K_HALPHA = 1.10                  # transverse load factor (grade 6, ground teeth)
-K_FBETA_EXP = True               # K_Fβ = K_Hβ^N_F (ISO 6336-3)
-SIGMA_HLIM = 1500.0              # case-hardened, ISO 6336-5 MQ [MPa]
-SIGMA_H_MAX_KA125 = 1500.0       # design rule: σ_H at K_A = 1.25 within σ_Hlim (S_H ≈ 1.0 at peak)
+SIGMA_H_MAX_KA125 = 1500.0       # σ_H at K_A = 1.25 within σ_Hlim = 1500 MPa (case-hardened, ISO 6336-5 MQ)
 SIGMA_F_MAX_KA125 = 625.0        # σ_FE 1000 MPa / S_F 1.6 [MPa]
 BD_MAX = 0.8                     # face width over pinion pitch diameter
 BH_MAX = 15.0                    # b / (2.25 m_n): inside Cai's fit range
@@ -521,10 +519,11 @@ def series_stiffness(D):
     return 1.0 / total, parts
 
 
-def fe_static(D, flank_rule="rust", lateral=True):
+def fe_static(D, flank_rule="physical", lateral=True):
     """Static FE estimate: unit torque on the hub θz, generator θz held;
     Timoshenko shafts, linear bearings, each mesh k_mean h hᵀ.
-    flank_rule 'rust': every mesh on flank +1 (src/assembly.rs for T ≥ 0);
+    flank_rule 'physical' (the default, as src/assembly.rs does since the flank
+    fix): each mesh on flank sign(T)·sgn(η_driver); 'rust': the old rule, every mesh on flank +1;
     'physical': flank = sign(η of the driver's shaft)."""
     n = D["n_nodes"] * 5
     K = [[0.0] * n for _ in range(n)]
@@ -730,6 +729,9 @@ def check_model(D, model):
 # ---------------------------------------------------------------------------
 
 
+BETA_FE_TUNED = 0.01018
+
+
 def main():
     here = os.path.dirname(os.path.abspath(__file__))
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -745,9 +747,9 @@ def main():
     ratio = D["ratio"]
 
     k_series, parts = series_stiffness(D)
-    k_fe, u_frac = fe_static(D, "rust")
+    k_fe, u_frac = fe_static(D, "physical")
     k_fe_phys, u_frac_phys = fe_static(D, "physical")
-    k_fe_tors, _ = fe_static(D, "rust", lateral=False)
+    k_fe_tors, _ = fe_static(D, "physical", lateral=False)
 
     # Inertias referred to the LSS
     j_parts = {"rotor": J_ROTOR, "generator x ratio^2": J_GEN * ratio ** 2}
@@ -778,7 +780,12 @@ def main():
     w1 = sqrt(DTTORSPR / j_red)
     beta0 = 2 * zeta / w1
     f_lss = u_frac[0]
-    beta_s = float(f"{beta0 / f_lss:.4g}")
+    beta_est = float(f"{beta0 / f_lss:.4g}")
+    # The value used: tuned with the FE model itself (`drivetrain --drive
+    # torque modal --model models/nrel5mw_parallel.json --speed 1.2671`) so the
+    # free-free torsional mode's ζ equals ElastoDyn's 0.0500; the estimate
+    # β_0/(LSS strain share) ignores the bearing and mesh damping.
+    beta_s = BETA_FE_TUNED
 
     # Newmark step from the highest mesh frequency (HSS pinion)
     f_mesh_max = st[2]["zp"] * OMEGA_ROTOR * ratio / (2 * pi)
@@ -856,14 +863,14 @@ def main():
         P(f"| compliance share: {name} | {100 * c * k_series:.1f} % | |")
     P(f"| k_eq series (shaft torsion + Cai mean meshes) [N·m/rad] | {k_series:.4g} | DTTorSpr {DTTORSPR:.4g} ({100 * (k_series / DTTORSPR - 1):+.1f} %) |")
     P(f"| k_eq static FE, torsion only (check) [N·m/rad] | {k_fe_tors:.4g} | |")
-    P(f"| k_eq static FE + lateral (bearings, bending), flank +1 as src/assembly.rs [N·m/rad] | {k_fe:.4g} | DTTorSpr ({100 * (k_fe / DTTORSPR - 1):+.2f} %) |")
-    P(f"| k_eq static FE + lateral, physical flanks sign(η_driver) [N·m/rad] | {k_fe_phys:.4g} | ({100 * (k_fe_phys / DTTORSPR - 1):+.2f} %) |")
+    P(f"| k_eq static FE + lateral (bearings, bending), each mesh on its loaded flank sign(T)·sgn(η_driver) [N·m/rad] | {k_fe:.4g} | DTTorSpr ({100 * (k_fe / DTTORSPR - 1):+.2f} %) |")
     P(f"| strain energy in the LSS (main shaft) | {100 * f_lss:.1f} % | |")
     P(f"| first torsional mode, two-mass, model [Hz] | {w1_model / (2 * pi):.4f} | ElastoDyn two-mass {w1 / (2 * pi):.4f} |")
     P(f"| ElastoDyn ζ = DTTorDmp/(2√(DTTorSpr·J_red)) | {zeta:.5f} | J_red {j_red:.6g} kg·m² |")
     P(f"| ω_1 = √(DTTorSpr/J_red) [rad/s] | {w1:.4f} | {w1 / (2 * pi):.4f} Hz |")
     P(f"| β_0 = 2ζ/ω_1 (= DTTorDmp/DTTorSpr) [s] | {beta0:.5g} | |")
-    P(f"| main-shaft Rayleigh β = β_0 / LSS energy share [s] | {beta_s:.5g} | |")
+    P(f"| main-shaft Rayleigh β estimate = β_0 / LSS energy share [s] | {beta_est:.5g} | |")
+    P(f"| main-shaft Rayleigh β used, tuned on the FE model's free-free mode [s] | {beta_s:.5g} | |")
     P(f"| highest mesh frequency (HSS pinion {st[2]['zp']} teeth) [Hz] | {f_mesh_max:.2f} | at 122.91 rad/s: {f_mesh_spec:.2f} |")
     P(f"| Newmark step [s] | {dt:g} | {1 / (f_mesh_max * dt):.1f} steps per mesh period |")
     P(f"| rig generator spring k / damper c at HSS | {k_sup:g} N·m/rad / {c_sup:g} N·m·s/rad | "

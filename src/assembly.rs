@@ -98,10 +98,12 @@ pub struct MeshCoupling {
     /// Angle from driver to driven centre in the XY plane [rad].
     pub sigma: f64,
     pub hand: Hand,
-    /// h on the loaded flank for non-negative input torque.
+    /// h on the flank a driver turning in +Z loads when it drives (s = +1).
     pub h: MeshVector,
-    /// h on the other flank (negative input torque).
+    /// h on the other flank (s = −1).
     pub h_reverse: MeshVector,
+    /// Sense of rotation of the driver's shaft, sgn(η_driver).
+    pub driver_sense: f64,
     /// The stiffness the modal analyses use [N/m]: the Cai mean, or the
     /// model's constant override.
     pub k_mean: f64,
@@ -125,9 +127,12 @@ impl MeshCoupling {
         self.h10_for_torque(0.0)
     }
     /// h over [`Self::dofs`] for the flank loaded by input torque `torque`:
-    /// s = sign(T), +1 at T = 0 (SPEC §5).
+    /// s = sign(T)·sgn(η_driver) (+1 for T = 0 on a driver turning in +Z).
+    /// A driver that turns in −Z (the second stage of a train) drives with
+    /// its other flank: its drive torque points along −Z (SPEC §5).
     pub fn h10_for_torque(&self, torque: f64) -> [f64; 10] {
-        let h = if torque < 0.0 { &self.h_reverse } else { &self.h };
+        let s = if torque < 0.0 { -1.0 } else { 1.0 } * self.driver_sense;
+        let h = if s < 0.0 { &self.h_reverse } else { &self.h };
         let mut v = [0.0; 10];
         v[..5].copy_from_slice(&h.driver);
         v[5..].copy_from_slice(&h.driven);
@@ -269,6 +274,7 @@ impl Assembly {
                     Hand::Left => -1.0,
                 };
                 MeshCoupling {
+                    driver_sense: topology.eta_of_node(m.driver_node).signum(),
                     driver_node: m.driver_node,
                     driven_node: m.driven_node,
                     h: MeshVector::new(&geometry, sigma, 1.0, hand),

@@ -342,3 +342,60 @@ fn lumped_inertia_validation() {
     let j1 = Assembly::new(&m).unwrap().train_inertia;
     assert!((j1 - j0 - 0.2 * 6.25).abs() < 1e-12 * j1);
 }
+
+/// The 5 MW example (models/nrel5mw_parallel.json).
+fn nrel5mw() -> Model {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/models/nrel5mw_parallel.json")).unwrap();
+    Model::from_json(&text).unwrap()
+}
+
+// Every mesh of a three-stage train carries the drive torque in compression
+// on its loaded flank (a driver turning in −Z drives with its other flank),
+// with the force of each shaft's torsional equilibrium: F_i = T_i/(r_b cos β_b)
+// of its driver, T_i the torque that reaches the driver's shaft.
+#[test]
+fn every_mesh_of_a_train_is_in_compression() {
+    let m = nrel5mw();
+    let asm = Assembly::new(&m.for_torque_drive().unwrap()).unwrap();
+    let t = 4.18e6;
+    let st = asm.statics(&OperatingPoint::new(1.2671, t, BearingKind::Roller)).unwrap();
+    let mut torque = t;
+    for (mesh, sm) in m.meshes.iter().zip(&st.meshes) {
+        let gear = |n: usize| m.gears.iter().find(|g| g.node == n).unwrap();
+        let (a, b) = (gear(mesh.driver_node), gear(mesh.driven_node));
+        let at = (a.normal_pressure_angle_rad.tan() / a.helix_angle_rad.cos()).atan();
+        let rb = 0.5 * a.pitch_diameter_m * at.cos();
+        let beta_b = (a.helix_angle_rad.sin() * a.normal_pressure_angle_rad.cos()).asin();
+        let f = torque / (rb * beta_b.cos());
+        println!("mesh {}-{}: deflection {:.4e} m, force {:.6e} N, closed form {:.6e} N", mesh.driver_node, mesh.driven_node, sm.deflection_m, sm.force_n, f);
+        assert!(sm.deflection_m > 0.0, "mesh {}-{} in tension", mesh.driver_node, mesh.driven_node);
+        assert!((sm.force_n / f - 1.0).abs() < 1e-9);
+        torque *= b.teeth as f64 / a.teeth as f64;
+    }
+    // The torque that reaches the generator node is T/97 (ratio 97 exactly).
+    let p = asm.torque_probes();
+    let zero = vec![0.0; asm.n_dof];
+    let gen = p.iter().find(|p| p.name == "generator_shaft_torque").unwrap().value(&st.q, &zero);
+    println!("generator shaft torque {gen} N.m (T/97 = {})", t / 97.0);
+    assert!((gen / (t / 97.0) - 1.0).abs() < 1e-9);
+}
+
+// SPEC §11.5: J_eq within 1 % of ROSCO's WE_Jtot and the equivalent torsional
+// stiffness within 10 % of ElastoDyn's DTTorSpr, ratio 97 ± 0.5 %.
+#[test]
+fn nrel5mw_example_meets_its_targets() {
+    let m = nrel5mw();
+    let asm = Assembly::new(&m).unwrap();
+    let free = Assembly::new(&m.for_torque_drive().unwrap()).unwrap();
+    let ratio = asm.topology.eta_of_node(m.generator_node.unwrap()).abs();
+    let k = asm.torsional_stiffness_to_generator().unwrap();
+    println!("ratio {ratio}, J_eq {:.6e} kg m2, k_eq {k:.6e} N.m/rad", free.train_inertia);
+    assert!((ratio / 97.0 - 1.0).abs() < 0.005);
+    assert!((free.train_inertia / 43_702_538.0 - 1.0).abs() < 0.01);
+    assert!((k / 8.676e8 - 1.0).abs() < 0.10);
+    let modes = free.modal(1.2671, &ModalOptions { n_modes: 8, ..ModalOptions::default() }).unwrap();
+    let tors = modes.modes.iter().find(|x| x.torsional_energy_fraction > 0.5).unwrap();
+    println!("first free-free torsional mode {:.4} Hz, zeta {:.5}", tors.damped_frequency_hz, tors.damping_ratio);
+    // ElastoDyn's equivalent: ζ = DTTorDmp / (2 sqrt(DTTorSpr J_red)) = 0.0500.
+    assert!((tors.damping_ratio / 0.05003 - 1.0).abs() < 0.02);
+}

@@ -90,4 +90,5 @@ def plot_run(ts: dict, path: str, title: str = "", rated_speed: float = RATED_GE
 
     for ax in axes:
         ax.grid(True, alpha=0.3)
+        ax.ticklabel_format(axis="y", useOffset=False)  # absolute values, no "+5e2" offsets
     fig.savefig(path, dpi=110)

@@ -127,7 +127,11 @@ impl Assembly {
             if l.norm() < RIGID_BODY_LIMIT {
                 continue;
             }
-            if l.im.abs() <= 1e-9 * l.norm() {
+            // A cluster of coincident real eigenvalues (e.g. −1/β of Rayleigh
+            // damping on a stiff shaft) comes out of the solver with
+            // imaginary parts of a few 1e-6·|λ|: that is ζ > 1 − 1e-10, no
+            // vibration, so it is overdamped too, not a 0 Hz "mode".
+            if l.im.abs() <= 1e-5 * l.norm() {
                 overdamped.push(l.re);
             } else if l.im > 0.0 {
                 modes.push(self.describe(omega, l, p.shape));

@@ -172,6 +172,10 @@ pub struct ReducedModel {
 impl Assembly {
     /// The Ritz basis at the options' operating point.
     pub fn reduced_basis(&self, opts: &SimOptions, trunc: Truncation) -> Result<ReducedModel, String> {
+        if self.torsion_is_free() {
+            // Its static vectors K⁻¹b need a torsionally held train.
+            return Err("the reduced integrator needs a torsional support (this train turns freely): use the full order".into());
+        }
         let op = &opts.op;
         let sys = self.system_at(op)?;
         let n = self.n_dof;

@@ -282,3 +282,26 @@ impl Assembly {
         SparseColMat::try_new_from_triplets(self.n_dof, self.n_dof, &t).expect("indices are within the DOF count")
     }
 }
+
+impl Assembly {
+    /// Equivalent torsional stiffness from the input node to the generator
+    /// node, referred to the input shaft [N·m/rad]: `T/θ_in` under an input
+    /// torque T with the generator node held (the torque drive's statics),
+    /// roller bearings, each mesh at its mean stiffness on its loaded flank.
+    /// Shaft torsion, mesh compliance and every lateral flexibility the mesh
+    /// forces excite (shaft bending, bearings) are in it. Gravity cancels
+    /// (two solves, T and 0). Needs a `generator_node`.
+    pub fn torsional_stiffness_to_generator(&self) -> Result<f64, String> {
+        let free = if self.torsion_is_free() {
+            None
+        } else {
+            Some(Assembly::new(&self.model.for_torque_drive().map_err(|e| e.to_string())?).map_err(|e| e.to_string())?)
+        };
+        let asm = free.as_ref().unwrap_or(self);
+        let t = 1.0e3;
+        let at = |torque: f64| asm.statics(&OperatingPoint::new(0.0, torque, crate::elements::bearing::BearingKind::Roller));
+        let (a, b) = (at(t)?, at(0.0)?);
+        let i = dof_index(asm.model.input_node, dof::TZ);
+        Ok(t / (a.q[i] - b.q[i]))
+    }
+}

@@ -91,12 +91,14 @@ pub struct Simulator {
 
 impl Assembly {
     /// Stiffness [N/m] of mesh `i` under `model` when the input shaft has
-    /// turned by `phi` [rad] (the driver turns by its shaft's η·φ).
+    /// turned by `phi` [rad]: the contact advances with the driver's
+    /// rotation in its own sense, |η_driver|·φ (a driver turning in −Z
+    /// drives on its other flank, where the contact runs the same way).
     pub fn mesh_stiffness(&self, i: usize, model: MeshModel, phi: f64) -> f64 {
         let m = &self.meshes[i];
         match model {
             MeshModel::Mean => m.k_mean,
-            MeshModel::Cai => m.stiffness_at_angle(self.topology.eta_of_node(m.driver_node) * phi),
+            MeshModel::Cai => m.stiffness_at_angle(self.topology.eta_of_node(m.driver_node).abs() * phi),
         }
     }
 
@@ -549,7 +551,11 @@ impl Assembly {
                 return Err(format!("output node {} DOF {}: no such node or DOF (nodes 1..={})", p.node, p.dof, self.topology.n_nodes));
             }
         }
-        let mut sim = Simulator::new(self.clone(), opts.op, opts.dt, opts.mesh, opts.start)?;
+        // A free train (no torsional support) runs in the torque drive: its
+        // reference speed follows the train, rebased every millisecond.
+        let drive = if self.torsion_is_free() { Drive::Torque } else { Drive::Speed };
+        let rebase_every = ((1e-3 / opts.dt).round() as usize).max(1);
+        let mut sim = Simulator::with_drive(self.clone(), opts.op, opts.dt, opts.mesh, opts.start, drive)?;
         let steps = (opts.t_end / opts.dt).round() as usize;
         let keep = ((opts.keep_last.min(opts.t_end) / opts.dt).round() as usize).min(steps);
         let first = steps - keep + 1; // step index of the first stored sample
@@ -576,6 +582,9 @@ impl Assembly {
             }
             if n % tick == 0 {
                 progress(n as f64 / steps as f64);
+            }
+            if drive == Drive::Torque && n % rebase_every == 0 {
+                sim.rebase().map_err(|e| format!("at t = {} s: {e}", n as f64 * opts.dt))?;
             }
         }
         if sim.state.q.iter().any(|v| !v.is_finite()) {

@@ -44,6 +44,16 @@ pub struct Common {
     /// Default 0, except `paper`: 100.
     #[arg(long, global = true, allow_negative_numbers = true)]
     torque: Option<f64>,
+    /// speed: the paper's rig, the input speed imposed and the torque reacted by the
+    /// generator support (`fmu`: GearedDrivetrain); torque: the generator node's support
+    /// removed, the train turns freely between --torque and --generator-torque (statics hold
+    /// the generator node; modal gives the free-free modes; `fmu`: GearedDrivetrainTorque).
+    #[arg(long, global = true, value_enum, default_value = "speed")]
+    drive: commands::fmu::DriveArg,
+    /// Torque drive: generator torque [N.m], positive braking (default: the torque that
+    /// balances --torque, T/|η_g|, so the speed holds).
+    #[arg(long, global = true, allow_negative_numbers = true)]
+    generator_torque: Option<f64>,
 }
 
 #[derive(Subcommand)]
@@ -96,10 +106,6 @@ enum Command {
     },
     /// Package the FMI 2.0 Co-Simulation FMU (GearedDrivetrain.fmu).
     Fmu {
-        /// speed: the paper's rig (input speed imposed, GearedDrivetrain);
-        /// torque: rotor and generator torques in, free rotation (GearedDrivetrainTorque).
-        #[arg(long, value_enum, default_value = "speed")]
-        drive: commands::fmu::DriveArg,
         /// Default: <modelIdentifier>.fmu, i.e. GearedDrivetrain.fmu or GearedDrivetrainTorque.fmu.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -151,8 +157,8 @@ fn main() -> ExitCode {
         Command::Static { speed } => commands::statics::run(&cli.common, speed),
         Command::Simulate(a) => commands::simulate::run(&cli.common, &a),
         Command::Paper(a) => commands::paper::run(&cli.common, &a),
-        Command::Fmu { drive, out, library, description_dir } => {
-            commands::fmu::run(&cli.common, drive.into(), out.as_ref(), library.as_ref(), description_dir.as_ref())
+        Command::Fmu { out, library, description_dir } => {
+            commands::fmu::run(&cli.common, cli.common.drive.into(), out.as_ref(), library.as_ref(), description_dir.as_ref())
         }
         Command::Spectrum(a) => commands::spectrum::run(&cli.common, &a),
         Command::Unbalance { speeds, nodes } => commands::unbalance::run(&cli.common, &speeds, &nodes),

@@ -16,6 +16,7 @@ pub mod unbalance;
 use crate::Common;
 use drivetrain::analysis::campbell::linspace;
 use drivetrain::analysis::modal::Solver;
+use drivetrain::model::Drive;
 use drivetrain::assembly::{Assembly, OperatingPoint};
 use drivetrain::elements::bearing::BearingKind;
 use drivetrain::model::Model;
@@ -57,7 +58,20 @@ pub fn operating_point(c: &Common, speed: f64) -> Result<OperatingPoint, String>
     if !torque.is_finite() {
         return Err(format!("--torque = {torque}: must be a finite number"));
     }
-    Ok(OperatingPoint::new(speed, torque, c.bearings.into()))
+    let mut op = OperatingPoint::new(speed, torque, c.bearings.into());
+    match (Drive::from(c.drive), c.generator_torque) {
+        (Drive::Speed, Some(_)) => return Err("--generator-torque needs --drive torque (the speed drive's support reacts the torque)".into()),
+        (Drive::Speed, None) => {}
+        (Drive::Torque, Some(t)) if !t.is_finite() => return Err(format!("--generator-torque = {t}: must be a finite number")),
+        (Drive::Torque, Some(t)) => op.generator_torque_n_m = t,
+        (Drive::Torque, None) => {
+            let m = load_model(c)?;
+            let topo = m.validate().map_err(|e| e.to_string())?;
+            let g = m.generator_node.ok_or("--drive torque: the model has no generator_node")?;
+            op.generator_torque_n_m = torque / topo.eta_of_node(g).abs();
+        }
+    }
+    Ok(op)
 }
 
 pub const RPM_PER_RAD_S: f64 = 60.0 / (2.0 * PI);
@@ -75,6 +89,8 @@ pub fn load_model(c: &Common) -> Result<Model, String> {
 
 pub fn load(c: &Common) -> Result<Assembly, String> {
     let model = load_model(c)?;
+    let drive = Drive::from(c.drive);
+    let model = model.for_drive(drive).map_err(|e| format!("--drive {}: {e}", drive.name()))?;
     Assembly::new(&model).map_err(|e| match &c.model {
         Some(p) => format!("{}: {e}", p.display()),
         None => e.to_string(),

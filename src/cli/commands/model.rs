@@ -41,6 +41,13 @@ pub fn run(c: &Common, dump: bool) -> Result<String, String> {
     for g in &m.gears {
         push_body(g.node, "gear", RigidDisk::annulus(g.pitch_diameter_m, g.bore_diameter_m, g.face_width_m, g.density_kg_m3));
     }
+    for b in &m.inertias {
+        push_body(
+            b.node,
+            "lumped inertia",
+            RigidDisk { mass: b.mass_kg, polar_inertia: b.polar_inertia_kg_m2, diametral_inertia: b.diametral_inertia_kg_m2 },
+        );
+    }
     let mut supports =
         Table::new(&["node", "kind", "kxx_n_m", "kyy_n_m", "cxx_n_s_m", "cyy_n_s_m", "k_theta_n_m_rad", "c_theta_n_m_s_rad"]);
     for b in &asm.bearings {
@@ -98,20 +105,31 @@ pub fn run(c: &Common, dump: bool) -> Result<String, String> {
         meshes_json.push(j!({"driver_node": me.driver_node, "driven_node": me.driven_node, "teeth": [g.z1, g.z2], "k_mean_n_per_m": me.k_mean, "contact_ratio_total": g.contact_ratio_total}));
     }
     let total_mass = asm.total_mass();
+    let k_eq = if m.generator_node.is_some() { Some(asm.torsional_stiffness_to_generator()?) } else { None };
     match c.format {
         Format::Json => Ok(json(&j!({
             "name": m.name, "nodes": t.n_nodes, "dofs": asm.n_dof, "total_mass_kg": total_mass,
             "gravity_m_s2": m.gravity_m_s2, "input_node": m.input_node,
+            "generator_node": m.generator_node, "rated_input_speed_rad_s": m.rated_input_speed_rad_s,
+            "newmark_step_s": m.newmark_step_s, "train_inertia_kg_m2": asm.train_inertia, "torsion_free": asm.torsion_is_free(),
+            "torsional_stiffness_to_generator_n_m_rad": k_eq,
             "shafts": shafts_json, "bodies": bodies_json, "meshes": meshes_json,
         }))),
         f => Ok(format!(
-            "{}\n{} nodes, {} DOFs, total mass {:.3} kg, gravity {} m/s2, input torque on node {}\n\nShafts\n{}\nRigid bodies\n{}\nSupports (roller bearings, torsional)\n{}\nJournal bearings\n{}\nMeshes\n{}",
+            "{}\n{} nodes, {} DOFs, total mass {:.3} kg, gravity {} m/s2, input torque on node {}{}\ntrain inertia referred to the input shaft J_eq = {} kg.m2{}{}\n\nShafts\n{}\nRigid bodies\n{}\nSupports (roller bearings, torsional)\n{}\nJournal bearings\n{}\nMeshes\n{}",
             m.name,
             t.n_nodes,
             asm.n_dof,
             total_mass,
             m.gravity_m_s2,
             m.input_node,
+            m.generator_node.map_or(String::new(), |g| format!(", generator node {g}")),
+            sci(asm.train_inertia),
+            if asm.torsion_is_free() { " (no torsional support: the train turns freely)" } else { "" },
+            k_eq.map_or(String::new(), |k| format!(
+                "\ntorsional stiffness input to generator node, referred to the input shaft (static, generator held, lateral flexibility included): {} N.m/rad",
+                sci(k)
+            )),
             shafts.render(f),
             bodies.render(f),
             supports.render(f),
