@@ -8,6 +8,7 @@
 //! - torque drive, balanced torques held constant (the reference speed still
 //!   follows the train after every step);
 //! - torque drive, rotor and generator torque changing every step.
+//! Each figure is the best of three runs.
 //!
 //! Run: `cargo bench --bench fmu_inputs`.
 
@@ -54,19 +55,25 @@ fn run(drive: Drive, journal: bool, inputs: impl Fn(usize) -> [f64; 2]) -> f64 {
     }
 }
 
+/// The best of three runs: the machine's other load only ever adds time.
+fn best(drive: Drive, journal: bool, inputs: impl Fn(usize) -> [f64; 2]) -> f64 {
+    (0..3).map(|_| run(drive, journal, &inputs)).fold(f64::INFINITY, f64::min)
+}
+
 fn main() {
     faer::set_global_parallelism(faer::Par::Seq);
+    run(Drive::Speed, false, |_| [100.0, 100.0]); // warm-up
     let ripple = |k: usize| 1.0 + 0.05 * (0.7 * k as f64).sin();
     println!("200 communication steps of 5 ms (500 internal steps each), default model; mean per step, ratio to constant inputs");
     for journal in [false, true] {
         let kind = if journal { "journal" } else { "roller" };
-        let base = run(Drive::Speed, journal, |_| [100.0, 100.0]);
-        let torque = run(Drive::Speed, journal, |k| [100.0, 100.0 * ripple(k)]);
-        let both = run(Drive::Speed, journal, |k| [100.0 * ripple(k + 3), 100.0 * ripple(k)]);
-        let held = run(Drive::Torque, journal, |_| [100.0, 40.0]);
+        let base = best(Drive::Speed, journal, |_| [100.0, 100.0]);
+        let torque = best(Drive::Speed, journal, |k| [100.0, 100.0 * ripple(k)]);
+        let both = best(Drive::Speed, journal, |k| [100.0 * ripple(k + 3), 100.0 * ripple(k)]);
+        let held = best(Drive::Torque, journal, |_| [100.0, 40.0]);
         // The generator torque follows the rotor torque's ripple: the train
         // speed wanders about 100 rad/s, as under a controller.
-        let moving = run(Drive::Torque, journal, |k| [100.0 * ripple(k), 40.0 * ripple(k + 1)]);
+        let moving = best(Drive::Torque, journal, |k| [100.0 * ripple(k), 40.0 * ripple(k + 1)]);
         println!("{kind:>7} speed drive, constant inputs:          {:.3} ms", base * 1e3);
         println!("{kind:>7} speed drive, torque changing:          {:.3} ms  ({:.2}x)", torque * 1e3, torque / base);
         println!("{kind:>7} speed drive, speed and torque changing: {:.3} ms  ({:.2}x)", both * 1e3, both / base);

@@ -167,7 +167,14 @@ pub struct Assembly {
     pub train_inertia: f64,
     pub bearings: Vec<BearingSite>,
     pub meshes: Vec<MeshCoupling>,
+    /// The symbolic LU of the last static stiffness pattern: operating-point
+    /// changes keep the pattern, so each static solve is numeric only.
+    pub(crate) static_symbolic: std::sync::Mutex<Option<StaticSymbolic>>,
+    gravity: Vec<f64>,
 }
+
+/// A sparsity pattern (column pointers, row indices) and its symbolic LU.
+pub(crate) type StaticSymbolic = (Vec<usize>, Vec<usize>, faer::sparse::linalg::solvers::SymbolicLu<usize>);
 
 /// Band forms of the assembled M, K (shafts, bodies, torsional supports),
 /// C and G (η-scaled, unit speed).
@@ -302,6 +309,13 @@ impl Assembly {
         let mut mass_rigid = vec![0.0; n_dof];
         bands.m.mul_add(&rigid_mode, &mut mass_rigid);
         let train_inertia = rigid_mode.iter().zip(&mass_rigid).map(|(a, b)| a * b).sum();
+        let mut ey = vec![0.0; n_dof];
+        for n in 1..=topology.n_nodes {
+            ey[dof_index(n, dof::Y)] = 1.0;
+        }
+        let mut gravity = vec![0.0; n_dof];
+        bands.m.mul_add(&ey, &mut gravity);
+        gravity.iter_mut().for_each(|f| *f *= -model.gravity_m_s2);
         Ok(Assembly {
             model: model.clone(),
             topology,
@@ -317,6 +331,8 @@ impl Assembly {
             train_inertia,
             bearings,
             meshes,
+            static_symbolic: std::sync::Mutex::new(None),
+            gravity,
         })
     }
 
@@ -390,16 +406,10 @@ impl Assembly {
         DenseSystem { m, k, d }
     }
 
-    /// Consistent gravity load `-g M e_y` [N, N·m].
+    /// Consistent gravity load `-g M e_y` [N, N·m] (computed once: every
+    /// static load and operating-point change needs it).
     pub fn gravity_force(&self) -> Vec<f64> {
-        let mut ey = vec![0.0; self.n_dof];
-        for n in 1..=self.topology.n_nodes {
-            ey[dof_index(n, dof::Y)] = 1.0;
-        }
-        let m = self.mass.to_dense();
-        let g = self.model.gravity_m_s2;
-        let f = (0..self.n_dof).map(|i| -g * (0..self.n_dof).map(|j| m[(i, j)] * ey[j]).sum::<f64>()).collect();
-        f
+        self.gravity.clone()
     }
 
     /// Total mass [kg]: `e_xᵀ M e_x`, the mass a rigid x translation moves.

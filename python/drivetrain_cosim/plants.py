@@ -149,8 +149,10 @@ class FmuPlant(Plant):
     the state at the start of the step and held over it.
 
     Main bearings are those on the shaft holding ``input_node`` of the FMU's
-    ``resources/model.json`` (the rotor side of the gearbox); without that
-    file, the bearing with the lowest node number.  ``main_bearings`` (node
+    ``resources/model.json`` (the rotor side of the gearbox) except the two
+    that straddle each of its gears (gearbox bearings; if that leaves none,
+    all of the shaft's bearings); without that file, the bearing with the
+    lowest node number.  ``main_bearings`` (node
     numbers) overrides; ``all_bearings=True`` also reports the others as
     ``bearing_n<k>_...`` columns.
 
@@ -226,7 +228,17 @@ class FmuPlant(Plant):
                 model = json.load(fh)
         nodes = _input_shaft_nodes(model) if model else None
         main = [k for k in bearing_nodes if nodes and k in nodes]
-        return main or bearing_nodes[:1]
+        # The bearings that straddle a gear of the input shaft (the nearest one
+        # on each side) belong to the gearbox; the main bearings are the rest.
+        gears = [int(g["node"]) for g in (model or {}).get("gears", []) if nodes and int(g["node"]) in nodes]
+        gearbox = set()
+        for g in gears:
+            below = [k for k in main if k < g]
+            above = [k for k in main if k > g]
+            gearbox |= {max(below)} if below else set()
+            gearbox |= {min(above)} if above else set()
+        rotor_side = [k for k in main if k not in gearbox]
+        return rotor_side or main or bearing_nodes[:1]
 
     # -- FMI life cycle ---------------------------------------------------
     def initialize(self, rotor_speed, rotor_torque, generator_torque, start_time=0.0):

@@ -105,7 +105,7 @@ impl Assembly {
             let singular = || {
                 "the static stiffness matrix is singular: some DOF is not held (a shaft without bearings?)".to_string()
             };
-            let lu = k.sp_lu().map_err(|_| singular())?;
+            let lu = self.static_lu(&k).ok_or_else(singular)?;
             let mut b = Mat::from_fn(n, 1, |i, _| if Some(i) == hold { 0.0 } else { rhs[i] });
             lu.solve_in_place(&mut b);
             let q: Vec<f64> = (0..n).map(|i| b[(i, 0)]).collect();
@@ -246,6 +246,23 @@ impl Assembly {
 }
 
 impl Assembly {
+    /// Sparse LU of a static stiffness, reusing the symbolic factorisation
+    /// while the sparsity pattern stays the same (it does across operating
+    /// points: only values change).
+    fn static_lu(&self, k: &SparseColMat<usize, f64>) -> Option<faer::sparse::linalg::solvers::Lu<usize, f64>> {
+        use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
+        let sym = k.symbolic();
+        let (ptr, idx) = (sym.col_ptr(), sym.row_idx());
+        let mut cache = self.static_symbolic.lock().unwrap_or_else(|e| e.into_inner());
+        let hit = cache.as_ref().is_some_and(|(p, i, _)| p.as_slice() == ptr && i.as_slice() == idx);
+        if !hit {
+            *cache = Some((ptr.to_vec(), idx.to_vec(), SymbolicLu::try_new(sym).ok()?));
+        }
+        let symbolic = cache.as_ref().expect("just set").2.clone();
+        drop(cache);
+        Lu::try_new_with_symbolic(symbolic, k.as_ref()).ok()
+    }
+
     /// Sparse static stiffness: shafts, bodies and supports, the bearings'
     /// `coeffs`, every mesh at its mean stiffness on the flank of `torque`;
     /// with `hold`, that DOF's row and column replaced by the identity.

@@ -24,6 +24,8 @@ from fmpy.fmi2 import FMU2Slave
 
 REPO = Path(__file__).resolve().parents[2]
 FMU_PATH = Path(os.environ.get("DRIVETRAIN_FMU", REPO / "GearedDrivetrain.fmu"))
+TORQUE_FMU_PATH = Path(os.environ.get("DRIVETRAIN_TORQUE_FMU", REPO / "GearedDrivetrainTorque.fmu"))
+NREL5MW_TORQUE_FMU_PATH = Path(os.environ.get("DRIVETRAIN_NREL5MW_TORQUE_FMU", REPO / "NREL5MW_parallel_Torque.fmu"))
 BIN_PATH = Path(os.environ.get("DRIVETRAIN_BIN", REPO / "target" / "release" / "drivetrain"))
 
 FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = range(5)
@@ -37,7 +39,9 @@ H = 0.005  # default communication step
 BEARING_OUTPUTS = [f"bearing_n{n}.{q}" for n in BEARING_NODES for q in ("x", "y", "fx", "fy", "r_max")]
 GEAR_OUTPUTS = [f"gear_n{n}.{q}" for n in GEAR_NODES for q in ("x", "y", "theta_z")]
 MESH_OUTPUTS = [f"mesh.{q}" for q in ("deflection", "force", "stiffness", "force_rms", "force_max")]
-OUTPUTS = BEARING_OUTPUTS + GEAR_OUTPUTS + MESH_OUTPUTS + ["output_speed"]
+# SPEC §11.1: the shaft torques and the generator support's reaction.
+TORQUE_OUTPUTS = ["input_shaft_torque", "generator_shaft_torque", "generator_torque"]
+OUTPUTS = BEARING_OUTPUTS + GEAR_OUTPUTS + MESH_OUTPUTS + ["output_speed"] + TORQUE_OUTPUTS
 INPUTS = ["input_speed", "input_torque"]
 
 
@@ -87,6 +91,33 @@ def _library_keeper(unzipdir, md):
 def fmu(md, unzipdir, _library_keeper):
     """Factory for instances: fmu.new(...)."""
     return FmuFactory(md, unzipdir)
+
+
+def _factory(path, tmp_path_factory, keep):
+    if not path.is_file():
+        pytest.fail(f"FMU not found at {path} (build it with scripts/build-fmu)")
+    md = fmpy.read_model_description(str(path))
+    d = tmp_path_factory.mktemp(path.stem)
+    fmpy.extract(str(path), unzipdir=str(d))
+    # Keep the library loaded for the session (see _library_keeper).
+    keep.append(ctypes.CDLL(str(Path(d, "binaries", "linux64", md.coSimulation.modelIdentifier + ".so"))))
+    return FmuFactory(md, str(d))
+
+
+_KEPT = []
+
+
+@pytest.fixture(scope="session")
+def torque_fmu(tmp_path_factory):
+    """Factory for instances of the torque-drive FMU of the default model (SPEC §11)."""
+    return _factory(TORQUE_FMU_PATH, tmp_path_factory, _KEPT)
+
+
+@pytest.fixture(scope="session")
+def nrel5mw_torque_fmu_path():
+    if not NREL5MW_TORQUE_FMU_PATH.is_file():
+        pytest.fail(f"FMU not found at {NREL5MW_TORQUE_FMU_PATH} (build it with scripts/build-fmu)")
+    return str(NREL5MW_TORQUE_FMU_PATH)
 
 
 @pytest.fixture(scope="session")

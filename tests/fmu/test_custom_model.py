@@ -54,7 +54,7 @@ def test_custom_fmu_validates_and_names_follow_the_model(three_shaft, md):
     expected |= {f"gear_n{n}.{q}" for n in (23, 34, 62) for q in ("x", "y", "theta_z")}
     expected |= {f"mesh_n{i}_n{j}.{q}" for i, j in ((23, 34), (34, 62))
                  for q in ("deflection", "force", "stiffness", "force_rms", "force_max")}
-    expected |= {"output_speed"}
+    expected |= {"output_speed", "input_shaft_torque", "generator_shaft_torque", "generator_torque"}
     assert outputs == expected
 
 
