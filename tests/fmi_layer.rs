@@ -91,7 +91,8 @@ fn committed_model_description_is_the_generated_one() {
     let committed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/modelDescription/modelDescription.xml"))
         .expect("modelDescription/modelDescription.xml (scripts/build-fmu writes it)");
     assert_eq!(committed, xml, "modelDescription/modelDescription.xml is stale: run scripts/build-fmu");
-    assert!(xml.contains("<Outputs>") && xml.matches("<Unknown index=").count() == 2 * 32);
+    // 32 outputs of SPEC §9 plus the 3 torques of §11.1, in Outputs and InitialUnknowns.
+    assert!(xml.contains("<Outputs>") && xml.matches("<Unknown index=").count() == 2 * 35);
 }
 
 #[test]

@@ -463,6 +463,56 @@ impl Simulator {
     }
 }
 
+/// An operating point's bearing terms and journal reactions as plain
+/// numbers, so a saved state restores them exactly (a journal solve
+/// converges to 1e-10, and a warm start from elsewhere would differ in the
+/// last digits): per bearing `[K (row-major), C (row-major), f₀, e₀]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BearingRecord {
+    pub terms: Vec<[f64; 12]>,
+    pub reactions: Option<Vec<[f64; 2]>>,
+}
+
+impl Simulator {
+    pub fn bearing_record(&self) -> BearingRecord {
+        let terms = self
+            .bearing_terms
+            .iter()
+            .map(|(c, f0, e0)| {
+                [c.k[(0, 0)], c.k[(0, 1)], c.k[(1, 0)], c.k[(1, 1)], c.c[(0, 0)], c.c[(0, 1)], c.c[(1, 0)], c.c[(1, 1)], f0.x, f0.y, e0.x, e0.y]
+            })
+            .collect();
+        BearingRecord { terms, reactions: self.reactions.as_ref().map(|r| r.iter().map(|v| [v.x, v.y]).collect()) }
+    }
+
+    /// Moves to `op` with the bearing terms of `rec` (from
+    /// [`Simulator::bearing_record`] at that operating point) instead of
+    /// recomputing them.
+    pub fn restore_operating_point(&mut self, op: OperatingPoint, rec: &BearingRecord) -> Result<(), String> {
+        check_inputs(&op)?;
+        if rec.terms.len() != self.asm.bearings.len() {
+            return Err(format!("saved state has {} bearings, the model {}", rec.terms.len(), self.asm.bearings.len()));
+        }
+        let terms: Vec<BearingTerm> = rec
+            .terms
+            .iter()
+            .map(|t| {
+                let c = BearingCoefficients { k: nalgebra::Matrix2::new(t[0], t[1], t[2], t[3]), c: nalgebra::Matrix2::new(t[4], t[5], t[6], t[7]) };
+                (c, nalgebra::Vector2::new(t[8], t[9]), nalgebra::Vector2::new(t[10], t[11]))
+            })
+            .collect();
+        let (sys, f_const) = self.asm.linear_system_with(&op, &terms);
+        self.factors = sys.factorise(self.dt)?;
+        self.sys = sys;
+        self.f_const = f_const;
+        self.other = None;
+        self.bearing_terms = terms;
+        self.reactions = rec.reactions.as_ref().map(|r| r.iter().map(|v| nalgebra::Vector2::new(v[0], v[1])).collect());
+        self.op = op;
+        self.refresh_acceleration()
+    }
+}
+
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }

@@ -666,6 +666,8 @@ pub struct SerialPlant {
     pub phase: f64,
     /// Input-shaft speed of the operating point (torque drive: Ω_ref) [rad/s].
     pub reference_speed: f64,
+    /// The operating point's bearing terms, restored as saved.
+    pub bearings: crate::analysis::time_response::BearingRecord,
     pub built_for: (f64, f64),
     pub stats: Stats,
 }
@@ -683,6 +685,7 @@ impl Instance {
                 state: p.sim.state.clone(),
                 phase: p.sim.phase,
                 reference_speed: p.sim.operating_point().speed_rad_s,
+                bearings: p.sim.bearing_record(),
                 built_for: p.built_for,
                 stats: p.stats.clone(),
             }),
@@ -705,10 +708,7 @@ impl Instance {
                 let built = self.build_plant().and_then(|_| {
                     let p = self.plant.as_mut().expect("built");
                     let op = p.sim.operating_point();
-                    if op.speed_rad_s != sp.reference_speed {
-                        p.sim.set_operating_point(crate::assembly::OperatingPoint { speed_rad_s: sp.reference_speed, ..op })?;
-                    }
-                    Ok(())
+                    p.sim.restore_operating_point(crate::assembly::OperatingPoint { speed_rad_s: sp.reference_speed, ..op }, &sp.bearings)
                 });
                 let mut plant = self.plant.take();
                 self.params = saved.0;

@@ -237,3 +237,30 @@ def test_bad_models_are_refused_naming_the_field(torque_fmu, cli, tmp_path):
         r = subprocess.run([cli, "--model", str(p), "--drive", "torque", "fmu", "--out", str(tmp_path / "x.fmu")],
                            capture_output=True, text=True)
         assert r.returncode == 2 and field in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("bearing_model", [1, 2])
+def test_serialized_state_continues_bit_for_bit(torque_fmu, bearing_model):
+    """The serialized state carries the reference speed: an accelerating train restored
+    into a fresh instance (started elsewhere) continues bit for bit."""
+    names = ["rotor_speed", "train_speed", "rotor_azimuth", "generator_speed", "mesh.force", "bearing_n3.x",
+             "input_shaft_torque", "mesh.force_rms"]
+    inputs = {"rotor_torque": 100.0, "generator_torque": 30.0}
+    with torque_fmu.new(params={"bearing_model": bearing_model}, inputs=inputs) as a:
+        a.run((20, H), names=names)
+        t1 = a.t
+        s = a.slave.getFMUstate()
+        blob = a.slave.serializeFMUstate(s)
+        a.slave.freeFMUstate(s)
+        y1 = a.get(names)
+        _, cont = a.run((10, H), names=names)
+    with torque_fmu.new(params={"bearing_model": bearing_model, "initial_rotor_speed": 60.0},
+                        inputs={"rotor_torque": 5.0, "generator_torque": 1.0}) as b:
+        b.run((3, H), names=names)
+        s = b.slave.deSerializeFMUstate(blob)
+        b.slave.setFMUstate(s)
+        b.slave.freeFMUstate(s)
+        b.t = t1
+        assert np.array_equal(b.get(names), y1)
+        _, y = b.run((10, H), names=names)
+    assert np.array_equal(y, cont)
