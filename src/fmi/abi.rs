@@ -103,6 +103,77 @@ fn guard(c: fmi2Component, func: &str, f: impl FnOnce(&mut Instance) -> fmi2Stat
     }
 }
 
+/// Runs `f` on a short-lived thread joined before returning (inline if none
+/// can be started). Why: faer's dense kernels keep thread-local scratch
+/// buffers whose destructors glibc registers against this library, and a
+/// library with destructors pending on a live thread is never unmapped by
+/// dlclose — every load by a master would stay in memory. A worker thread
+/// that ends runs them, so the importer's threads never hold any, and no
+/// thread outlives the call. The thread is a bare pthread: `std::thread`
+/// itself registers such a destructor on the spawning thread. Log messages
+/// are queued meanwhile and reach the importer's logger on its own thread.
+fn on_worker(inst: &mut Instance, f: impl FnOnce(&mut Instance) -> fmi2Status) -> fmi2Status {
+    inst.defer_logs(true);
+    let mut job = Some(f);
+    let mut out: Option<std::thread::Result<fmi2Status>> = None;
+    let ran = {
+        let inst_ref = &mut *inst;
+        let mut body = || {
+            if let Some(f) = job.take() {
+                out = Some(catch_unwind(AssertUnwindSafe(|| f(&mut *inst_ref))));
+            }
+        };
+        run_on_pthread(&mut body)
+    };
+    let status = match out {
+        Some(Ok(s)) => s,
+        Some(Err(payload)) => {
+            inst.flush_logs();
+            std::panic::resume_unwind(payload)
+        }
+        None => {
+            debug_assert!(!ran);
+            inst.flush_logs();
+            match job.take() {
+                Some(f) => f(inst),
+                None => FATAL,
+            }
+        }
+    };
+    inst.flush_logs();
+    status
+}
+
+/// Runs `f` on a new pthread and joins it; false if none could be created.
+fn run_on_pthread(f: &mut dyn FnMut()) -> bool {
+    extern "C" fn trampoline(arg: *mut c_void) -> *mut c_void {
+        // SAFETY: `arg` is the `&mut &mut dyn FnMut()` below, alive until the join.
+        let f = unsafe { &mut *(arg as *mut &mut dyn FnMut()) };
+        // `f` catches its own panics; this keeps any other from unwinding into C.
+        if catch_unwind(AssertUnwindSafe(|| f())).is_err() {
+            std::process::abort();
+        }
+        std::ptr::null_mut()
+    }
+    let mut obj: &mut dyn FnMut() = f;
+    unsafe {
+        let mut attr: libc::pthread_attr_t = std::mem::zeroed();
+        if libc::pthread_attr_init(&mut attr) != 0 {
+            return false;
+        }
+        // The importer's default may be small; the numerics want a few MB.
+        libc::pthread_attr_setstacksize(&mut attr, 16 << 20);
+        let mut tid: libc::pthread_t = std::mem::zeroed();
+        let rc = libc::pthread_create(&mut tid, &attr, trampoline, &mut obj as *mut &mut dyn FnMut() as *mut c_void);
+        libc::pthread_attr_destroy(&mut attr);
+        if rc != 0 {
+            return false;
+        }
+        libc::pthread_join(tid, std::ptr::null_mut());
+    }
+    true
+}
+
 /// Slices from C arrays; null with n > 0 is refused.
 unsafe fn slice<'a, T>(p: *const T, n: size_t) -> Option<&'a [T]> {
     if n == 0 {
@@ -288,7 +359,7 @@ pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2St
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
-    guard(c, "fmi2ExitInitializationMode", |inst| inst.exit_initialization_mode() as c_int)
+    guard(c, "fmi2ExitInitializationMode", |inst| on_worker(inst, |inst| inst.exit_initialization_mode() as c_int))
 }
 
 #[no_mangle]
@@ -315,19 +386,27 @@ macro_rules! getter {
         #[no_mangle]
         pub unsafe extern "C" fn $fname(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *mut $t) -> fmi2Status {
             guard(c, stringify!($fname), |inst| {
-                if let Err(s) = inst.check(stringify!($fname), GET_STATES) {
-                    return s as c_int;
-                }
-                let (Some(vrs), Some(out)) = (slice(vr, nvr), slice_mut(value, nvr)) else {
-                    return inst.error(concat!(stringify!($fname), ": vr or value is NULL")) as c_int;
-                };
-                for (r, o) in vrs.iter().zip(out.iter_mut()) {
-                    match inst.$method(*r) {
-                        Ok(v) => *o = $conv(v),
-                        Err(e) => return inst.error(&format!("{}: {e}", stringify!($fname))) as c_int,
+                let body = |inst: &mut Instance| {
+                    if let Err(s) = inst.check(stringify!($fname), GET_STATES) {
+                        return s as c_int;
                     }
+                    let (Some(vrs), Some(out)) = (slice(vr, nvr), slice_mut(value, nvr)) else {
+                        return inst.error(concat!(stringify!($fname), ": vr or value is NULL")) as c_int;
+                    };
+                    for (r, o) in vrs.iter().zip(out.iter_mut()) {
+                        match inst.$method(*r) {
+                            Ok(v) => *o = $conv(v),
+                            Err(e) => return inst.error(&format!("{}: {e}", stringify!($fname))) as c_int,
+                        }
+                    }
+                    OK
+                };
+                // Outputs asked for before the plant exists build it: numerics.
+                if inst.plant.is_none() {
+                    on_worker(inst, body)
+                } else {
+                    body(inst)
                 }
-                OK
             })
         }
     };
@@ -494,7 +573,7 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     size: size_t,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    guard(c, "fmi2DeSerializeFMUstate", |inst| {
+    guard(c, "fmi2DeSerializeFMUstate", |inst| on_worker(inst, |inst| {
         let (Some(data), false) = (slice(bytes as *const u8, size), state.is_null()) else {
             return inst.error("fmi2DeSerializeFMUstate: NULL argument") as c_int;
         };
@@ -509,7 +588,7 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
             }
             Err(e) => inst.error(&format!("fmi2DeSerializeFMUstate: {e}")) as c_int,
         }
-    })
+    }))
 }
 
 #[no_mangle]
@@ -560,7 +639,7 @@ pub unsafe extern "C" fn fmi2DoStep(
     communicationStepSize: fmi2Real,
     _noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
 ) -> fmi2Status {
-    guard(c, "fmi2DoStep", |inst| inst.do_step(currentCommunicationPoint, communicationStepSize) as c_int)
+    guard(c, "fmi2DoStep", |inst| on_worker(inst, |inst| inst.do_step(currentCommunicationPoint, communicationStepSize) as c_int))
 }
 
 #[no_mangle]

@@ -109,6 +109,7 @@ pub struct Instance {
     holding_journal: bool,
     /// Strings handed out by the last fmi2GetString of this instance.
     pub string_buffer: Vec<std::ffi::CString>,
+    deferred_logs: Option<std::sync::Mutex<Vec<(Status, &'static str, String)>>>,
 }
 
 fn category_for(status: Status) -> &'static str {
@@ -167,6 +168,7 @@ impl Instance {
             log_sink,
             holding_journal: false,
             string_buffer: Vec::new(),
+            deferred_logs: None,
         }
     }
 
@@ -175,7 +177,27 @@ impl Instance {
         let enabled =
             status >= Status::Error || (self.logging_on && (self.categories.is_empty() || self.categories.iter().any(|c| c == cat)));
         if enabled {
-            (self.log_sink)(status, cat, msg);
+            if let Some(q) = &self.deferred_logs {
+                // On a worker thread: the importer's logger is called from
+                // its own thread, after the worker ends (see abi::on_worker).
+                q.lock().unwrap_or_else(|e| e.into_inner()).push((status, cat, msg.to_string()));
+            } else {
+                (self.log_sink)(status, cat, msg);
+            }
+        }
+    }
+
+    /// While `Some`, log messages queue here instead of reaching the logger.
+    pub fn defer_logs(&mut self, on: bool) {
+        self.deferred_logs = if on { Some(std::sync::Mutex::new(Vec::new())) } else { None };
+    }
+
+    /// Emits the queued messages on the calling thread.
+    pub fn flush_logs(&mut self) {
+        if let Some(q) = self.deferred_logs.take() {
+            for (status, cat, msg) in q.into_inner().unwrap_or_else(|e| e.into_inner()) {
+                (self.log_sink)(status, cat, &msg);
+            }
         }
     }
 

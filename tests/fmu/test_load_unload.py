@@ -1,0 +1,49 @@
+"""200 load/simulate/unload cycles of the FMU's library in one process (issue 9): the
+library is unmapped after every unload, no thread survives an instance, RSS stays flat.
+
+Run in a fresh interpreter, so that no other test's reference keeps the library loaded."""
+
+import subprocess
+import sys
+import textwrap
+
+SCRIPT = textwrap.dedent(r"""
+    import re, sys
+    import fmpy
+    from fmpy.fmi2 import FMU2Slave
+    fmu = sys.argv[1]
+    md = fmpy.read_model_description(fmu)
+    d = fmpy.extract(fmu)
+    reals = [v.valueReference for v in md.modelVariables if v.type == "Real" and v.causality == "output"]
+    so = f"{d}/binaries/linux64/{md.coSimulation.modelIdentifier}.so"
+    def status():
+        st = open("/proc/self/status").read()
+        return int(re.search(r"Threads:\s+(\d+)", st).group(1)), int(re.search(r"VmRSS:\s+(\d+)", st).group(1)) / 1024
+    threads0, _ = status()
+    mapped, rss = [], []
+    for i in range(200):
+        s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"i{i}")
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.setReal([1], [100.0])
+        s.exitInitializationMode()
+        for k in range(2):
+            s.doStep(k * 0.005, 0.005)
+        s.getReal(reals)
+        s.terminate()
+        s.freeInstance()  # fmpy unloads the library here
+        mapped.append(so in open("/proc/self/maps").read())
+        t, r = status()
+        assert t == threads0, f"cycle {i}: {t} threads, {threads0} before the first load"
+        rss.append(r)
+    print(f"still mapped after unload: {sum(mapped)} of 200; threads {threads0}; RSS after 20 cycles {rss[19]:.1f} MB, after 200 {rss[-1]:.1f} MB")
+    assert not any(mapped), "the library stays mapped after dlclose"
+    assert rss[-1] - rss[19] < 5.0, f"RSS grew {rss[-1] - rss[19]:.1f} MB over 180 cycles"
+""")
+
+
+def test_load_unload_200_cycles(fmu_path):
+    r = subprocess.run([sys.executable, "-c", SCRIPT, fmu_path], capture_output=True, text=True, timeout=600)
+    print(r.stdout)
+    assert r.returncode == 0, r.stdout + r.stderr
