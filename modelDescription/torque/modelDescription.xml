@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="GearedDrivetrainTorque" guid="{d13532cf-37a1-5b29-90c5-84ef2a8755cf}" description="Finite-element multi-shaft helical-geared drivetrain, torque drive (rotor and generator torques in, free rotation): Paper two-shaft helical-geared drivetrain (SPEC section 8)" generationTool="drivetrain 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="GearedDrivetrainTorque" guid="{df0603bd-3f7d-5efa-869e-1d8812e6559d}" description="Finite-element multi-shaft helical-geared drivetrain, torque drive (rotor and generator torques in, free rotation): Paper two-shaft helical-geared drivetrain (SPEC section 8)" generationTool="drivetrain 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="GearedDrivetrainTorque" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -72,127 +72,129 @@
     <ScalarVariable name="journal_min_speed" valueReference="10" description="Below this shaft speed journal coefficients are held at it" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad/s" start="10"/>
     </ScalarVariable>
-    <ScalarVariable name="model_file" valueReference="11" description="Model JSON file; empty = the packaged resource" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="max_internal_steps" valueReference="11" description="Most internal Newmark steps one communication step may take; a longer step is refused with fmi2Error (bounds the work of one call)" causality="parameter" variability="fixed" initial="exact">
+      <Integer start="1000000" min="1" max="2147483647"/>
+    </ScalarVariable>
+    <ScalarVariable name="model_file" valueReference="12" description="Model JSON file; empty = the packaged resource" causality="parameter" variability="fixed" initial="exact">
       <String start=""/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.x" valueReference="12" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.x" valueReference="13" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.y" valueReference="13" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.y" valueReference="14" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.fx" valueReference="14" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.fx" valueReference="15" description="x force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.fy" valueReference="15" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.fy" valueReference="16" description="y force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.r_max" valueReference="16" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.r_max" valueReference="17" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.x" valueReference="17" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.x" valueReference="18" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.y" valueReference="18" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.y" valueReference="19" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.fx" valueReference="19" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.fx" valueReference="20" description="x force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.fy" valueReference="20" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.fy" valueReference="21" description="y force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.r_max" valueReference="21" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.r_max" valueReference="22" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.x" valueReference="22" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.x" valueReference="23" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.y" valueReference="23" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.y" valueReference="24" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.fx" valueReference="24" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.fx" valueReference="25" description="x force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.fy" valueReference="25" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.fy" valueReference="26" description="y force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.r_max" valueReference="26" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.r_max" valueReference="27" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.x" valueReference="27" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.x" valueReference="28" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.y" valueReference="28" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.y" valueReference="29" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.fx" valueReference="29" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.fx" valueReference="30" description="x force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.fy" valueReference="30" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.fy" valueReference="31" description="y force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.r_max" valueReference="31" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.r_max" valueReference="32" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n23.x" valueReference="32" description="x of the gear node" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n23.x" valueReference="33" description="x of the gear node" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n23.y" valueReference="33" description="y of the gear node" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n23.y" valueReference="34" description="y of the gear node" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n23.theta_z" valueReference="34" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n23.theta_z" valueReference="35" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
       <Real unit="rad"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n34.x" valueReference="35" description="x of the gear node" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n34.x" valueReference="36" description="x of the gear node" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n34.y" valueReference="36" description="y of the gear node" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n34.y" valueReference="37" description="y of the gear node" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n34.theta_z" valueReference="37" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n34.theta_z" valueReference="38" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
       <Real unit="rad"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.deflection" valueReference="38" description="mesh deflection h&apos;q along the tooth normal, static part included" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.deflection" valueReference="39" description="mesh deflection h&apos;q along the tooth normal, static part included" causality="output" variability="continuous">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.force" valueReference="39" description="mesh force k(t) h&apos;q, positive in compression" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.force" valueReference="40" description="mesh force k(t) h&apos;q, positive in compression" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.stiffness" valueReference="40" description="mesh stiffness k(t)" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.stiffness" valueReference="41" description="mesh stiffness k(t)" causality="output" variability="continuous">
       <Real unit="N/m"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.force_rms" valueReference="41" description="RMS of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.force_rms" valueReference="42" description="RMS of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.force_max" valueReference="42" description="max of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.force_max" valueReference="43" description="max of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="N"/>
     </ScalarVariable>
-    <ScalarVariable name="output_speed" valueReference="43" description="Speed of node 56 (signed): its shaft&apos;s ratio times the input shaft&apos;s reference speed plus its torsional velocity" causality="output" variability="continuous">
+    <ScalarVariable name="output_speed" valueReference="44" description="Speed of node 56 (signed): its shaft&apos;s ratio times the input shaft&apos;s reference speed plus its torsional velocity" causality="output" variability="continuous">
       <Real unit="rad/s"/>
     </ScalarVariable>
-    <ScalarVariable name="input_shaft_torque" valueReference="44" description="Torque in the input shaft&apos;s element next to node 1 (elastic plus damping), positive transmitting drive torque into the train" causality="output" variability="continuous">
+    <ScalarVariable name="input_shaft_torque" valueReference="45" description="Torque in the input shaft&apos;s element next to node 1 (elastic plus damping), positive transmitting drive torque into the train" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="generator_shaft_torque" valueReference="45" description="Torque in the shaft element next to the generator node 56 (elastic plus damping), positive driving the generator" causality="output" variability="continuous">
+    <ScalarVariable name="generator_shaft_torque" valueReference="46" description="Torque in the shaft element next to the generator node 56 (elastic plus damping), positive driving the generator" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="rotor_speed" valueReference="46" description="Absolute speed of the input (rotor) node" causality="output" variability="continuous">
+    <ScalarVariable name="rotor_speed" valueReference="47" description="Absolute speed of the input (rotor) node" causality="output" variability="continuous">
       <Real unit="rad/s"/>
     </ScalarVariable>
-    <ScalarVariable name="rotor_azimuth" valueReference="47" description="Absolute angle of the input (rotor) node, continuous (not wrapped)" causality="output" variability="continuous">
+    <ScalarVariable name="rotor_azimuth" valueReference="48" description="Absolute angle of the input (rotor) node, continuous (not wrapped)" causality="output" variability="continuous">
       <Real unit="rad"/>
     </ScalarVariable>
-    <ScalarVariable name="generator_speed" valueReference="48" description="Absolute speed of the generator node, positive in its sense of rotation" causality="output" variability="continuous">
+    <ScalarVariable name="generator_speed" valueReference="49" description="Absolute speed of the generator node, positive in its sense of rotation" causality="output" variability="continuous">
       <Real unit="rad/s"/>
     </ScalarVariable>
-    <ScalarVariable name="train_speed" valueReference="49" description="Rigid-body speed of the whole train referred to the input shaft: its angular momentum over J_eq" causality="output" variability="continuous">
+    <ScalarVariable name="train_speed" valueReference="50" description="Rigid-body speed of the whole train referred to the input shaft: its angular momentum over J_eq" causality="output" variability="continuous">
       <Real unit="rad/s"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="13" dependencies=""/>
       <Unknown index="14" dependencies=""/>
       <Unknown index="15" dependencies=""/>
       <Unknown index="16" dependencies=""/>
@@ -230,9 +232,9 @@
       <Unknown index="48" dependencies=""/>
       <Unknown index="49" dependencies=""/>
       <Unknown index="50" dependencies=""/>
+      <Unknown index="51" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="13"/>
       <Unknown index="14"/>
       <Unknown index="15"/>
       <Unknown index="16"/>
@@ -270,6 +272,7 @@
       <Unknown index="48"/>
       <Unknown index="49"/>
       <Unknown index="50"/>
+      <Unknown index="51"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

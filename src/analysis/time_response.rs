@@ -15,6 +15,10 @@ use crate::model::Drive;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
+/// No Newmark step shorter than this fraction of Δt is taken (see
+/// [`Simulator::advance`]).
+pub const MIN_STEP_FRACTION: f64 = 1e-3;
+
 /// How the run starts (SPEC §7).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -84,6 +88,9 @@ pub struct Simulator {
     bearing_terms: Vec<BearingTerm>,
     /// Journal reactions of the last static solve (warm start).
     reactions: Option<Vec<nalgebra::Vector2<f64>>>,
+    /// Time accepted by [`Simulator::advance`] but not yet integrated [s]:
+    /// a communication step shorter than [`MIN_STEP_FRACTION`]·Δt waits for the next.
+    pub carry: f64,
     scratch: Scratch,
     f: Vec<f64>,
     k: Vec<f64>,
@@ -229,6 +236,7 @@ impl Simulator {
             unbalances,
             state: State { t: 0.0, q: vec![0.0; n], v: vec![0.0; n], a: vec![0.0; n] },
             phase: 0.0,
+            carry: 0.0,
             scratch: Scratch::new(n, r),
             f: vec![0.0; n],
             k: vec![0.0; r],
@@ -342,21 +350,33 @@ impl Simulator {
         Ok(())
     }
 
-    /// Advances by a communication step `h` [s]: `round(h/Δt)` steps when h
-    /// is a multiple of Δt to 1e-9·Δt, else `⌊h/Δt⌋` steps plus one exact
-    /// remainder step (a remainder under 1e-3·Δt is folded into the last
-    /// step: an exact step that short amplifies rounding by 4/rest²).
-    /// `each` sees the state after every internal step. In the torque drive
-    /// the rigid-body part then moves into the reference ([`Simulator::rebase`]).
+    /// Advances by a communication step `h` [s] plus any carried time:
+    /// `round(h/Δt)` steps when h is a multiple of Δt to 1e-9·Δt, else
+    /// `⌊h/Δt⌋` steps plus one exact remainder step. A Newmark step far
+    /// shorter than Δt amplifies rounding by 4/h² in the acceleration update
+    /// (a 1e-12 s step corrupts the state by 840 %), so no step shorter than
+    /// [`MIN_STEP_FRACTION`]·Δt is ever taken: such a remainder is folded
+    /// into the last step (one step of Δt + rest), and a whole communication
+    /// step that short is carried into the next one ([`Simulator::carry`]:
+    /// the state then lags the communication point by less than
+    /// 1e-3·Δt; the phase and time stay exact). `each` sees the state after
+    /// every internal step. In the torque drive the rigid-body part then
+    /// moves into the reference ([`Simulator::rebase`]).
     pub fn advance(&mut self, h: f64, mut each: impl FnMut(&Simulator)) -> Result<(), String> {
         if !(h.is_finite() && h > 0.0) {
             return Err(format!("step {h} s must be finite and > 0"));
         }
         let dt = self.dt;
+        let h = h + self.carry;
+        if h < MIN_STEP_FRACTION * dt {
+            self.carry = h;
+            return Ok(());
+        }
+        self.carry = 0.0;
         let n = (h / dt).round();
         let (mut whole, mut rest) =
             if (h - n * dt).abs() <= 1e-9 * dt { (n as usize, 0.0) } else { ((h / dt).floor() as usize, h - (h / dt).floor() * dt) };
-        if rest > 0.0 && rest < 1e-3 * dt && whole > 0 {
+        if rest > 0.0 && rest < MIN_STEP_FRACTION * dt && whole > 0 {
             whole -= 1;
             rest += dt;
         }

@@ -209,19 +209,27 @@ pub extern "C" fn fmi2GetVersion() -> fmi2String {
 
 /// Reads the packaged model from `resources/model.json` under the resource
 /// URI; the embedded default when there is none.
-fn packaged_model(resource_location: Option<&str>) -> Result<crate::model::Model, String> {
-    let Some(uri) = resource_location.filter(|u| !u.is_empty()) else { return Ok(crate::model::Model::paper_default()) };
-    // file:///p, file://localhost/p and file:/p (RFC 8089) all name /p.
-    let path = if let Some(rest) = uri.strip_prefix("file://") {
-        rest.strip_prefix("localhost").unwrap_or(rest)
-    } else {
-        uri.strip_prefix("file:").unwrap_or(uri)
-    };
-    let decoded = percent_decode(path);
-    let file = std::path::Path::new(&decoded).join("model.json");
+fn packaged_model(resource_location: Option<&str>) -> Result<(crate::model::Model, Option<std::path::PathBuf>), String> {
+    let Some(uri) = resource_location.filter(|u| !u.is_empty()) else { return Ok((crate::model::Model::paper_default(), None)) };
+    let dir = std::path::PathBuf::from(file_uri_path(uri));
+    let file = dir.join("model.json");
     // A packaged FMU always has its model: never fall back silently to another.
     let text = std::fs::read_to_string(&file).map_err(|e| format!("{} (from resource location {uri:?}): {e}", file.display()))?;
-    crate::model::Model::from_json(&text).map_err(|e| format!("{}: {e}", file.display()))
+    let model = crate::model::Model::from_json(&text).map_err(|e| format!("{}: {e}", file.display()))?;
+    Ok((model, Some(dir)))
+}
+
+/// The path a `file:` URI names (RFC 8089: file:///p, file://localhost/p and
+/// file:/p all name /p; percent-escapes decoded); anything else unchanged.
+pub(crate) fn file_uri_path(uri: &str) -> String {
+    let path = if let Some(rest) = uri.strip_prefix("file://") {
+        rest.strip_prefix("localhost").unwrap_or(rest)
+    } else if let Some(rest) = uri.strip_prefix("file:") {
+        rest
+    } else {
+        return uri.to_string();
+    };
+    percent_decode(path)
 }
 
 fn percent_decode(s: &str) -> String {
@@ -253,6 +261,10 @@ pub unsafe extern "C" fn fmi2Instantiate(
     loggingOn: fmi2Boolean,
 ) -> fmi2Component {
     let result = catch_unwind(AssertUnwindSafe(|| {
+        // faer's default is a rayon pool: in an FMU its threads would outlive
+        // every instance and pin the library. The systems are a few hundred
+        // DOFs, where threads do not pay: sequential (this library's own faer).
+        faer::set_global_parallelism(faer::Par::Seq);
         let logger = if functions.is_null() {
             Logger { logger: None, env: 0 }
         } else {
@@ -268,7 +280,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
             say(&format!("fmi2Instantiate: fmuType {fmuType}: this FMU supports Co-Simulation only"));
             return std::ptr::null_mut();
         }
-        let model = match packaged_model(c_str(fmuResourceLocation)) {
+        let (model, resource_dir) = match packaged_model(c_str(fmuResourceLocation)) {
             Ok(m) => m,
             Err(e) => {
                 say(&format!("fmi2Instantiate: cannot read the packaged model: {e}"));
@@ -300,7 +312,8 @@ pub unsafe extern "C" fn fmi2Instantiate(
             say(&format!("fmi2Instantiate: packaged model, {} drive: {e}", drive.name()));
             return std::ptr::null_mut();
         }
-        let inst = Instance::new(&name, model, drive, loggingOn != fmi2False, sink(&name, logger));
+        let mut inst = Instance::new(&name, model, drive, loggingOn != fmi2False, sink(&name, logger));
+        inst.resource_dir = resource_dir;
         Box::into_raw(Box::new(Component { inst })) as fmi2Component
     }));
     result.unwrap_or(std::ptr::null_mut())

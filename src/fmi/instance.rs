@@ -55,6 +55,8 @@ pub struct Params {
     /// Torque drive: rotor speed at the start [rad/s].
     #[serde(default)]
     pub initial_rotor_speed: f64,
+    /// A communication step needing more internal steps is refused.
+    pub max_internal_steps: i32,
 }
 
 /// Per-communication-step statistics over the internal steps.
@@ -110,6 +112,13 @@ pub struct Instance {
     /// Strings handed out by the last fmi2GetString of this instance.
     pub string_buffer: Vec<std::ffi::CString>,
     deferred_logs: Option<std::sync::Mutex<Vec<(Status, &'static str, String)>>>,
+    /// Validity warnings reported and still holding (reported once each).
+    active_warnings: Vec<String>,
+    /// The FMU's resources folder (relative `model_file` paths resolve here).
+    pub resource_dir: Option<std::path::PathBuf>,
+    /// Parameters set by the importer: with a `model_file`, the others take
+    /// the file's values, not the packaged model's start values.
+    set_by_user: Vec<Role>,
 }
 
 fn category_for(status: Status) -> &'static str {
@@ -137,8 +146,13 @@ fn default_params(model: &Model, table: &VariableTable) -> Params {
         journal_min_speed: real(Role::JournalMinSpeed, 10.0),
         model_file: String::new(),
         initial_rotor_speed: model.rated_input_speed_rad_s.unwrap_or(100.0),
+        max_internal_steps: DEFAULT_MAX_INTERNAL_STEPS,
     }
 }
+
+/// Default bound on the internal steps of one communication step: 1e6
+/// (10 s of simulated time at 1e-5 s, a few seconds of wall time).
+pub const DEFAULT_MAX_INTERNAL_STEPS: i32 = 1_000_000;
 
 fn default_inputs(drive: Drive) -> (f64, f64) {
     match drive {
@@ -169,6 +183,9 @@ impl Instance {
             holding_journal: false,
             string_buffer: Vec::new(),
             deferred_logs: None,
+            active_warnings: Vec::new(),
+            resource_dir: None,
+            set_by_user: Vec::new(),
         }
     }
 
@@ -243,15 +260,31 @@ impl Instance {
         self.time = 0.0;
         self.plant = None;
         self.holding_journal = false;
+        self.set_by_user.clear();
+        self.active_warnings.clear();
     }
 
-    /// The model the parameters describe.
+    /// Where `model_file` points: a path or `file:` URI; relative paths
+    /// resolve against the FMU's resources folder (not the process's
+    /// working directory).
+    fn model_file_path(&self) -> std::path::PathBuf {
+        let p = std::path::PathBuf::from(super::abi::file_uri_path(&self.params.model_file));
+        match &self.resource_dir {
+            Some(dir) if p.is_relative() => dir.join(p),
+            _ => p,
+        }
+    }
+
+    /// The model the parameters describe. With a `model_file`, the file's
+    /// unbalances, gravity, torsional supports and Newmark step hold unless
+    /// the importer set the matching parameter (which then wins).
     fn configured_model(&self) -> Result<Model, String> {
-        let mut m = if self.params.model_file.is_empty() {
+        let from_file = !self.params.model_file.is_empty();
+        let mut m = if !from_file {
             self.base_model.clone()
         } else {
-            let text =
-                std::fs::read_to_string(&self.params.model_file).map_err(|e| format!("model_file {:?}: {e}", self.params.model_file))?;
+            let path = self.model_file_path();
+            let text = std::fs::read_to_string(&path).map_err(|e| format!("model_file {:?} ({}): {e}", self.params.model_file, path.display()))?;
             let m = Model::from_json(&text).map_err(|e| format!("model_file {:?}: {e}", self.params.model_file))?;
             let sig = |m: &Model| {
                 let mut b: Vec<usize> = m.bearings.iter().map(|b| b.node).collect();
@@ -273,13 +306,25 @@ impl Instance {
             }
             m
         };
-        for (u, &v) in m.unbalances.iter_mut().zip(&self.params.unbalances) {
-            u.magnitude_kg_m = v;
+        let take = |role: Role| !from_file || self.set_by_user.contains(&role);
+        for (i, (u, &v)) in m.unbalances.iter_mut().zip(&self.params.unbalances).enumerate() {
+            if take(Role::Unbalance(i)) {
+                u.magnitude_kg_m = v;
+            }
         }
-        m.gravity_m_s2 = self.params.gravity;
-        for ((t, &k), &c) in m.torsional_supports.iter_mut().zip(&self.params.support_stiffness).zip(&self.params.support_damping) {
-            t.stiffness_n_m_rad = k;
-            t.damping_n_m_s_rad = c;
+        if take(Role::Gravity) {
+            m.gravity_m_s2 = self.params.gravity;
+        }
+        for (i, t) in m.torsional_supports.iter_mut().enumerate() {
+            if take(Role::SupportStiffness(i)) {
+                t.stiffness_n_m_rad = self.params.support_stiffness[i];
+            }
+            if take(Role::SupportDamping(i)) {
+                t.damping_n_m_s_rad = self.params.support_damping[i];
+            }
+        }
+        if take(Role::NewmarkStep) {
+            m.newmark_step_s = Some(self.params.newmark_step);
         }
         m.for_drive(self.drive).map_err(|e| format!("{} drive: {e}", self.drive.name()))
     }
@@ -310,8 +355,16 @@ impl Instance {
         let start = if self.params.start_at_equilibrium { Start::Steady } else { Start::Rest };
         let n_mesh = asm.meshes.len();
         let n_b = asm.bearings.len();
+        if self.drive == Drive::Speed && asm.torsion_is_free() {
+            return Err(format!(
+                "speed drive: no torsional support has stiffness ({} = 0 N.m/rad), so nothing reacts the input torque and the twist would grow without bound; give it a stiffness > 0, or use the torque drive ({})",
+                if asm.model.torsional_supports.len() == 1 { "generator_stiffness" } else { "every torsional_support_n*_stiffness" },
+                crate::fmi::variables::model_identifier(Drive::Torque)
+            ));
+        }
         self.plant = None;
-        let sim = Simulator::with_drive(asm, self.operating_point(), self.params.newmark_step, mesh, start, self.drive)?;
+        let dt = asm.model.newmark_step_s.unwrap_or(self.params.newmark_step);
+        let sim = Simulator::with_drive(asm, self.operating_point(), dt, mesh, start, self.drive)?;
         self.plant = Some(Plant {
             torques: sim.assembly().torque_probes(),
             sim,
@@ -388,7 +441,16 @@ impl Instance {
         }
         let inputs = self.inputs;
         let op = self.operating_point();
-        let Some(plant) = &mut self.plant else { return self.error("fmi2DoStep: no plant (internal state lost)") };
+        let Some(plant) = &self.plant else { return self.error("fmi2DoStep: no plant (internal state lost)") };
+        // Bounded work per call, checked before anything changes.
+        let (dt, internal) = (plant.sim.dt(), (h + plant.sim.carry) / plant.sim.dt());
+        if internal > self.params.max_internal_steps as f64 {
+            return self.error(&format!(
+                "fmi2DoStep: communicationStepSize = {h} s needs {internal:.0} internal steps of {dt} s, more than max_internal_steps = {} (raise it, or take shorter steps)",
+                self.params.max_internal_steps
+            ));
+        }
+        let plant = self.plant.as_mut().expect("checked above");
         let first = std::mem::take(&mut self.first_step_pending);
         if plant.built_for != inputs {
             // Masters that connect inputs only after fmi2ExitInitializationMode
@@ -412,6 +474,7 @@ impl Instance {
             self.note_journal_hold();
         }
         let plant = self.plant.as_mut().expect("checked above");
+
         let asm = plant.sim.assembly().clone();
         let n_mesh = asm.meshes.len();
         let mut st = Stats {
@@ -439,11 +502,30 @@ impl Instance {
         if st.samples > 0 {
             plant.stats = st;
         }
+        // Every output must be a number: a finite state can still overflow
+        // a statistic (force² of a 1e300 N.m torque).
+        let plant = self.plant.as_ref().expect("checked above");
+        for v in self.table.variables.iter().filter(|v| v.causality == Causality::Output) {
+            let x = output(plant, v.role);
+            if !x.is_finite() {
+                self.mode = Mode::Error;
+                return self.error(&format!("fmi2DoStep at t = {t} s: output {} = {x} (inputs {} and {})", v.name, inputs.0, inputs.1));
+            }
+        }
+        let warnings = validity_warnings(plant);
         self.time = t + h;
         if self.drive == Drive::Torque {
             self.note_journal_hold();
         }
-        Status::Ok
+        // Each condition is reported (fmi2Warning) when it starts, not at every step.
+        let keys: Vec<String> = warnings.iter().map(|(k, _)| k.clone()).collect();
+        let new: Vec<&(String, String)> = warnings.iter().filter(|(k, _)| !self.active_warnings.contains(k)).collect();
+        for (_, w) in &new {
+            self.log(Status::Warning, &format!("t = {} s: {w}", self.time));
+        }
+        let status = if new.is_empty() { Status::Ok } else { Status::Warning };
+        self.active_warnings = keys;
+        status
     }
 
     /// Value of a Real variable.
@@ -472,6 +554,11 @@ impl Instance {
                 output(plant, v.role)
             }
         };
+        if !value.is_finite() {
+            // Never hand out NaN or inf with fmi2OK (e.g. in the Error state
+            // after a step that overflowed, or at absurd inputs).
+            return Err(format!("{} = {value} is not a finite number (state {:?}; inputs {} and {})", v.name, self.mode, self.inputs.0, self.inputs.1));
+        }
         Ok(value)
     }
 
@@ -485,7 +572,6 @@ impl Instance {
         }
         self.check_settable(&v.name, v.causality)?;
         let p = &mut self.params;
-        let positive = |x: f64| if x > 0.0 { Ok(x) } else { Err(format!("{} = {x}: must be > 0", v.name)) };
         let non_negative = |x: f64| if x >= 0.0 { Ok(x) } else { Err(format!("{} = {x}: must be >= 0", v.name)) };
         match v.role {
             Role::InputSpeed | Role::RotorTorque => self.inputs.0 = value,
@@ -497,13 +583,22 @@ impl Instance {
                 }
                 p.initial_rotor_speed = value
             }
-            Role::NewmarkStep => p.newmark_step = positive(value)?,
+            Role::NewmarkStep => {
+                let (lo, hi) = NEWMARK_STEP_RANGE;
+                if !(value >= lo && value <= hi) {
+                    return Err(format!("{} = {value} s: must lie in [{lo}, {hi}] s", v.name));
+                }
+                p.newmark_step = value
+            }
             Role::Unbalance(i) => p.unbalances[i] = non_negative(value)?,
             Role::Gravity => p.gravity = non_negative(value)?,
             Role::SupportStiffness(i) => p.support_stiffness[i] = non_negative(value)?,
             Role::SupportDamping(i) => p.support_damping[i] = non_negative(value)?,
             Role::JournalMinSpeed => p.journal_min_speed = non_negative(value)?,
             _ => return Err(format!("{} is an output and cannot be set", v.name)),
+        }
+        if v.causality == Causality::Parameter && !self.set_by_user.contains(&v.role) {
+            self.set_by_user.push(v.role);
         }
         if self.mode != Mode::StepComplete {
             // Settings changed before the run: any provisional plant is stale.
@@ -529,23 +624,23 @@ impl Instance {
         match v.role {
             Role::BearingModel => Ok(self.params.bearing_model),
             Role::MeshStiffnessModel => Ok(self.params.mesh_stiffness_model),
+            Role::MaxInternalSteps => Ok(self.params.max_internal_steps),
             _ => Err(format!("value reference {vr} ({}) is not an Integer", v.name)),
         }
     }
 
     pub fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), String> {
         let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?.clone();
-        if !matches!(v.role, Role::BearingModel | Role::MeshStiffnessModel) {
+        if !matches!(v.role, Role::BearingModel | Role::MeshStiffnessModel | Role::MaxInternalSteps) {
             return Err(format!("value reference {vr} ({}) is not an Integer", v.name));
         }
         self.check_settable(&v.name, v.causality)?;
-        if !(1..=2).contains(&value) {
-            return Err(format!("{} = {value}: must be 1 or 2", v.name));
-        }
-        if v.role == Role::BearingModel {
-            self.params.bearing_model = value;
-        } else {
-            self.params.mesh_stiffness_model = value;
+        match v.role {
+            Role::MaxInternalSteps if value < 1 => return Err(format!("{} = {value}: must be >= 1", v.name)),
+            Role::MaxInternalSteps => self.params.max_internal_steps = value,
+            _ if !(1..=2).contains(&value) => return Err(format!("{} = {value}: must be 1 or 2", v.name)),
+            Role::BearingModel => self.params.bearing_model = value,
+            _ => self.params.mesh_stiffness_model = value,
         }
         self.plant = None;
         Ok(())
@@ -621,6 +716,42 @@ impl Instance {
     }
 }
 
+/// Where the linear model stops being trustworthy: a mesh deflection over
+/// 2 % of the normal module (tooth contact is no longer a small
+/// perturbation: 10 kN·m on the default model gives 0.44 mm, 17 %), a
+/// journal film's static eccentricity over 0.9 (the refusal is at 0.95).
+fn validity_warnings(p: &Plant) -> Vec<(String, String)> {
+    let sim = &p.sim;
+    let asm = sim.assembly();
+    let mut w = Vec::new();
+    for (i, m) in asm.meshes.iter().enumerate() {
+        let d = sim.mesh_deflection(i);
+        let mn = m.geometry.normal_module;
+        if d.abs() > 0.02 * mn {
+            w.push((format!("mesh {i}"), format!(
+                "mesh {}-{}: deflection {d:.3e} m is {:.1} % of the normal module {mn} m (over 2 %): the linear mesh model is outside its range",
+                m.driver_node,
+                m.driven_node,
+                100.0 * d.abs() / mn
+            )));
+        }
+    }
+    if sim.operating_point().bearings == BearingKind::Journal {
+        for (site, t) in asm.bearings.iter().zip(&sim.bearing_record().terms) {
+            if let Some(j) = site.journal {
+                let e = t[10].hypot(t[11]) / j.radial_clearance_m;
+                if e > 0.9 {
+                    w.push((
+                        format!("journal {}", site.node),
+                        format!("journal bearing at node {}: static eccentricity ratio {e:.3} is over 0.9 (refused at 0.95)", site.node),
+                    ));
+                }
+            }
+        }
+    }
+    w
+}
+
 /// An output's value from the plant.
 fn output(p: &Plant, role: Role) -> f64 {
     let sim = &p.sim;
@@ -668,6 +799,96 @@ fn output(p: &Plant, role: Role) -> f64 {
     }
 }
 
+/// UUID v5 (SHA-1) of the serialised state, its integrity check.
+fn checksum(json: &[u8]) -> String {
+    uuid::Uuid::new_v5(&uuid::Uuid::from_bytes(*b"drivetrain-state"), json).to_string()
+}
+
+impl Instance {
+    /// Everything in a saved state that this instance's model and the
+    /// setters would refuse, refused here too (a checksum catches damage,
+    /// this catches states written by hand or by another build).
+    fn check_serial(&self, s: &SerialState) -> Result<(), String> {
+        let finite = |name: &str, v: f64| if v.is_finite() { Ok(()) } else { Err(format!("{name} = {v} is not finite")) };
+        let len = |name: &str, got: usize, want: usize| {
+            if got == want {
+                Ok(())
+            } else {
+                Err(format!("{name} has {got} entries, the model needs {want}"))
+            }
+        };
+        finite("time", s.time)?;
+        finite("inputs.0", s.inputs.0)?;
+        finite("inputs.1", s.inputs.1)?;
+        let p = &s.params;
+        check_params(p, &self.base_model)?;
+        if let Some(sp) = &s.plant {
+            let m = &self.base_model;
+            let n_dof = 5 * m.validate().map_err(|e| e.to_string())?.n_nodes;
+            for (name, v) in [("state.q", &sp.state.q), ("state.v", &sp.state.v), ("state.a", &sp.state.a)] {
+                len(name, v.len(), n_dof)?;
+                if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+                    return Err(format!("{name} holds {x}"));
+                }
+            }
+            for (name, v) in [("state.t", sp.state.t), ("phase", sp.phase), ("reference_speed", sp.reference_speed), ("carry", sp.carry)] {
+                finite(name, v)?;
+            }
+            if !(sp.carry >= 0.0 && sp.carry < crate::analysis::time_response::MIN_STEP_FRACTION * p.newmark_step) {
+                return Err(format!("carry = {} s is outside [0, 1e-3 x newmark_step)", sp.carry));
+            }
+            finite("built_for.0", sp.built_for.0)?;
+            finite("built_for.1", sp.built_for.1)?;
+            len("bearings.terms", sp.bearings.terms.len(), m.bearings.len())?;
+            if sp.bearings.terms.iter().flatten().any(|x| !x.is_finite()) {
+                return Err("bearing terms hold a non-finite value".into());
+            }
+            len("stats.force_sq_sum", sp.stats.force_sq_sum.len(), m.meshes.len())?;
+            len("stats.force_max", sp.stats.force_max.len(), m.meshes.len())?;
+            len("stats.r_max", sp.stats.r_max.len(), m.bearings.len())?;
+        }
+        Ok(())
+    }
+}
+
+/// The parameter ranges the setters enforce, for states restored whole.
+fn check_params(p: &Params, model: &Model) -> Result<(), String> {
+    let range = |name: &str, v: f64, lo: f64, hi: f64| {
+        if v.is_finite() && v >= lo && v <= hi {
+            Ok(())
+        } else {
+            Err(format!("{name} = {v} is outside [{lo}, {hi}]"))
+        }
+    };
+    if !(1..=2).contains(&p.bearing_model) {
+        return Err(format!("bearing_model = {} must be 1 or 2", p.bearing_model));
+    }
+    if !(1..=2).contains(&p.mesh_stiffness_model) {
+        return Err(format!("mesh_stiffness_model = {} must be 1 or 2", p.mesh_stiffness_model));
+    }
+    range("newmark_step", p.newmark_step, NEWMARK_STEP_RANGE.0, NEWMARK_STEP_RANGE.1)?;
+    range("gravity", p.gravity, 0.0, f64::MAX)?;
+    range("journal_min_speed", p.journal_min_speed, 0.0, f64::MAX)?;
+    range("initial_rotor_speed", p.initial_rotor_speed, -f64::MAX, f64::MAX)?;
+    if p.unbalances.len() != model.unbalances.len()
+        || p.support_stiffness.len() != model.torsional_supports.len()
+        || p.support_damping.len() != model.torsional_supports.len()
+    {
+        return Err("parameter vectors do not match the model's unbalances and supports".into());
+    }
+    for (name, v) in p.unbalances.iter().map(|v| ("unbalance", *v)).chain(p.support_stiffness.iter().map(|v| ("support stiffness", *v))).chain(p.support_damping.iter().map(|v| ("support damping", *v))) {
+        range(name, v, 0.0, f64::MAX)?;
+    }
+    if p.max_internal_steps < 1 {
+        return Err(format!("max_internal_steps = {} must be >= 1", p.max_internal_steps));
+    }
+    Ok(())
+}
+
+/// The Newmark steps the FMU accepts [s]: below 1e-7 s a 1 s communication
+/// step would take 1e7 internal steps; above 1e-3 s no mesh is resolved.
+pub const NEWMARK_STEP_RANGE: (f64, f64) = (1e-7, 1e-3);
+
 /// The serialisable part of a snapshot: enough to rebuild the plant in a
 /// fresh instance (of the same FMU) and continue bit for bit.
 #[derive(Serialize, Deserialize)]
@@ -690,6 +911,8 @@ pub struct SerialPlant {
     pub reference_speed: f64,
     /// The operating point's bearing terms, restored as saved.
     pub bearings: crate::analysis::time_response::BearingRecord,
+    /// Time carried into the next step [s].
+    pub carry: f64,
     pub built_for: (f64, f64),
     pub stats: Stats,
 }
@@ -708,18 +931,31 @@ impl Instance {
                 phase: p.sim.phase,
                 reference_speed: p.sim.operating_point().speed_rad_s,
                 bearings: p.sim.bearing_record(),
+                carry: p.sim.carry,
                 built_for: p.built_for,
                 stats: p.stats.clone(),
             }),
         };
-        serde_json::to_vec(&ser).expect("state serialises")
+        let json = serde_json::to_vec(&ser).expect("state serialises");
+        // A checksum line first: any flipped bit is refused, not integrated.
+        let mut out = checksum(&json).into_bytes();
+        out.push(b'\n');
+        out.extend_from_slice(&json);
+        out
     }
 
     pub fn deserialize(&mut self, bytes: &[u8]) -> Result<Snapshot, String> {
-        let ser: SerialState = serde_json::from_slice(bytes).map_err(|e| format!("serialized FMU state is corrupt: {e}"))?;
+        let corrupt = |why: String| format!("serialized FMU state is corrupt: {why}");
+        let nl = bytes.iter().position(|&b| b == b'\n').ok_or_else(|| corrupt("no checksum line".into()))?;
+        let (sum, json) = (&bytes[..nl], &bytes[nl + 1..]);
+        if sum != checksum(json).as_bytes() {
+            return Err(corrupt(format!("checksum mismatch ({} bytes)", bytes.len())));
+        }
+        let ser: SerialState = serde_json::from_slice(json).map_err(|e| corrupt(e.to_string()))?;
         if ser.guid != self.table.guid() {
             return Err(format!("serialized FMU state belongs to another FMU (GUID {})", ser.guid));
         }
+        self.check_serial(&ser).map_err(corrupt)?;
         let plant = match ser.plant {
             None => None,
             Some(sp) => {
@@ -740,6 +976,7 @@ impl Instance {
                 let p = plant.as_mut().expect("built");
                 p.sim.state = sp.state;
                 p.sim.phase = sp.phase;
+                p.sim.carry = sp.carry;
                 p.stats = sp.stats;
                 plant
             }

@@ -46,6 +46,7 @@ pub enum Role {
     SupportDamping(usize),
     StartAtEquilibrium,
     JournalMinSpeed,
+    MaxInternalSteps,
     ModelFile,
     /// Output of bearing `index` (model order): 0 x, 1 y, 2 fx, 3 fy, 4 r_max.
     Bearing(usize, u8),
@@ -132,6 +133,9 @@ pub const UNITS: &[(&str, [i32; 4])] = &[
 pub struct VariableTable {
     pub drive: Drive,
     pub variables: Vec<Variable>,
+    /// The packaged model in canonical form (compact JSON of the parsed
+    /// model), part of the GUID: two FMUs of different models never share it.
+    pub model_json: String,
 }
 
 impl VariableTable {
@@ -276,6 +280,14 @@ impl VariableTable {
             Role::JournalMinSpeed,
         );
         push(
+            "max_internal_steps".into(),
+            "Most internal Newmark steps one communication step may take; a longer step is refused with fmi2Error (bounds the work of one call)".into(),
+            Parameter,
+            None,
+            Start::Integer(1_000_000),
+            Role::MaxInternalSteps,
+        );
+        push(
             "model_file".into(),
             "Model JSON file; empty = the packaged resource".into(),
             Parameter,
@@ -388,7 +400,7 @@ impl VariableTable {
                 }
             }
         }
-        VariableTable { drive, variables: v }
+        VariableTable { drive, variables: v, model_json: serde_json::to_string(model).expect("a model always serialises") }
     }
 
     pub fn get(&self, vr: u32) -> Option<&Variable> {
@@ -405,9 +417,10 @@ impl VariableTable {
             + model_identifier(self.drive)
     }
 
-    /// GUID derived from the interface (UUID v5 of the fingerprint).
+    /// GUID derived from the interface and the model (UUID v5 of the
+    /// fingerprint and the canonical model JSON): another model, another GUID.
     pub fn guid(&self) -> String {
         let ns = uuid::Uuid::from_bytes(*b"GearedDrivetrain");
-        format!("{{{}}}", uuid::Uuid::new_v5(&ns, self.fingerprint().as_bytes()))
+        format!("{{{}}}", uuid::Uuid::new_v5(&ns, (self.fingerprint() + "\n" + &self.model_json).as_bytes()))
     }
 }

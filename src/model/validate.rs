@@ -185,7 +185,9 @@ impl Model {
             positive("rated_input_speed_rad_s", w)?;
         }
         if let Some(dt) = self.newmark_step_s {
-            positive("newmark_step_s", dt)?;
+            if !(dt >= 1e-7 && dt <= 1e-3) {
+                return Err(err("newmark_step_s", dt, "must lie in [1e-7, 1e-3] s (the FMU's range)"));
+            }
         }
         let mut gear_at: HashMap<usize, usize> = HashMap::new();
         for (i, g) in self.gears.iter().enumerate() {

@@ -93,6 +93,7 @@ EXPECTED_PARAMETERS = {
     "generator_damping": ("Real", 50.0),
     "start_at_equilibrium": ("Boolean", True),
     "journal_min_speed": ("Real", 10.0),
+    "max_internal_steps": ("Integer", 1000000),
     "model_file": ("String", ""),
 }
 
