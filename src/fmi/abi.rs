@@ -82,11 +82,18 @@ fn sink(name: &str, l: Logger) -> super::instance::LogSink {
 
 /// Runs `f` on the instance behind `c`, turning a panic into fmi2Fatal.
 fn guard(c: fmi2Component, func: &str, f: impl FnOnce(&mut Instance) -> fmi2Status) -> fmi2Status {
+    guard_args(c, func, String::new, f)
+}
+
+/// [`guard`] that logs the call's arguments under `logCalls` (formatted only then).
+fn guard_args(c: fmi2Component, func: &str, args: impl FnOnce() -> String, f: impl FnOnce(&mut Instance) -> fmi2Status) -> fmi2Status {
     if c.is_null() {
         return ERROR;
     }
     let comp = unsafe { &mut *(c as *mut Component) };
-    comp.inst.log_call(func);
+    if comp.inst.logs_calls() {
+        comp.inst.log_call(&format!("{func}({})", args()));
+    }
     match catch_unwind(AssertUnwindSafe(|| f(&mut comp.inst))) {
         Ok(s) => s,
         Err(payload) => {
@@ -352,7 +359,8 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
     _stopTimeDefined: fmi2Boolean,
     _stopTime: fmi2Real,
 ) -> fmi2Status {
-    guard(c, "fmi2SetupExperiment", |inst| {
+    let args = || format!("startTime = {startTime:?} s");
+    guard_args(c, "fmi2SetupExperiment", args, |inst| {
         if let Err(s) = inst.check("fmi2SetupExperiment", &[Mode::Instantiated]) {
             return s as c_int;
         }
@@ -398,7 +406,8 @@ macro_rules! getter {
     ($fname:ident, $t:ty, $method:ident, $conv:expr) => {
         #[no_mangle]
         pub unsafe extern "C" fn $fname(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *mut $t) -> fmi2Status {
-            guard(c, stringify!($fname), |inst| {
+            let args = || slice(vr, nvr).map_or("NULL".into(), |r| format!("vr {r:?}"));
+            guard_args(c, stringify!($fname), args, |inst| {
                 let body = |inst: &mut Instance| {
                     if let Err(s) = inst.check(stringify!($fname), GET_STATES) {
                         return s as c_int;
@@ -458,7 +467,11 @@ macro_rules! setter {
     ($fname:ident, $t:ty, $method:ident, $conv:expr) => {
         #[no_mangle]
         pub unsafe extern "C" fn $fname(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *const $t) -> fmi2Status {
-            guard(c, stringify!($fname), |inst| {
+            let args = || match (slice(vr, nvr), slice(value, nvr)) {
+                (Some(r), Some(v)) => r.iter().zip(v).map(|(r, v)| format!("vr {r} = {:?}", v)).collect::<Vec<_>>().join(", "),
+                _ => "NULL".into(),
+            };
+            guard_args(c, stringify!($fname), args, |inst| {
                 if let Err(s) = inst.check(stringify!($fname), SET_STATES) {
                     return s as c_int;
                 }
@@ -652,7 +665,8 @@ pub unsafe extern "C" fn fmi2DoStep(
     communicationStepSize: fmi2Real,
     _noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
 ) -> fmi2Status {
-    guard(c, "fmi2DoStep", |inst| on_worker(inst, |inst| inst.do_step(currentCommunicationPoint, communicationStepSize) as c_int))
+    let args = || format!("t = {currentCommunicationPoint:?} s, h = {communicationStepSize:?} s");
+    guard_args(c, "fmi2DoStep", args, |inst| on_worker(inst, |inst| inst.do_step(currentCommunicationPoint, communicationStepSize) as c_int))
 }
 
 #[no_mangle]

@@ -218,8 +218,13 @@ impl Instance {
         }
     }
 
+    /// True when `logCalls` messages are delivered.
+    pub fn logs_calls(&self) -> bool {
+        self.logging_on && (self.categories.is_empty() || self.categories.iter().any(|c| c == "logCalls"))
+    }
+
     pub fn log_call(&self, msg: &str) {
-        if self.logging_on && (self.categories.is_empty() || self.categories.iter().any(|c| c == "logCalls")) {
+        if self.logs_calls() {
             (self.log_sink)(Status::Ok, "logCalls", msg);
         }
     }
