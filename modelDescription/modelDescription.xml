@@ -4,15 +4,18 @@
   <UnitDefinitions>
     <Unit name="m">
       <BaseUnit m="1"/>
+      <DisplayUnit name="um" factor="1000000"/>
     </Unit>
     <Unit name="N">
       <BaseUnit kg="1" m="1" s="-2"/>
+      <DisplayUnit name="kN" factor="0.001"/>
     </Unit>
     <Unit name="rad">
       <BaseUnit rad="1"/>
     </Unit>
     <Unit name="rad/s">
       <BaseUnit s="-1" rad="1"/>
+      <DisplayUnit name="rpm" factor="9.549296585513721"/>
     </Unit>
     <Unit name="N.m">
       <BaseUnit kg="1" m="2" s="-2"/>
@@ -88,100 +91,100 @@
       <String start=""/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n3.x" valueReference="14" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n3.y" valueReference="15" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n3.fx" valueReference="16" description="x force of the bearing on the shaft" causality="output" variability="continuous">
-      <Real unit="N"/>
+      <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n3.fy" valueReference="17" description="y force of the bearing on the shaft" causality="output" variability="continuous">
-      <Real unit="N"/>
+      <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n3.r_max" valueReference="18" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n27.x" valueReference="19" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n27.y" valueReference="20" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n27.fx" valueReference="21" description="x force of the bearing on the shaft" causality="output" variability="continuous">
-      <Real unit="N"/>
+      <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n27.fy" valueReference="22" description="y force of the bearing on the shaft" causality="output" variability="continuous">
-      <Real unit="N"/>
+      <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n27.r_max" valueReference="23" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n30.x" valueReference="24" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n30.y" valueReference="25" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n30.fx" valueReference="26" description="x force of the bearing on the shaft" causality="output" variability="continuous">
-      <Real unit="N"/>
+      <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n30.fy" valueReference="27" description="y force of the bearing on the shaft" causality="output" variability="continuous">
-      <Real unit="N"/>
+      <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n30.r_max" valueReference="28" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n54.x" valueReference="29" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n54.y" valueReference="30" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n54.fx" valueReference="31" description="x force of the bearing on the shaft" causality="output" variability="continuous">
-      <Real unit="N"/>
+      <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n54.fy" valueReference="32" description="y force of the bearing on the shaft" causality="output" variability="continuous">
-      <Real unit="N"/>
+      <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n54.r_max" valueReference="33" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="gear_n23.x" valueReference="34" description="x of the gear node" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="gear_n23.y" valueReference="35" description="y of the gear node" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="gear_n23.theta_z" valueReference="36" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
-      <Real unit="rad"/>
+      <Real unit="rad" nominal="0.001"/>
     </ScalarVariable>
     <ScalarVariable name="gear_n34.x" valueReference="37" description="x of the gear node" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="gear_n34.y" valueReference="38" description="y of the gear node" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="gear_n34.theta_z" valueReference="39" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
-      <Real unit="rad"/>
+      <Real unit="rad" nominal="0.001"/>
     </ScalarVariable>
     <ScalarVariable name="mesh.deflection" valueReference="40" description="mesh deflection h&apos;q along the tooth normal, static part included" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="mesh.force" valueReference="41" description="mesh force k(t) h&apos;q, positive in compression" causality="output" variability="continuous">
-      <Real unit="N"/>
+      <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
     <ScalarVariable name="mesh.stiffness" valueReference="42" description="mesh stiffness k(t)" causality="output" variability="continuous">
       <Real unit="N/m"/>
     </ScalarVariable>
     <ScalarVariable name="mesh.force_rms" valueReference="43" description="RMS of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
-      <Real unit="N"/>
+      <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
     <ScalarVariable name="mesh.force_max" valueReference="44" description="max of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
-      <Real unit="N"/>
+      <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
     <ScalarVariable name="output_speed" valueReference="45" description="Speed of node 56 (signed): its shaft&apos;s ratio times the input shaft&apos;s reference speed plus its torsional velocity" causality="output" variability="continuous">
-      <Real unit="rad/s"/>
+      <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
     <ScalarVariable name="input_shaft_torque" valueReference="46" description="Torque in the input shaft&apos;s element next to node 1 (elastic plus damping), positive transmitting drive torque into the train" causality="output" variability="continuous">
       <Real unit="N.m"/>

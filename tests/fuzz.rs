@@ -36,14 +36,14 @@
 //!    and fmi2FreeFMUstate/fmi2FreeInstance end it. Which calls succeed is
 //!    not asserted.
 //!
-//! Bounded run (part of the test command; about 25 s on one core in release):
+//! Bounded run (part of the test command; about 21 s on one core in release):
 //!     cargo test --release --test fuzz
 //! Longer runs: the number of cases of every property from `FUZZ_CASES`, or
 //! per property `FUZZ_CASES_MODEL`, `FUZZ_CASES_STATE`, `FUZZ_CASES_CALLS`,
 //! `FUZZ_BITFLIPS` (the census; default 300). Statistics with `--nocapture`:
 //!     FUZZ_CASES=20000 cargo test --release --test fuzz -- --nocapture
 //!     FUZZ_CASES_CALLS=5000 cargo test --release --test fuzz random_call_sequences -- --nocapture
-//! (a case costs about 0.6 ms in property 1, 2 ms in 2, 20 ms in 3.)
+//! (a case costs about 0.5 ms in property 1, 1.5 ms in 2, 25 ms in 3.)
 //! Seeds: proptest's `PROPTEST_RNG_SEED=<u64>` fixes the random properties
 //! (otherwise random per run); `FUZZ_SEED=<u64>` the census (default fixed).
 //! `FUZZ_VERBOSE=1` prints every case before it runs (to name the input of
@@ -78,7 +78,7 @@ use std::time::Instant;
 // Configuration
 // ---------------------------------------------------------------------------
 
-/// Default case counts: the whole file in about 30 s on one core (release).
+/// Default case counts: the whole file in about 21 s on one core (release).
 const CASES_MODEL: u32 = 10_000;
 const CASES_STATE: u32 = 3000;
 const CASES_CALLS: u32 = 400;
@@ -724,17 +724,15 @@ fn model_loader_survives_mutations() {
     }
 }
 
-/// Finding reproducer (not run by default: it aborts the test process on
-/// allocation failure): `Model::validate` allocates per node without a
-/// bound, so a count of 10^12 takes all memory or aborts.
-/// `cargo test --release --test fuzz huge_element_count -- --ignored`
+/// The fuzzer's finding, fixed: `Model::validate` allocated per node without
+/// a bound, so an element count of 10^12 took all memory and aborted the
+/// process. Validation now refuses it before allocating, naming the field.
 #[test]
-#[ignore]
-fn huge_element_count_reproducer() {
+fn huge_element_count_is_refused() {
     let text = DEFAULT_MODEL_JSON.replacen("\"count\": 27", "\"count\": 1000000000000", 1);
     let model = Model::from_json(&text).expect("parses");
-    let r = model.validate();
-    assert!(r.is_err(), "a model of 10^12 elements validated");
+    let e = model.validate().expect_err("a model of 10^12 elements validated");
+    assert_eq!(e.field, "shafts[0].elements[0].count", "{e}");
 }
 
 // ---------------------------------------------------------------------------

@@ -4,15 +4,18 @@
   <UnitDefinitions>
     <Unit name="m">
       <BaseUnit m="1"/>
+      <DisplayUnit name="um" factor="1000000"/>
     </Unit>
     <Unit name="N">
       <BaseUnit kg="1" m="1" s="-2"/>
+      <DisplayUnit name="kN" factor="0.001"/>
     </Unit>
     <Unit name="rad">
       <BaseUnit rad="1"/>
     </Unit>
     <Unit name="rad/s">
       <BaseUnit s="-1" rad="1"/>
+      <DisplayUnit name="rpm" factor="9.549296585513721"/>
     </Unit>
     <Unit name="N.m">
       <BaseUnit kg="1" m="2" s="-2"/>
@@ -79,100 +82,100 @@
       <String start=""/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n3.x" valueReference="13" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n3.y" valueReference="14" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n3.fx" valueReference="15" description="x force of the bearing on the shaft" causality="output" variability="continuous">
-      <Real unit="N"/>
+      <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n3.fy" valueReference="16" description="y force of the bearing on the shaft" causality="output" variability="continuous">
-      <Real unit="N"/>
+      <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n3.r_max" valueReference="17" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n27.x" valueReference="18" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n27.y" valueReference="19" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n27.fx" valueReference="20" description="x force of the bearing on the shaft" causality="output" variability="continuous">
-      <Real unit="N"/>
+      <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n27.fy" valueReference="21" description="y force of the bearing on the shaft" causality="output" variability="continuous">
-      <Real unit="N"/>
+      <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n27.r_max" valueReference="22" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n30.x" valueReference="23" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n30.y" valueReference="24" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n30.fx" valueReference="25" description="x force of the bearing on the shaft" causality="output" variability="continuous">
-      <Real unit="N"/>
+      <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n30.fy" valueReference="26" description="y force of the bearing on the shaft" causality="output" variability="continuous">
-      <Real unit="N"/>
+      <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n30.r_max" valueReference="27" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n54.x" valueReference="28" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n54.y" valueReference="29" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n54.fx" valueReference="30" description="x force of the bearing on the shaft" causality="output" variability="continuous">
-      <Real unit="N"/>
+      <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n54.fy" valueReference="31" description="y force of the bearing on the shaft" causality="output" variability="continuous">
-      <Real unit="N"/>
+      <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
     <ScalarVariable name="bearing_n54.r_max" valueReference="32" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="gear_n23.x" valueReference="33" description="x of the gear node" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="gear_n23.y" valueReference="34" description="y of the gear node" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="gear_n23.theta_z" valueReference="35" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
-      <Real unit="rad"/>
+      <Real unit="rad" nominal="0.001"/>
     </ScalarVariable>
     <ScalarVariable name="gear_n34.x" valueReference="36" description="x of the gear node" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="gear_n34.y" valueReference="37" description="y of the gear node" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="gear_n34.theta_z" valueReference="38" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
-      <Real unit="rad"/>
+      <Real unit="rad" nominal="0.001"/>
     </ScalarVariable>
     <ScalarVariable name="mesh.deflection" valueReference="39" description="mesh deflection h&apos;q along the tooth normal, static part included" causality="output" variability="continuous">
-      <Real unit="m"/>
+      <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="mesh.force" valueReference="40" description="mesh force k(t) h&apos;q, positive in compression" causality="output" variability="continuous">
-      <Real unit="N"/>
+      <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
     <ScalarVariable name="mesh.stiffness" valueReference="41" description="mesh stiffness k(t)" causality="output" variability="continuous">
       <Real unit="N/m"/>
     </ScalarVariable>
     <ScalarVariable name="mesh.force_rms" valueReference="42" description="RMS of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
-      <Real unit="N"/>
+      <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
     <ScalarVariable name="mesh.force_max" valueReference="43" description="max of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
-      <Real unit="N"/>
+      <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
     <ScalarVariable name="output_speed" valueReference="44" description="Speed of node 56 (signed): its shaft&apos;s ratio times the input shaft&apos;s reference speed plus its torsional velocity" causality="output" variability="continuous">
-      <Real unit="rad/s"/>
+      <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
     <ScalarVariable name="input_shaft_torque" valueReference="45" description="Torque in the input shaft&apos;s element next to node 1 (elastic plus damping), positive transmitting drive torque into the train" causality="output" variability="continuous">
       <Real unit="N.m"/>
@@ -181,16 +184,16 @@
       <Real unit="N.m"/>
     </ScalarVariable>
     <ScalarVariable name="rotor_speed" valueReference="47" description="Absolute speed of the input (rotor) node" causality="output" variability="continuous">
-      <Real unit="rad/s"/>
+      <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
     <ScalarVariable name="rotor_azimuth" valueReference="48" description="Absolute angle of the input (rotor) node, continuous (not wrapped)" causality="output" variability="continuous">
       <Real unit="rad"/>
     </ScalarVariable>
     <ScalarVariable name="generator_speed" valueReference="49" description="Absolute speed of the generator node, positive in its sense of rotation" causality="output" variability="continuous">
-      <Real unit="rad/s"/>
+      <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
     <ScalarVariable name="train_speed" valueReference="50" description="Rigid-body speed of the whole train referred to the input shaft: its angular momentum over J_eq" causality="output" variability="continuous">
-      <Real unit="rad/s"/>
+      <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

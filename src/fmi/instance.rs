@@ -851,6 +851,12 @@ impl Instance {
             len("stats.force_sq_sum", sp.stats.force_sq_sum.len(), m.meshes.len())?;
             len("stats.force_max", sp.stats.force_max.len(), m.meshes.len())?;
             len("stats.r_max", sp.stats.r_max.len(), m.bearings.len())?;
+            if sp.stats.force_sq_sum.iter().chain(&sp.stats.r_max).any(|x| !(x.is_finite() && *x >= 0.0)) {
+                return Err("step statistics must be finite and >= 0".into());
+            }
+            if sp.stats.force_max.iter().any(|x| !x.is_finite() && *x != f64::NEG_INFINITY) {
+                return Err("stats.force_max holds a non-finite value".into());
+            }
         }
         Ok(())
     }

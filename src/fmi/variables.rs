@@ -95,7 +95,30 @@ pub struct Variable {
     pub role: Role,
 }
 
+/// Display units offered for an SI unit: (name, factor, offset) with
+/// display = factor·SI + offset (FMI 2.0 DisplayUnit).
+pub const DISPLAY_UNITS: &[(&str, &str, f64)] = &[("m", "um", 1e6), ("N", "kN", 1e-3), ("rad/s", "rpm", 30.0 / std::f64::consts::PI)];
+
 impl Variable {
+    /// The display unit an importer should show by default, where it helps:
+    /// µm for displacements, kN for forces, rpm for speeds.
+    pub fn display_unit(&self) -> Option<&'static str> {
+        let u = self.unit?;
+        if self.causality != Causality::Output {
+            return None;
+        }
+        DISPLAY_UNITS.iter().find(|(si, _, _)| *si == u).map(|(_, d, _)| *d)
+    }
+
+    /// Typical magnitude of an output, for importers that scale (nominal):
+    /// displacements 1e-5 m, torsional deflections 1e-3 rad.
+    pub fn nominal(&self) -> Option<f64> {
+        match (self.causality, self.unit) {
+            (Causality::Output, Some("m")) => Some(1e-5),
+            (Causality::Output, Some("rad")) if matches!(self.role, Role::Gear(..)) => Some(1e-3),
+            _ => None,
+        }
+    }
     pub fn type_name(&self) -> &'static str {
         match self.start {
             Start::Real(_) => "Real",

@@ -1,6 +1,6 @@
 //! modelDescription.xml, generated from the variable table with quick-xml.
 
-use super::variables::{model_identifier, Causality, Start, VariableTable, UNITS};
+use super::variables::{model_identifier, Causality, Start, VariableTable, DISPLAY_UNITS, UNITS};
 use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
 use quick_xml::Writer;
 
@@ -75,6 +75,12 @@ pub fn model_description(table: &VariableTable, model_name: &str) -> String {
             }
         }
         w.write_event(Event::Empty(b)).expect(ok);
+        for (_, d, factor) in DISPLAY_UNITS.iter().filter(|(si, _, _)| si == name) {
+            let mut du = BytesStart::new("DisplayUnit");
+            du.push_attribute(("name", *d));
+            du.push_attribute(("factor", fmt_real(*factor).as_str()));
+            w.write_event(Event::Empty(du)).expect(ok);
+        }
         w.write_event(Event::End(BytesEnd::new("Unit"))).expect(ok);
     }
     w.write_event(Event::End(BytesEnd::new("UnitDefinitions"))).expect(ok);
@@ -109,6 +115,12 @@ pub fn model_description(table: &VariableTable, model_name: &str) -> String {
         let mut t = BytesStart::new(v.type_name());
         if let Some(u) = v.unit {
             t.push_attribute(("unit", u));
+        }
+        if let Some(d) = v.display_unit() {
+            t.push_attribute(("displayUnit", d));
+        }
+        if let Some(n) = v.nominal() {
+            t.push_attribute(("nominal", fmt_real(n).as_str()));
         }
         if v.causality != Causality::Output {
             let s = match &v.start {

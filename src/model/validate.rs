@@ -78,6 +78,10 @@ fn non_negative(field: &str, v: f64) -> Result<f64, ModelError> {
     }
 }
 
+/// Most nodes a model may have (5 DOF each; the analyses are dense or
+/// banded in them, and 100 000 nodes is far beyond any drivetrain).
+pub const MAX_NODES: usize = 100_000;
+
 /// Normal module of a gear, `m_n = d cos β / z` [m].
 pub fn normal_module(g: &Gear) -> f64 {
     g.pitch_diameter_m * g.helix_angle_rad.cos() / g.teeth as f64
@@ -120,6 +124,11 @@ impl Model {
                 let q = format!("{p}.elements[{e}]");
                 if g.count == 0 {
                     return Err(err(format!("{q}.count"), 0, "must be at least 1"));
+                }
+                // A bound before anything is allocated per node (a typo of
+                // 1e12 would otherwise exhaust memory and abort the process).
+                if g.count > MAX_NODES || node_shaft.len() + g.count > MAX_NODES {
+                    return Err(err(format!("{q}.count"), g.count, format!("the model may have at most {MAX_NODES} nodes")));
                 }
                 positive(&format!("{q}.length_m"), g.length_m)?;
                 positive(&format!("{q}.outer_diameter_m"), g.outer_diameter_m)?;
