@@ -494,7 +494,7 @@ impl Assembly {
             out.push(p);
         }
         let supports = &self.model.torsional_supports;
-        let gen = self.model.generator_node.or(if supports.len() == 1 { Some(supports[0].node) } else { None });
+        let gen = self.model.generator_node_or_support();
         if let Some(g) = gen {
             if let Some(p) = self.torque_leaving(g) {
                 let neg = |v: Vec<(usize, f64)>| v.into_iter().map(|(i, c)| (i, -c)).collect();

@@ -469,17 +469,29 @@ impl Simulator {
             self.f_const = self.asm.constant_load(&op, &self.bearing_terms);
         } else {
             let bs = self.asm.bearing_state(&op, self.reactions.as_deref())?;
-            let (sys, f_const) = self.asm.linear_system_with(&op, &bs.terms);
-            let factors = sys.factorise(self.dt)?;
-            self.bearing_terms = bs.terms;
-            self.reactions = bs.reactions;
-            self.sys = sys;
-            self.f_const = f_const;
-            self.factors = factors;
-            self.other = None;
+            return self.install(op, bs.terms, bs.reactions);
         }
         self.op = op;
         self.refresh_acceleration()
+    }
+
+    /// Rebuilds the system at `op` from these bearing terms and refactorises;
+    /// nothing changes if the factorisation fails. Makes q'' consistent.
+    fn install(&mut self, op: OperatingPoint, terms: Vec<BearingTerm>, reactions: Option<Vec<nalgebra::Vector2<f64>>>) -> Result<(), String> {
+        let (sys, f_const) = self.asm.linear_system_with(&op, &terms);
+        self.factors = sys.factorise(self.dt)?;
+        self.sys = sys;
+        self.f_const = f_const;
+        self.other = None;
+        self.bearing_terms = terms;
+        self.reactions = reactions;
+        self.op = op;
+        self.refresh_acceleration()
+    }
+
+    /// Each bearing's coefficients, static film force f₀ and journal centre e₀.
+    pub fn bearing_terms(&self) -> &[BearingTerm] {
+        &self.bearing_terms
     }
 }
 
@@ -521,15 +533,8 @@ impl Simulator {
                 (c, nalgebra::Vector2::new(t[8], t[9]), nalgebra::Vector2::new(t[10], t[11]))
             })
             .collect();
-        let (sys, f_const) = self.asm.linear_system_with(&op, &terms);
-        self.factors = sys.factorise(self.dt)?;
-        self.sys = sys;
-        self.f_const = f_const;
-        self.other = None;
-        self.bearing_terms = terms;
-        self.reactions = rec.reactions.as_ref().map(|r| r.iter().map(|v| nalgebra::Vector2::new(v[0], v[1])).collect());
-        self.op = op;
-        self.refresh_acceleration()
+        let reactions = rec.reactions.as_ref().map(|r| r.iter().map(|v| nalgebra::Vector2::new(v[0], v[1])).collect());
+        self.install(op, terms, reactions)
     }
 }
 

@@ -3,7 +3,7 @@
 //! library's [`Simulator`]. No physics here: every number comes from the
 //! library.
 
-use super::variables::{generator_node_of, Causality, Role, Start as VarStart, VariableTable};
+use super::variables::{Causality, Role, Start as VarStart, VariableTable};
 use super::xml::LOG_CATEGORIES;
 use crate::analysis::time_response::{MeshModel, Simulator, Start};
 use crate::assembly::{dof_index, Assembly, OperatingPoint};
@@ -742,9 +742,9 @@ fn validity_warnings(p: &Plant) -> Vec<(String, String)> {
         }
     }
     if sim.operating_point().bearings == BearingKind::Journal {
-        for (site, t) in asm.bearings.iter().zip(&sim.bearing_record().terms) {
+        for (site, (_, _, e0)) in asm.bearings.iter().zip(sim.bearing_terms()) {
             if let Some(j) = site.journal {
-                let e = t[10].hypot(t[11]) / j.radial_clearance_m;
+                let e = e0.norm() / j.radial_clearance_m;
                 if e > 0.9 {
                     w.push((
                         format!("journal {}", site.node),
@@ -782,7 +782,7 @@ fn output(p: &Plant, role: Role) -> f64 {
             _ => p.stats.force_max[i],
         },
         Role::OutputSpeed => {
-            let node = generator_node_of(&asm.model).expect("the table has output_speed only with a generator node");
+            let node = asm.model.generator_node_or_support().expect("the table has output_speed only with a generator node");
             asm.topology.eta_of_node(node) * sim.operating_point().speed_rad_s + sim.state.v[dof_index(node, dof::TZ)]
         }
         Role::InputShaftTorque | Role::GeneratorShaftTorque | Role::GeneratorTorqueOutput => {
@@ -796,7 +796,7 @@ fn output(p: &Plant, role: Role) -> f64 {
         Role::RotorSpeed => sim.node_speed(asm.model.input_node),
         Role::RotorAzimuth => sim.input_angle(),
         Role::GeneratorSpeed => {
-            let node = generator_node_of(&asm.model).expect("the torque drive has a generator node");
+            let node = asm.model.generator_node_or_support().expect("the torque drive has a generator node");
             sim.node_speed(node)
         }
         Role::TrainSpeed => sim.train_speed(),

@@ -69,12 +69,6 @@ pub enum Role {
     TrainSpeed,
 }
 
-/// The generator node of `model`: its `generator_node`, else the node of
-/// its single torsional support.
-pub fn generator_node_of(model: &Model) -> Option<usize> {
-    model.generator_node.or(if model.torsional_supports.len() == 1 { Some(model.torsional_supports[0].node) } else { None })
-}
-
 /// The FMU's modelIdentifier (and binary name) for `drive`.
 pub fn model_identifier(drive: Drive) -> &'static str {
     match drive {
@@ -171,7 +165,7 @@ impl VariableTable {
             v.push(Variable { vr, name, description, causality, unit, start, role });
         };
         use Causality::*;
-        let gen = generator_node_of(model);
+        let gen = model.generator_node_or_support();
         match drive {
             Drive::Speed => {
                 push(

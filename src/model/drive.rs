@@ -28,6 +28,12 @@ impl Drive {
 }
 
 impl Model {
+    /// The node the generator acts on: `generator_node`, else the node of
+    /// the single torsional support (the rig's generator).
+    pub fn generator_node_or_support(&self) -> Option<usize> {
+        self.generator_node.or(if self.torsional_supports.len() == 1 { Some(self.torsional_supports[0].node) } else { None })
+    }
+
     /// The model as the torque drive integrates it: the torsional support at
     /// the generator node (the rig's electromagnetic spring) removed.
     /// Refused, naming the field: no `generator_node`; a torsional support
