@@ -15,9 +15,9 @@ use crate::elements::disk::RigidDisk;
 use crate::elements::gear::{CaiStiffness, MeshVector, PairGeometry};
 use crate::elements::shaft::ShaftElement;
 use crate::elements::{dof, Mat10, Mat5};
+use crate::linalg::banded::BandMatrix;
 use crate::model::{Hand, JournalBearing, Model, ModelError, Topology};
 use faer::sparse::{SparseColMat, Triplet};
-use crate::linalg::banded::BandMatrix;
 use faer::Mat;
 use std::collections::BTreeMap;
 

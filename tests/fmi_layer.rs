@@ -66,7 +66,17 @@ fn torque_drive_table() {
     let names: Vec<&str> = t.variables.iter().map(|v| v.name.as_str()).collect();
     let inputs: Vec<&str> = t.variables.iter().filter(|v| v.causality == Causality::Input).map(|v| v.name.as_str()).collect();
     assert_eq!(inputs, ["rotor_torque", "generator_torque"]);
-    for n in ["initial_rotor_speed", "rotor_speed", "rotor_azimuth", "generator_speed", "input_shaft_torque", "generator_shaft_torque", "output_speed", "mesh.force_rms", "bearing_n3.fx"] {
+    for n in [
+        "initial_rotor_speed",
+        "rotor_speed",
+        "rotor_azimuth",
+        "generator_speed",
+        "input_shaft_torque",
+        "generator_shaft_torque",
+        "output_speed",
+        "mesh.force_rms",
+        "bearing_n3.fx",
+    ] {
         assert!(names.contains(&n), "missing {n}");
     }
     // The rig's generator spring is not part of the torque drive.

@@ -266,35 +266,11 @@ const RAW: &[&str] = &[
     "\"\\ud800\"",
 ];
 
-const UINTS: &[u64] = &[
-    0,
-    1,
-    2,
-    3,
-    5,
-    6,
-    7,
-    20,
-    23,
-    26,
-    27,
-    28,
-    29,
-    34,
-    54,
-    55,
-    56,
-    57,
-    100,
-    1000,
-    65_536,
-    4_294_967_295,
-    4_294_967_296,
-    1 << 53,
-    u64::MAX,
-];
+const UINTS: &[u64] =
+    &[0, 1, 2, 3, 5, 6, 7, 20, 23, 26, 27, 28, 29, 34, 54, 55, 56, 57, 100, 1000, 65_536, 4_294_967_295, 4_294_967_296, 1 << 53, u64::MAX];
 const INTS: &[i64] = &[-1, -2, -56, -1_000_000, i64::MIN];
-const STRS: &[&str] = &["", "NaN", "inf", "-Infinity", "12", "1e-5", "right", "left", "Roller", "StepComplete", "x\u{0}y", "\u{e9}\u{1F600}"];
+const STRS: &[&str] =
+    &["", "NaN", "inf", "-Infinity", "12", "1e-5", "right", "left", "Roller", "StepComplete", "x\u{0}y", "\u{e9}\u{1F600}"];
 const SCALES: &[f64] = &[-1.0, 0.0, 2.0, 10.0, 1e6, 1e-6, 0.5, 1.0 + 1e-9, 1.0 - 1e-9, 1e300, 1e-300];
 
 /// Structured values (to add optional blocks or replace by another shape).
@@ -930,7 +906,10 @@ enum Outcome {
     /// Accepted, then a read or the step refused with fmi2Error; `explained`
     /// when the edited state itself says so (a mode that does not step, a
     /// max_internal_steps below the step's).
-    Degraded { why: String, explained: bool },
+    Degraded {
+        why: String,
+        explained: bool,
+    },
     /// Accepted, but the next step would take this many internal steps
     /// (not taken: harness limit).
     WouldHang(f64),
@@ -1084,17 +1063,20 @@ fn state_fields(v: &Value) -> Vec<Vec<Seg>> {
 
 fn element_of(v: &Value, p: &[Seg], e: &Option<Index>) -> Vec<Seg> {
     let mut p = p.to_vec();
-    if let (Some(e), Some(Value::Array(a))) = (e, (|| -> Option<&Value> {
-        let mut cur = v;
-        for seg in &p {
-            cur = match (seg, cur) {
-                (Seg::Key(k), Value::Object(m)) => m.get(k)?,
-                (Seg::Idx(i), Value::Array(a)) => a.get(*i)?,
-                _ => return None,
-            };
-        }
-        Some(cur)
-    })()) {
+    if let (Some(e), Some(Value::Array(a))) = (
+        e,
+        (|| -> Option<&Value> {
+            let mut cur = v;
+            for seg in &p {
+                cur = match (seg, cur) {
+                    (Seg::Key(k), Value::Object(m)) => m.get(k)?,
+                    (Seg::Idx(i), Value::Array(a)) => a.get(*i)?,
+                    _ => return None,
+                };
+            }
+            Some(cur)
+        })(),
+    ) {
         if !a.is_empty() {
             p.push(Seg::Idx(e.index(a.len())));
         }
@@ -1286,11 +1268,9 @@ fn state_deserializer_survives_mutations() {
     let base = state_base();
     let n = cases("FUZZ_CASES_STATE", CASES_STATE);
     let stats = RefCell::new((StateStats::default(), StateStats::default()));
-    let strategy = (
-        prop_oneof![3 => prop::collection::vec(state_edit(), 1..2), 1 => prop::collection::vec(state_edit(), 2..4)],
-        any::<bool>(),
-    )
-        .prop_map(|(edits, resign)| StateCase { edits, resign });
+    let strategy =
+        (prop_oneof![3 => prop::collection::vec(state_edit(), 1..2), 1 => prop::collection::vec(state_edit(), 2..4)], any::<bool>())
+            .prop_map(|(edits, resign)| StateCase { edits, resign });
     let secs = run("state_deserializer_survives_mutations", n, strategy, |case| {
         let (mut bytes, mut log) = mutate_state(&case.edits);
         let signed = case.resign && base.signed;

@@ -154,7 +154,11 @@ fn unbalanced_torque_accelerates_the_train() {
         let expected = 100.0 + dtq / j * 0.005 * k as f64;
         worst = worst.max(((sim.train_speed() - 100.0) / (expected - 100.0) - 1.0).abs());
     }
-    println!("Omega' = {:.6} rad/s2 expected {:.6}; worst relative error of the speed gain {worst:.2e}", (sim.train_speed() - 100.0) / 0.5, dtq / j);
+    println!(
+        "Omega' = {:.6} rad/s2 expected {:.6}; worst relative error of the speed gain {worst:.2e}",
+        (sim.train_speed() - 100.0) / 0.5,
+        dtq / j
+    );
     assert!(worst < 1e-9);
     // The reference has followed: the relative state carries no rigid part.
     assert!(sim.rigid_speed().abs() < 1e-12 * sim.train_speed());
@@ -367,7 +371,10 @@ fn every_mesh_of_a_train_is_in_compression() {
         let rb = 0.5 * a.pitch_diameter_m * at.cos();
         let beta_b = (a.helix_angle_rad.sin() * a.normal_pressure_angle_rad.cos()).asin();
         let f = torque / (rb * beta_b.cos());
-        println!("mesh {}-{}: deflection {:.4e} m, force {:.6e} N, closed form {:.6e} N", mesh.driver_node, mesh.driven_node, sm.deflection_m, sm.force_n, f);
+        println!(
+            "mesh {}-{}: deflection {:.4e} m, force {:.6e} N, closed form {:.6e} N",
+            mesh.driver_node, mesh.driven_node, sm.deflection_m, sm.force_n, f
+        );
         assert!(sm.deflection_m > 0.0, "mesh {}-{} in tension", mesh.driver_node, mesh.driven_node);
         assert!((sm.force_n / f - 1.0).abs() < 1e-9);
         torque *= b.teeth as f64 / a.teeth as f64;

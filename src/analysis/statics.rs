@@ -102,9 +102,7 @@ impl Assembly {
         let hold = self.torsion_is_free().then(|| dof_index(self.torsion_reference_node(), dof::TZ));
         let solve = |coeffs: &[BearingCoefficients], rhs: &[f64]| -> Result<Vec<f64>, String> {
             let k = self.static_stiffness(op.torque_n_m, coeffs, hold);
-            let singular = || {
-                "the static stiffness matrix is singular: some DOF is not held (a shaft without bearings?)".to_string()
-            };
+            let singular = || "the static stiffness matrix is singular: some DOF is not held (a shaft without bearings?)".to_string();
             let lu = self.static_lu(&k).ok_or_else(singular)?;
             let mut b = Mat::from_fn(n, 1, |i, _| if Some(i) == hold { 0.0 } else { rhs[i] });
             lu.solve_in_place(&mut b);
@@ -267,7 +265,8 @@ impl Assembly {
     /// `coeffs`, every mesh at its mean stiffness on the flank of `torque`;
     /// with `hold`, that DOF's row and column replaced by the identity.
     pub fn static_stiffness(&self, torque: f64, coeffs: &[BearingCoefficients], hold: Option<usize>) -> SparseColMat<usize, f64> {
-        let mut t: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(self.stiffness.compute_nnz() + 4 * coeffs.len() + 100 * self.meshes.len() + 1);
+        let mut t: Vec<Triplet<usize, usize, f64>> =
+            Vec::with_capacity(self.stiffness.compute_nnz() + 4 * coeffs.len() + 100 * self.meshes.len() + 1);
         let keep = |i: usize, j: usize| hold != Some(i) && hold != Some(j);
         for e in self.stiffness.triplet_iter() {
             if keep(e.row, e.col) {

@@ -414,10 +414,7 @@ impl Simulator {
         let speed = self.op.speed_rad_s + w_rb;
         let limit = 10.0 * self.asm.model.rated_input_speed_rad_s.unwrap_or(100.0);
         if !(speed.abs() <= limit) {
-            return Err(format!(
-                "the train runs away: rotor speed {speed} rad/s is beyond 10 x the rated {} rad/s",
-                limit / 10.0
-            ));
+            return Err(format!("the train runs away: rotor speed {speed} rad/s is beyond 10 x the rated {} rad/s", limit / 10.0));
         }
         if w_rb != 0.0 {
             self.set_operating_point(OperatingPoint { speed_rad_s: speed, ..self.op })?;
@@ -477,7 +474,12 @@ impl Simulator {
 
     /// Rebuilds the system at `op` from these bearing terms and refactorises;
     /// nothing changes if the factorisation fails. Makes q'' consistent.
-    fn install(&mut self, op: OperatingPoint, terms: Vec<BearingTerm>, reactions: Option<Vec<nalgebra::Vector2<f64>>>) -> Result<(), String> {
+    fn install(
+        &mut self,
+        op: OperatingPoint,
+        terms: Vec<BearingTerm>,
+        reactions: Option<Vec<nalgebra::Vector2<f64>>>,
+    ) -> Result<(), String> {
         let (sys, f_const) = self.asm.linear_system_with(&op, &terms);
         self.factors = sys.factorise(self.dt)?;
         self.sys = sys;
@@ -511,7 +513,20 @@ impl Simulator {
             .bearing_terms
             .iter()
             .map(|(c, f0, e0)| {
-                [c.k[(0, 0)], c.k[(0, 1)], c.k[(1, 0)], c.k[(1, 1)], c.c[(0, 0)], c.c[(0, 1)], c.c[(1, 0)], c.c[(1, 1)], f0.x, f0.y, e0.x, e0.y]
+                [
+                    c.k[(0, 0)],
+                    c.k[(0, 1)],
+                    c.k[(1, 0)],
+                    c.k[(1, 1)],
+                    c.c[(0, 0)],
+                    c.c[(0, 1)],
+                    c.c[(1, 0)],
+                    c.c[(1, 1)],
+                    f0.x,
+                    f0.y,
+                    e0.x,
+                    e0.y,
+                ]
             })
             .collect();
         BearingRecord { terms, reactions: self.reactions.as_ref().map(|r| r.iter().map(|v| [v.x, v.y]).collect()) }
@@ -529,7 +544,10 @@ impl Simulator {
             .terms
             .iter()
             .map(|t| {
-                let c = BearingCoefficients { k: nalgebra::Matrix2::new(t[0], t[1], t[2], t[3]), c: nalgebra::Matrix2::new(t[4], t[5], t[6], t[7]) };
+                let c = BearingCoefficients {
+                    k: nalgebra::Matrix2::new(t[0], t[1], t[2], t[3]),
+                    c: nalgebra::Matrix2::new(t[4], t[5], t[6], t[7]),
+                };
                 (c, nalgebra::Vector2::new(t[8], t[9]), nalgebra::Vector2::new(t[10], t[11]))
             })
             .collect();

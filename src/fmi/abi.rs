@@ -599,22 +599,24 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     size: size_t,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    guard(c, "fmi2DeSerializeFMUstate", |inst| on_worker(inst, |inst| {
-        let (Some(data), false) = (slice(bytes as *const u8, size), state.is_null()) else {
-            return inst.error("fmi2DeSerializeFMUstate: NULL argument") as c_int;
-        };
-        match inst.deserialize(data) {
-            Ok(snap) => {
-                if !(*state).is_null() {
-                    *((*state) as *mut Snapshot) = snap;
-                } else {
-                    *state = Box::into_raw(Box::new(snap)) as fmi2FMUstate;
+    guard(c, "fmi2DeSerializeFMUstate", |inst| {
+        on_worker(inst, |inst| {
+            let (Some(data), false) = (slice(bytes as *const u8, size), state.is_null()) else {
+                return inst.error("fmi2DeSerializeFMUstate: NULL argument") as c_int;
+            };
+            match inst.deserialize(data) {
+                Ok(snap) => {
+                    if !(*state).is_null() {
+                        *((*state) as *mut Snapshot) = snap;
+                    } else {
+                        *state = Box::into_raw(Box::new(snap)) as fmi2FMUstate;
+                    }
+                    OK
                 }
-                OK
+                Err(e) => inst.error(&format!("fmi2DeSerializeFMUstate: {e}")) as c_int,
             }
-            Err(e) => inst.error(&format!("fmi2DeSerializeFMUstate: {e}")) as c_int,
-        }
-    }))
+        })
+    })
 }
 
 #[no_mangle]
@@ -666,7 +668,9 @@ pub unsafe extern "C" fn fmi2DoStep(
     _noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
 ) -> fmi2Status {
     let args = || format!("t = {currentCommunicationPoint:?} s, h = {communicationStepSize:?} s");
-    guard_args(c, "fmi2DoStep", args, |inst| on_worker(inst, |inst| inst.do_step(currentCommunicationPoint, communicationStepSize) as c_int))
+    guard_args(c, "fmi2DoStep", args, |inst| {
+        on_worker(inst, |inst| inst.do_step(currentCommunicationPoint, communicationStepSize) as c_int)
+    })
 }
 
 #[no_mangle]

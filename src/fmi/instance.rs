@@ -289,7 +289,8 @@ impl Instance {
             self.base_model.clone()
         } else {
             let path = self.model_file_path();
-            let text = std::fs::read_to_string(&path).map_err(|e| format!("model_file {:?} ({}): {e}", self.params.model_file, path.display()))?;
+            let text =
+                std::fs::read_to_string(&path).map_err(|e| format!("model_file {:?} ({}): {e}", self.params.model_file, path.display()))?;
             let m = Model::from_json(&text).map_err(|e| format!("model_file {:?}: {e}", self.params.model_file))?;
             let sig = |m: &Model| {
                 let mut b: Vec<usize> = m.bearings.iter().map(|b| b.node).collect();
@@ -468,7 +469,10 @@ impl Instance {
             }
             plant.built_for = inputs;
             let msg = if restart {
-                format!("t = {t} s: inputs {} and {} set after fmi2ExitInitializationMode: start equilibrium recomputed", inputs.0, inputs.1)
+                format!(
+                    "t = {t} s: inputs {} and {} set after fmi2ExitInitializationMode: start equilibrium recomputed",
+                    inputs.0, inputs.1
+                )
             } else {
                 format!("t = {t} s: new inputs {} and {}: operating point updated", inputs.0, inputs.1)
             };
@@ -562,7 +566,10 @@ impl Instance {
         if !value.is_finite() {
             // Never hand out NaN or inf with fmi2OK (e.g. in the Error state
             // after a step that overflowed, or at absurd inputs).
-            return Err(format!("{} = {value} is not a finite number (state {:?}; inputs {} and {})", v.name, self.mode, self.inputs.0, self.inputs.1));
+            return Err(format!(
+                "{} = {value} is not a finite number (state {:?}; inputs {} and {})",
+                v.name, self.mode, self.inputs.0, self.inputs.1
+            ));
         }
         Ok(value)
     }
@@ -887,7 +894,13 @@ fn check_params(p: &Params, model: &Model) -> Result<(), String> {
     {
         return Err("parameter vectors do not match the model's unbalances and supports".into());
     }
-    for (name, v) in p.unbalances.iter().map(|v| ("unbalance", *v)).chain(p.support_stiffness.iter().map(|v| ("support stiffness", *v))).chain(p.support_damping.iter().map(|v| ("support damping", *v))) {
+    for (name, v) in p
+        .unbalances
+        .iter()
+        .map(|v| ("unbalance", *v))
+        .chain(p.support_stiffness.iter().map(|v| ("support stiffness", *v)))
+        .chain(p.support_damping.iter().map(|v| ("support damping", *v)))
+    {
         range(name, v, 0.0, f64::MAX)?;
     }
     if p.max_internal_steps < 1 {
@@ -992,6 +1005,13 @@ impl Instance {
                 plant
             }
         };
-        Ok(Snapshot { mode: ser.mode, time: ser.time, inputs: ser.inputs, params: ser.params, plant, first_step_pending: ser.first_step_pending })
+        Ok(Snapshot {
+            mode: ser.mode,
+            time: ser.time,
+            inputs: ser.inputs,
+            params: ser.params,
+            plant,
+            first_step_pending: ser.first_step_pending,
+        })
     }
 }

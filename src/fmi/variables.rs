@@ -188,7 +188,10 @@ impl VariableTable {
             Drive::Torque => {
                 push(
                     "rotor_torque".into(),
-                    format!("Rotor torque on node {}, positive driving the input shaft in its spin direction (held over a communication step)", model.input_node),
+                    format!(
+                        "Rotor torque on node {}, positive driving the input shaft in its spin direction (held over a communication step)",
+                        model.input_node
+                    ),
                     Input,
                     Some("N.m"),
                     Start::Real(0.0),
@@ -196,7 +199,10 @@ impl VariableTable {
                 );
                 push(
                     "generator_torque".into(),
-                    format!("Generator torque on node {}, positive opposing the generator shaft's rotation (held over a communication step)", gen.unwrap_or(0)),
+                    format!(
+                        "Generator torque on node {}, positive opposing the generator shaft's rotation (held over a communication step)",
+                        gen.unwrap_or(0)
+                    ),
                     Input,
                     Some("N.m"),
                     Start::Real(0.0),
@@ -360,7 +366,9 @@ impl VariableTable {
         if let Some(g) = gen {
             push(
                 "output_speed".into(),
-                format!("Speed of node {g} (signed): its shaft's ratio times the input shaft's reference speed plus its torsional velocity"),
+                format!(
+                    "Speed of node {g} (signed): its shaft's ratio times the input shaft's reference speed plus its torsional velocity"
+                ),
                 Output,
                 Some("rad/s"),
                 Start::Real(0.0),
@@ -381,7 +389,9 @@ impl VariableTable {
         if let Some(g) = gen {
             push(
                 "generator_shaft_torque".into(),
-                format!("Torque in the shaft element next to the generator node {g} (elastic plus damping), positive driving the generator"),
+                format!(
+                    "Torque in the shaft element next to the generator node {g} (elastic plus damping), positive driving the generator"
+                ),
                 Output,
                 Some("N.m"),
                 Start::Real(0.0),
@@ -405,7 +415,12 @@ impl VariableTable {
                 for (name, unit, d, role) in [
                     ("rotor_speed", "rad/s", "Absolute speed of the input (rotor) node", Role::RotorSpeed),
                     ("rotor_azimuth", "rad", "Absolute angle of the input (rotor) node, continuous (not wrapped)", Role::RotorAzimuth),
-                    ("generator_speed", "rad/s", "Absolute speed of the generator node, positive in its sense of rotation", Role::GeneratorSpeed),
+                    (
+                        "generator_speed",
+                        "rad/s",
+                        "Absolute speed of the generator node, positive in its sense of rotation",
+                        Role::GeneratorSpeed,
+                    ),
                     (
                         "train_speed",
                         "rad/s",

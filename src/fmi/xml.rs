@@ -4,7 +4,6 @@ use super::variables::{model_identifier, Causality, Start, VariableTable, DISPLA
 use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
 use quick_xml::Writer;
 
-
 /// Log categories the FMU declares; fmi2SetDebugLogging takes these names.
 pub const LOG_CATEGORIES: &[(&str, &str)] = &[
     ("logEvents", "Operating point changes, factorisations and held journal coefficients"),

@@ -16,9 +16,9 @@ pub mod unbalance;
 use crate::Common;
 use drivetrain::analysis::campbell::linspace;
 use drivetrain::analysis::modal::Solver;
-use drivetrain::model::Drive;
 use drivetrain::assembly::{Assembly, OperatingPoint};
 use drivetrain::elements::bearing::BearingKind;
+use drivetrain::model::Drive;
 use drivetrain::model::Model;
 use std::f64::consts::PI;
 
@@ -60,7 +60,9 @@ pub fn operating_point(c: &Common, speed: f64) -> Result<OperatingPoint, String>
     }
     let mut op = OperatingPoint::new(speed, torque, c.bearings.into());
     match (Drive::from(c.drive), c.generator_torque) {
-        (Drive::Speed, Some(_)) => return Err("--generator-torque needs --drive torque (the speed drive's support reacts the torque)".into()),
+        (Drive::Speed, Some(_)) => {
+            return Err("--generator-torque needs --drive torque (the speed drive's support reacts the torque)".into())
+        }
         (Drive::Speed, None) => {}
         (Drive::Torque, Some(t)) if !t.is_finite() => return Err(format!("--generator-torque = {t}: must be a finite number")),
         (Drive::Torque, Some(t)) => op.generator_torque_n_m = t,
