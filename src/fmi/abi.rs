@@ -9,6 +9,7 @@ use super::instance::{Instance, Mode, Snapshot, Status};
 use libc::{c_char, c_int, c_uint, c_void, size_t};
 use std::ffi::{CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::{Mutex, Once, OnceLock};
 
 pub type fmi2Component = *mut c_void;
 pub type fmi2ComponentEnvironment = *mut c_void;
@@ -80,6 +81,35 @@ fn sink(name: &str, l: Logger) -> super::instance::LogSink {
     })
 }
 
+/// Where the last panic happened, for the log message that replaces the
+/// default hook's stderr text.
+static PANIC_SITE: Mutex<Option<String>> = Mutex::new(None);
+
+/// Replaces the default panic hook (which prints to the importer's stderr)
+/// by one that only records the site; [`guard_args`] logs it. Safe in a
+/// cdylib: the hook belongs to this library's own copy of std, so it never
+/// sees the host's panics and cannot outlive the library. The closure
+/// captures nothing (no allocation to leak at unload).
+fn quiet_panics() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        std::panic::set_hook(Box::new(|info| {
+            let site = info.location().map(|l| format!("{}:{}", l.file(), l.line()));
+            if let (Some(site), Ok(mut last)) = (site, PANIC_SITE.lock()) {
+                *last = Some(site);
+            }
+        }))
+    });
+}
+
+/// Fault injection for the tests: `DRIVETRAIN_FMU_PANIC_IN=fmi2DoStep`
+/// makes that function panic inside its guard, so a test can show what an
+/// importer sees (read once per load).
+fn injected_panic(func: &str) -> bool {
+    static AT: OnceLock<Option<String>> = OnceLock::new();
+    AT.get_or_init(|| std::env::var("DRIVETRAIN_FMU_PANIC_IN").ok()).as_deref() == Some(func)
+}
+
 /// Runs `f` on the instance behind `c`, turning a panic into fmi2Fatal.
 fn guard(c: fmi2Component, func: &str, f: impl FnOnce(&mut Instance) -> fmi2Status) -> fmi2Status {
     guard_args(c, func, String::new, f)
@@ -94,7 +124,13 @@ fn guard_args(c: fmi2Component, func: &str, args: impl FnOnce() -> String, f: im
     if comp.inst.logs_calls() {
         comp.inst.log_call(&format!("{func}({})", args()));
     }
-    match catch_unwind(AssertUnwindSafe(|| f(&mut comp.inst))) {
+    let run = || {
+        if injected_panic(func) {
+            panic!("injected by DRIVETRAIN_FMU_PANIC_IN");
+        }
+        f(&mut comp.inst)
+    };
+    match catch_unwind(AssertUnwindSafe(run)) {
         Ok(s) => s,
         Err(payload) => {
             let why = payload
@@ -102,9 +138,10 @@ fn guard_args(c: fmi2Component, func: &str, args: impl FnOnce() -> String, f: im
                 .map(|s| s.to_string())
                 .or_else(|| payload.downcast_ref::<String>().cloned())
                 .unwrap_or_default();
+            let site = PANIC_SITE.lock().ok().and_then(|mut s| s.take()).map(|s| format!(" at {s}")).unwrap_or_default();
             let inst = &mut comp.inst;
             inst.mode = Mode::Error;
-            let _ = catch_unwind(AssertUnwindSafe(|| inst.log(Status::Fatal, &format!("{func}: internal error (panic): {why}"))));
+            let _ = catch_unwind(AssertUnwindSafe(|| inst.log(Status::Fatal, &format!("{func}: internal error (panic{site}): {why}"))));
             FATAL
         }
     }
@@ -272,6 +309,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
         // every instance and pin the library. The systems are a few hundred
         // DOFs, where threads do not pay: sequential (this library's own faer).
         faer::set_global_parallelism(faer::Par::Seq);
+        quiet_panics();
         let logger = if functions.is_null() {
             Logger { logger: None, env: 0 }
         } else {

@@ -3,6 +3,7 @@ unbounded work, ignored model_file values, accepted corrupt states); each is now
 reported, and the instance stays usable."""
 
 import json
+from pathlib import Path
 import subprocess
 import zipfile
 
@@ -176,3 +177,42 @@ def test_log_calls_show_arguments(fmu):
     calls = [m for _, c, m in log.messages if c == "logCalls"]
     assert any(m == f"fmi2SetReal(vr {fmu.vr('input_torque')} = 100.0)" for m in calls), calls[:8]
     assert any(m == "fmi2DoStep(t = 0.0 s, h = 0.005 s)" for m in calls), calls[-4:]
+
+
+def test_panic_is_logged_not_printed(fmu_path, tmp_path):
+    """A panic inside a call (fault injected through DRIVETRAIN_FMU_PANIC_IN) returns
+    fmi2Fatal, reaches the importer's logger with its source site, and writes nothing
+    to the importer's stderr (the default Rust hook would print "panicked at")."""
+    import os
+    import sys
+    probe = tmp_path / "probe.py"
+    probe.write_text(f"""
+import sys
+sys.path.insert(0, {str(Path(__file__).parent)!r})
+import fmpy
+from fmpy.fmi2 import FMU2Slave
+from conftest import Logger
+fmu = sys.argv[1]
+md = fmpy.read_model_description(fmu)
+s = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(fmu), modelIdentifier=md.coSimulation.modelIdentifier,
+              instanceName="p")
+log = Logger()
+s.instantiate(callbacks=log.callbacks, loggingOn=True)
+s.setupExperiment(startTime=0.0)
+s.enterInitializationMode()
+s.exitInitializationMode()
+try:
+    s.doStep(0.0, 0.005)
+    print("STATUS ok")
+except Exception as e:
+    print("STATUS", e)
+for st, cat, msg in log.messages:
+    print("LOG", st, cat, msg)
+""")
+    env = dict(os.environ, DRIVETRAIN_FMU_PANIC_IN="fmi2DoStep")
+    r = subprocess.run([sys.executable, str(probe), fmu_path], env=env, capture_output=True, text=True, timeout=120)
+    assert "panicked" not in r.stderr and "RUST_BACKTRACE" not in r.stderr, r.stderr
+    assert "STATUS ok" not in r.stdout, r.stdout
+    logs = [ln for ln in r.stdout.splitlines() if ln.startswith("LOG")]
+    assert any("logStatusFatal" in ln and "fmi2DoStep: internal error (panic at src/fmi/abi.rs:" in ln
+               and "injected by DRIVETRAIN_FMU_PANIC_IN" in ln for ln in logs), r.stdout
