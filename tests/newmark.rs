@@ -10,7 +10,7 @@ use drivetrain::analysis::time_response::{MeshModel, Simulator, Start};
 use drivetrain::assembly::{dof_index, Assembly, OperatingPoint};
 use drivetrain::elements::bearing::BearingKind;
 use drivetrain::elements::dof;
-use drivetrain::linalg::banded::{BandMatrix, SparseRows, BW};
+use drivetrain::linalg::banded::{BandMatrix, DiagonalPair, BW};
 use drivetrain::model::Model;
 use faer::linalg::solvers::Solve;
 use faer::Mat;
@@ -179,14 +179,38 @@ fn banded_lu_matches_pivoted_dense_lu_on_newmark_matrices() {
             let scale = max_abs(&matvec(&abs_bd, &x.iter().map(|v| v.abs()).collect::<Vec<_>>())) + max_abs(&y0);
             let mut yb = y0.clone();
             b.mul_add(&x, &mut yb);
-            let mut ys = y0.clone();
-            SparseRows::from_band(b).mul_add(&x, &mut ys);
+            let ys = diagonal_pair_product(b, &x, &y0);
             let (eb, es) = (max_diff(&yb, &exact) / scale, max_diff(&ys, &exact) / scale);
-            println!("{kind:?} {name}: BandMatrix::mul_add rel. err {eb:.2e}, SparseRows::mul_add {es:.2e}");
+            println!("{kind:?} {name}: BandMatrix::mul_add rel. err {eb:.2e}, DiagonalPair::mul_add2 {es:.2e}");
             // Sums of at most 19 products: a few ε of Σ|a_ij x_j|.
-            assert!(eb < 1e-14 && es < 1e-14, "{kind:?} {name}: mul_add errors {eb:e} (band), {es:e} (sparse rows)");
+            assert!(eb < 1e-14 && es < 1e-14, "{kind:?} {name}: mul_add errors {eb:e} (band), {es:e} (diagonal pair)");
         }
     }
+}
+
+/// `y + A x + B x` with B = 2A through [`DiagonalPair::mul_add2`], checked
+/// bit for bit against the plain row sums in ascending column order (the
+/// order the integrator used before the products were vectorised), and
+/// returned as `y + A x` recovered from that: (y + Ax + 2Ax) − 2Ax is not
+/// exact, so the pair is also run with B = 0 for the value returned.
+fn diagonal_pair_product(a: &BandMatrix, x: &[f64], y0: &[f64]) -> Vec<f64> {
+    let n = a.n;
+    let b = BandMatrix::zeros(n).add_scaled(2.0, a);
+    let z: Vec<f64> = x.iter().map(|v| 0.5 * v - 0.25).collect();
+    let mut work = vec![0.0; 2 * n];
+    let mut got = y0.to_vec();
+    DiagonalPair::from_bands(a, &b).mul_add2(x, &z, &mut got, &mut work);
+    let row_sum =
+        |m: &BandMatrix, v: &[f64], i: usize| (i.saturating_sub(BW)..=(i + BW).min(n - 1)).map(|j| m.get(i, j) * v[j]).sum::<f64>();
+    for i in 0..n {
+        let mut want = y0[i];
+        want += row_sum(a, x, i);
+        want += row_sum(&b, &z, i);
+        assert_eq!(got[i].to_bits(), want.to_bits(), "row {i} of {n}: {} vs {want}", got[i]);
+    }
+    let mut y = y0.to_vec();
+    DiagonalPair::from_bands(a, &BandMatrix::zeros(n)).mul_add2(x, x, &mut y, &mut work);
+    y
 }
 
 /// A random, non-symmetric, diagonally dominant band matrix covering the
@@ -210,8 +234,7 @@ fn banded_kernel_on_random_full_band_matrices() {
         let exact = matvec(&dense(&a), &x);
         let mut yb = vec![0.0; n];
         a.mul_add(&x, &mut yb);
-        let mut ys = vec![0.0; n];
-        SparseRows::from_band(&a).mul_add(&x, &mut ys);
+        let ys = diagonal_pair_product(&a, &x, &vec![0.0; n]);
         let s = max_abs(&exact);
         assert!(max_diff(&yb, &exact) < 1e-14 * s && max_diff(&ys, &exact) < 1e-14 * s, "n={n}: mul_add off");
         // Round trip through from_dense.
@@ -423,12 +446,21 @@ fn single_oscillator_period_elongation_and_no_numerical_damping() {
 /// Sherman–Morrison is exact, so the two differ by solver round-off only:
 /// cond·ε with the mesh term (k ≈ 1e9 N/m against a₀M ≈ 4e10 kg/s²) barely
 /// changing the conditioning; 1e-10 of max|q| leaves three or more orders.
+///
+/// The 5 MW example has three meshes, so its steps take the Woodbury path
+/// (an r × r system per step) rather than Sherman–Morrison: the same dense
+/// check covers it, at its rated point (1.267 rad/s, 4.18 MN·m).
 #[test]
 fn sherman_morrison_step_equals_dense_solve_of_time_varying_matrix() {
-    let asm = default_asm();
-    for kind in [BearingKind::Roller, BearingKind::Journal] {
-        let op = OperatingPoint::new(100.0, 100.0, kind);
-        let dt = 1e-5;
+    let nrel = Model::from_json(include_str!("../models/nrel5mw_parallel.json")).expect("5 MW model");
+    let cases = [
+        (default_asm(), 100.0, 100.0, 1e-5, BearingKind::Roller),
+        (default_asm(), 100.0, 100.0, 1e-5, BearingKind::Journal),
+        (Arc::new(Assembly::new(&nrel).expect("5 MW assembly")), 1.267, 4.18e6, 4e-5, BearingKind::Roller),
+    ];
+    for (asm, speed, torque, dt, kind) in cases {
+        let op = OperatingPoint::new(speed, torque, kind);
+        let r_meshes = asm.meshes.len();
         let mut sim = Simulator::new(asm.clone(), op, dt, MeshModel::Cai, Start::Steady).unwrap();
         let (_, f_const) = asm.linear_system(&op).unwrap();
         let sys = sim.system().clone();
@@ -447,8 +479,8 @@ fn sherman_morrison_step_equals_dense_solve_of_time_varying_matrix() {
             let prev = sim.state.clone();
             sim.step();
             let k = sim.mesh_stiffness();
-            k_min = k_min.min(k[0]);
-            k_max = k_max.max(k[0]);
+            k_min = k_min.min(k[r_meshes - 1]);
+            k_max = k_max.max(k[r_meshes - 1]);
             let f = load_at(&asm, &f_const, op.speed_rad_s, sim.phase);
             let u1: Vec<f64> = (0..n).map(|i| a0 * prev.q[i] + a2 * prev.v[i] + prev.a[i]).collect();
             let u2: Vec<f64> = (0..n).map(|i| a1 * prev.q[i] + prev.v[i]).collect();
@@ -469,11 +501,11 @@ fn sherman_morrison_step_equals_dense_solve_of_time_varying_matrix() {
         }
         let rel = worst / q_scale;
         println!(
-            "Sherman–Morrison vs dense LU, {kind:?}, 2000 steps: max|Δq| / max|q| = {rel:.2e} (k from {k_min:.4e} to {k_max:.4e} N/m)"
+            "Sherman–Morrison/Woodbury ({r_meshes} meshes) vs dense LU, {kind:?}, 2000 steps: max|Δq| / max|q| = {rel:.2e} (last mesh's k from {k_min:.4e} to {k_max:.4e} N/m)"
         );
         // The run must actually see the time-varying stiffness.
         assert!(k_max > 1.05 * k_min, "{kind:?}: mesh stiffness did not vary ({k_min} .. {k_max})");
-        assert!(rel < 1e-10, "{kind:?}: Sherman–Morrison step differs from the dense solve by {rel:e}");
+        assert!(rel < 1e-10, "{kind:?}, {r_meshes} meshes: the rank-r step differs from the dense solve by {rel:e}");
     }
 }
 

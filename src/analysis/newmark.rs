@@ -9,7 +9,7 @@
 //! refactorisation. Mesh damping `c_m h hᵀ` is carried the same way, so D
 //! stays banded.
 
-use crate::linalg::banded::{BandLu, BandMatrix, SparseRows};
+use crate::linalg::banded::{BandLu, BandMatrix, DiagonalPair};
 
 /// A rank-one mesh coupling on ten DOFs.
 #[derive(Debug, Clone)]
@@ -38,9 +38,8 @@ pub struct StepFactors {
     a0: f64,
     a1: f64,
     lu: BandLu,
-    /// M and D as compressed rows for the two products of every step.
-    m_rows: SparseRows,
-    d_rows: SparseRows,
+    /// M and D on their merged pattern, for the one fused product per step.
+    md_rows: DiagonalPair,
     /// W = Â₀⁻¹H, one column per mesh.
     w: Vec<Vec<f64>>,
     /// HᵀW (r × r, row-major).
@@ -93,7 +92,7 @@ impl LinearSystem {
                 hw[i * r + j] = dot10(&self.meshes[i].h, &self.meshes[i].dofs, &w[j]);
             }
         }
-        Ok(StepFactors { dt, a0, a1, lu, m_rows: SparseRows::from_band(&self.m), d_rows: SparseRows::from_band(&self.d), w, hw })
+        Ok(StepFactors { dt, a0, a1, lu, md_rows: DiagonalPair::from_bands(&self.m, &self.d), w, hw })
     }
 
     /// Acceleration consistent with the equation of motion at `q`, `v`,
@@ -118,20 +117,15 @@ impl LinearSystem {
     }
 
     /// One step from `s` to `s.t + dt` with the load `f` and mesh
-    /// stiffnesses `k` at the new time; `scratch` holds two n-vectors.
+    /// stiffnesses `k` at the new time; `scratch` is the work space.
     #[inline]
     pub fn step(&self, fac: &StepFactors, s: &mut State, f: &[f64], k: &[f64], scratch: &mut Scratch) {
-        let n = self.n();
         let (a0, a1, dt) = (fac.a0, fac.a1, fac.dt);
         let a2 = 2.0 * a1; // 4/Δt
-        let Scratch { u1, u2, rhs, z } = scratch;
-        for i in 0..n {
-            u1[i] = a0 * s.q[i] + a2 * s.v[i] + s.a[i];
-            u2[i] = a1 * s.q[i] + s.v[i];
-        }
+        let Scratch { u1, u2, rhs, lu: z_lu, work } = scratch;
+        predictors((a0, a1, a2), s, u1, u2);
         rhs.copy_from_slice(f);
-        fac.m_rows.mul_add(u1, rhs);
-        fac.d_rows.mul_add(u2, rhs);
+        fac.md_rows.mul_add2(u1, u2, rhs, work);
         for mt in &self.meshes {
             if mt.damping != 0.0 {
                 let c = mt.damping * dot10(&mt.h, &mt.dofs, u2);
@@ -149,36 +143,56 @@ impl LinearSystem {
             let sc = k[0] + a1 * mt.damping;
             let hy = dot10(&mt.h, &mt.dofs, rhs);
             let coef = sc * hy / (1.0 + sc * fac.hw[0]);
-            let w = &fac.w[0];
-            for i in 0..n {
-                rhs[i] -= coef * w[i];
-            }
+            sub_scaled(coef, &fac.w[0], rhs);
         } else if r > 1 {
-            let mut sys = faer::Mat::<f64>::zeros(r, r);
+            let lu = scratch_lu(z_lu, r);
             for i in 0..r {
                 let sc = k[i] + a1 * self.meshes[i].damping;
-                z[i] = sc * dot10(&self.meshes[i].h, &self.meshes[i].dofs, rhs);
+                lu.x[(i, 0)] = sc * dot10(&self.meshes[i].h, &self.meshes[i].dofs, rhs);
                 for j in 0..r {
-                    sys[(i, j)] = (if i == j { 1.0 } else { 0.0 }) + sc * fac.hw[i * r + j];
+                    lu.a[(i, j)] = (if i == j { 1.0 } else { 0.0 }) + sc * fac.hw[i * r + j];
                 }
             }
-            let mut zz = faer::Mat::from_fn(r, 1, |i, _| z[i]);
-            faer::linalg::solvers::Solve::solve_in_place(&sys.partial_piv_lu(), &mut zz);
+            lu.solve();
             for j in 0..r {
-                let w = &fac.w[j];
-                for i in 0..n {
-                    rhs[i] -= zz[(j, 0)] * w[i];
-                }
+                sub_scaled(lu.x[(j, 0)], &fac.w[j], rhs);
             }
         }
         // rhs now holds q_{n+1}.
-        for i in 0..n {
-            let a_new = a0 * (rhs[i] - s.q[i]) - a2 * s.v[i] - s.a[i];
-            s.v[i] += 0.5 * dt * (s.a[i] + a_new);
-            s.a[i] = a_new;
-            s.q[i] = rhs[i];
-        }
+        correctors((a0, a2, dt), s, rhs);
         s.t += dt;
+    }
+}
+
+// The element-wise loops of a step, compiled for wider vectors where the CPU
+// has them (no fused multiply-add: results do not depend on the CPU).
+
+/// `u1 = a0 q + a2 v + a`, `u2 = a1 q + v`.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx2", "x86_64+avx2"))]
+fn predictors((a0, a1, a2): (f64, f64, f64), s: &State, u1: &mut [f64], u2: &mut [f64]) {
+    for (((u1, u2), q), (v, a)) in u1.iter_mut().zip(u2.iter_mut()).zip(&s.q).zip(s.v.iter().zip(&s.a)) {
+        *u1 = a0 * q + a2 * v + a;
+        *u2 = a1 * q + v;
+    }
+}
+
+/// The average-acceleration update from the new displacement `q_new`.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx2", "x86_64+avx2"))]
+fn correctors((a0, a2, dt): (f64, f64, f64), s: &mut State, q_new: &[f64]) {
+    let State { q, v, a, .. } = s;
+    for (((q, v), a), qn) in q.iter_mut().zip(v.iter_mut()).zip(a.iter_mut()).zip(q_new) {
+        let a_new = a0 * (qn - *q) - a2 * *v - *a;
+        *v += 0.5 * dt * (*a + a_new);
+        *a = a_new;
+        *q = *qn;
+    }
+}
+
+/// `y −= c x`.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx2", "x86_64+avx2"))]
+fn sub_scaled(c: f64, x: &[f64], y: &mut [f64]) {
+    for (y, x) in y.iter_mut().zip(x) {
+        *y -= c * x;
     }
 }
 
@@ -188,11 +202,76 @@ pub struct Scratch {
     u1: Vec<f64>,
     u2: Vec<f64>,
     rhs: Vec<f64>,
-    z: Vec<f64>,
+    /// The r×r Woodbury system when r > 1 (allocated once, on first use).
+    lu: Option<SmallLu>,
+    work: Vec<f64>,
+}
+
+/// An r×r dense system solved with faer's partial-pivoting LU in place:
+/// matrix, right-hand side, permutations and faer's work space are
+/// allocated once, so the multi-mesh step allocates nothing.
+pub struct SmallLu {
+    a: faer::Mat<f64>,
+    x: faer::Mat<f64>,
+    perm: Vec<usize>,
+    perm_inv: Vec<usize>,
+    mem: faer::dyn_stack::MemBuffer,
+}
+
+impl SmallLu {
+    fn new(r: usize) -> SmallLu {
+        use faer::linalg::lu::partial_pivoting::{factor, solve};
+        let par = faer::Par::Seq;
+        let req = factor::lu_in_place_scratch::<usize, f64>(r, r, par, Default::default())
+            .or(solve::solve_in_place_scratch::<usize, f64>(r, 1, par));
+        SmallLu {
+            a: faer::Mat::zeros(r, r),
+            x: faer::Mat::zeros(r, 1),
+            perm: vec![0; r],
+            perm_inv: vec![0; r],
+            mem: faer::dyn_stack::MemBuffer::new(req),
+        }
+    }
+
+    /// Overwrites `x` with `a⁻¹x` (and `a` with its factors).
+    fn solve(&mut self) {
+        use faer::linalg::lu::partial_pivoting::{factor, solve};
+        let par = faer::Par::Seq;
+        let stack = faer::dyn_stack::MemStack::new(&mut self.mem);
+        let (_, p) = factor::lu_in_place(self.a.as_mut(), &mut self.perm, &mut self.perm_inv, par, stack, Default::default());
+        let stack = faer::dyn_stack::MemStack::new(&mut self.mem);
+        solve::solve_in_place(self.a.as_ref(), self.a.as_ref(), p, self.x.as_mut(), par, stack);
+    }
+}
+
+fn scratch_lu(lu: &mut Option<SmallLu>, r: usize) -> &mut SmallLu {
+    if lu.as_ref().is_none_or(|l| l.a.nrows() != r) {
+        *lu = Some(SmallLu::new(r));
+    }
+    lu.as_mut().expect("just set")
+}
+
+impl Clone for SmallLu {
+    /// Work space only: a clone starts from fresh buffers.
+    fn clone(&self) -> SmallLu {
+        SmallLu::new(self.a.nrows())
+    }
+}
+
+impl std::fmt::Debug for SmallLu {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "SmallLu({}×{})", self.a.nrows(), self.a.ncols())
+    }
 }
 
 impl Scratch {
     pub fn new(n: usize, meshes: usize) -> Scratch {
-        Scratch { u1: vec![0.0; n], u2: vec![0.0; n], rhs: vec![0.0; n], z: vec![0.0; meshes] }
+        Scratch {
+            u1: vec![0.0; n],
+            u2: vec![0.0; n],
+            rhs: vec![0.0; n],
+            lu: (meshes > 1).then(|| SmallLu::new(meshes)),
+            work: vec![0.0; 2 * n],
+        }
     }
 }

@@ -132,53 +132,86 @@ impl BandMatrix {
     }
 }
 
-/// A BW-term dot product with three independent accumulators: the
-/// triangular solves are latency-bound, and one sequential chain of nine
-/// dependent adds would dominate the step time.
-#[inline(always)]
-fn dot9(a: &[f64], b: &[f64]) -> f64 {
-    let (a, b) = (&a[..BW], &b[..BW]);
-    let mut s = [0.0; 3];
-    for k in 0..BW / 3 {
-        for l in 0..3 {
-            s[l] += a[3 * k + l] * b[3 * k + l];
-        }
-    }
-    (s[0] + s[1]) + s[2]
-}
-
-/// Compressed rows of a matrix's nonzeros: within the band the system
-/// matrices are mostly zero (the bending planes and torsion decouple), so
-/// products in the inner loop skip them.
+/// Two band matrices stored by their nonzero diagonals, for `y += A x + B z`
+/// in one call. A well-filled diagonal runs for all rows at once (vector
+/// instructions, no index arrays); a sparse one (the system matrices'
+/// bending planes and torsion leave most diagonals a fifth full) keeps
+/// only its nonzeros. Diagonals run in ascending offset, so every row
+/// still adds its terms in ascending column order from −0.0, and a zero
+/// entry adds an exact zero: each row's result is bit-identical to the
+/// plain row sums `y[i] += Σ_j a_ij x_j; y[i] += Σ_j b_ij z_j`.
 #[derive(Debug, Clone)]
-pub struct SparseRows {
-    ptr: Vec<usize>,
-    col: Vec<usize>,
-    val: Vec<f64>,
+pub struct DiagonalPair {
+    n: usize,
+    a: Vec<Diagonal>,
+    b: Vec<Diagonal>,
 }
 
-impl SparseRows {
-    pub fn from_band(a: &BandMatrix) -> SparseRows {
-        let (mut ptr, mut col, mut val) = (vec![0], Vec::new(), Vec::new());
-        for i in 0..a.n {
-            for j in i.saturating_sub(BW)..=(i + BW).min(a.n - 1) {
-                let v = a.get(i, j);
-                if v != 0.0 {
-                    col.push(j);
-                    val.push(v);
+/// One nonzero diagonal, offset `d = j − i`.
+#[derive(Debug, Clone)]
+enum Diagonal {
+    /// Values at rows 0..n (zero where j lies outside 0..n).
+    Dense(isize, Vec<f64>),
+    /// (row, value) of the nonzeros, rows ascending.
+    Sparse(isize, Vec<(u32, f64)>),
+}
+
+impl DiagonalPair {
+    pub fn from_bands(a: &BandMatrix, b: &BandMatrix) -> DiagonalPair {
+        assert_eq!(a.n, b.n, "a diagonal pair needs matrices of one size");
+        let diagonals = |m: &BandMatrix| {
+            let n = m.n;
+            let mut out = Vec::new();
+            for d in -(BW as isize)..=BW as isize {
+                let v: Vec<f64> = (0..n).map(|i| if (i as isize + d) >= 0 { m.get(i, (i as isize + d) as usize) } else { 0.0 }).collect();
+                let nz: Vec<(u32, f64)> = v.iter().enumerate().filter(|(_, x)| **x != 0.0).map(|(i, x)| (i as u32, *x)).collect();
+                // Dense pays from about a third full (vector vs gathered scalar).
+                if 3 * nz.len() >= n {
+                    out.push(Diagonal::Dense(d, v));
+                } else if !nz.is_empty() {
+                    out.push(Diagonal::Sparse(d, nz));
                 }
             }
-            ptr.push(col.len());
-        }
-        SparseRows { ptr, col, val }
+            out
+        };
+        DiagonalPair { n: a.n, a: diagonals(a), b: diagonals(b) }
     }
 
-    /// `y += A x`.
+    /// `y += A x + B z` (A's row sum added first); `work` holds 2n values.
     #[inline]
-    pub fn mul_add(&self, x: &[f64], y: &mut [f64]) {
-        for (i, yi) in y.iter_mut().enumerate() {
-            let (a, b) = (self.ptr[i], self.ptr[i + 1]);
-            *yi += self.val[a..b].iter().zip(&self.col[a..b]).map(|(v, &c)| v * x[c]).sum::<f64>();
+    pub fn mul_add2(&self, x: &[f64], z: &[f64], y: &mut [f64], work: &mut [f64]) {
+        let n = self.n;
+        let (sa, sb) = work[..2 * n].split_at_mut(n);
+        diagonal_sums(&self.a, x, sa);
+        diagonal_sums(&self.b, z, sb);
+        for i in 0..n {
+            y[i] += sa[i];
+            y[i] += sb[i];
+        }
+    }
+}
+
+/// `s[i] = Σ_d diag_d[i]·x[i + d]`, d ascending, from −0.0 (the identity of
+/// f64 `Sum`).
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx2", "x86_64+avx2"))]
+fn diagonal_sums(diags: &[Diagonal], x: &[f64], s: &mut [f64]) {
+    let n = s.len();
+    s.fill(-0.0);
+    for diag in diags {
+        match diag {
+            Diagonal::Dense(d, v) => {
+                let (lo, hi) = if *d < 0 { ((-d) as usize, n) } else { (0, n - *d as usize) };
+                let xs = &x[(lo as isize + d) as usize..(hi as isize + d) as usize];
+                for ((si, vi), xi) in s[lo..hi].iter_mut().zip(&v[lo..hi]).zip(xs) {
+                    *si += vi * xi;
+                }
+            }
+            Diagonal::Sparse(d, nz) => {
+                for &(i, v) in nz {
+                    let i = i as usize;
+                    s[i] += v * x[(i as isize + d) as usize];
+                }
+            }
         }
     }
 }
@@ -192,37 +225,65 @@ pub struct BandLu {
 }
 
 impl BandLu {
+    /// Solves `A x = b` in place. The triangular sweeps are latency-bound
+    /// (row i needs row i−1's result), so each row first sums its six
+    /// oldest terms as a short tree (independent of the rows just solved,
+    /// it overlaps with them) and then subtracts the three newest values,
+    /// kept in registers, newest last: the chain from one row to the next
+    /// is one multiply and one subtract. No fused multiply-add, so the
+    /// results do not depend on the CPU.
     #[inline]
     pub fn solve_in_place(&self, b: &mut [f64]) {
         let n = self.n;
         let a = &self.data;
-        // Forward: L y = b (unit diagonal).
-        for i in 0..n {
-            let lo = i.saturating_sub(BW);
-            let row = &a[i * W..i * W + BW];
-            let mut s = 0.0;
-            if i >= BW {
-                s = dot9(row, &b[i - BW..i]);
-            } else {
-                for j in lo..i {
-                    s += row[j + BW - i] * b[j];
-                }
-            }
-            b[i] -= s;
+        #[inline(always)]
+        fn tree6(r: &[f64], x: &[f64]) -> f64 {
+            ((r[0] * x[0] + r[1] * x[1]) + (r[2] * x[2] + r[3] * x[3])) + (r[4] * x[4] + r[5] * x[5])
         }
-        // Backward: U x = y.
-        for i in (0..n).rev() {
-            let hi = (i + BW).min(n - 1);
-            let row = &a[i * W + BW + 1..(i + 1) * W];
-            let mut s = 0.0;
-            if i + BW < n {
-                s = dot9(row, &b[i + 1..i + BW + 1]);
-            } else {
-                for j in i + 1..=hi {
-                    s += row[j - i - 1] * b[j];
-                }
+        // Forward: L y = b (unit diagonal); row[k] multiplies b[i − BW + k].
+        let head = BW.min(n);
+        for i in 0..head {
+            let row = &a[i * W..i * W + BW];
+            let mut s = b[i];
+            for j in 0..i {
+                s -= row[j + BW - i] * b[j];
             }
-            b[i] = (b[i] - s) * self.inv_diag[i];
+            b[i] = s;
+        }
+        if n > BW {
+            let (mut p3, mut p2, mut p1) = (b[BW - 3], b[BW - 2], b[BW - 1]);
+            for i in BW..n {
+                let row = &a[i * W..i * W + BW];
+                let mut s = b[i] - tree6(&row[..6], &b[i - BW..i - 3]);
+                s -= row[6] * p3;
+                s -= row[7] * p2;
+                s -= row[8] * p1;
+                b[i] = s;
+                (p3, p2, p1) = (p2, p1, s);
+            }
+        }
+        // Backward: U x = y; row[k] multiplies b[i + 1 + k], newest (k = 0) last.
+        let tail = n.saturating_sub(BW);
+        for i in (tail..n).rev() {
+            let row = &a[i * W + BW + 1..(i + 1) * W];
+            let mut s = b[i];
+            for j in (i + 1..n).rev() {
+                s -= row[j - i - 1] * b[j];
+            }
+            b[i] = s * self.inv_diag[i];
+        }
+        if n > BW {
+            let (mut p3, mut p2, mut p1) = (b[tail + 2], b[tail + 1], b[tail]);
+            for i in (0..tail).rev() {
+                let row = &a[i * W + BW + 1..(i + 1) * W];
+                let mut s = b[i] - tree6(&row[3..], &b[i + 4..i + BW + 1]);
+                s -= row[2] * p3;
+                s -= row[1] * p2;
+                s -= row[0] * p1;
+                s *= self.inv_diag[i];
+                b[i] = s;
+                (p3, p2, p1) = (p2, p1, s);
+            }
         }
     }
 }
