@@ -388,17 +388,57 @@ fn reduced_matches_full_order() {
         }
     }
     println!("worst line amplitude error reduced vs full: {worst:.3e}");
-    let t = Instant::now();
-    let err = asm().reduction_error(&o, DEFAULT_TRUNCATION, 0.1).unwrap();
-    println!(
-        "reduction_error over {} s ({:.2} s wall): worst {:.3e}; {:?}",
-        err.check_time_s,
-        t.elapsed().as_secs_f64(),
-        err.worst,
-        err.per_probe
-    );
     assert!(bad.is_empty(), "reduced lines off by more than 1 %: {bad:#?}");
-    assert!(err.worst < 5e-3, "reduction_error worst {:.3e}", err.worst);
+
+    // The error metric, recomputed here from its definition on separate
+    // full and reduced runs of the same 0.1 s: the fluctuating part's RMS
+    // error of every output, the mesh force included.
+    let check = 0.1;
+    let t = Instant::now();
+    let err = asm().reduction_error(&o, DEFAULT_TRUNCATION, check).unwrap();
+    println!("reduction_error over {check} s ({:.2} s wall):\n{}", t.elapsed().as_secs_f64(), err.markdown());
+    let short = SimOptions { t_end: check, keep_last: check, ..o.clone() };
+    let (f_run, r_run) = (asm().simulate(&short, |_| {}).unwrap(), asm().simulate_reduced(&short, DEFAULT_TRUNCATION, |_| {}).unwrap().0);
+    let fluct_rms_err = |a: &[f64], b: &[f64]| {
+        let n = a.len() as f64;
+        let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+        let ra = (a.iter().map(|x| (x - ma).powi(2)).sum::<f64>() / n).sqrt();
+        let rd = (a.iter().zip(b).map(|(x, y)| ((y - mb) - (x - ma)).powi(2)).sum::<f64>() / n).sqrt();
+        rd / ra
+    };
+    let names: Vec<String> = err.signals.iter().map(|s| s.name.clone()).collect();
+    assert!(names.contains(&"mesh_force_n".to_string()) && names.contains(&"node23_x_m".to_string()), "{names:?}");
+    for (k, p) in short.probes.iter().enumerate() {
+        let want = fluct_rms_err(&f_run.values[k], &r_run.values[k]);
+        let got = err.signals.iter().find(|s| s.name == p.column()).unwrap().rms;
+        assert!((got - want).abs() <= 1e-9 * want, "{}: metric {got:e} vs recomputed {want:e}", p.column());
+    }
+    let want = fluct_rms_err(&f_run.mesh_force, &r_run.mesh_force);
+    let mesh = err.signals.iter().find(|s| s.name == "mesh_force_n").unwrap();
+    assert!((mesh.rms - want).abs() <= 1e-9 * want, "mesh force: metric {:e} vs recomputed {want:e}", mesh.rms);
+    // The default basis stops at 2.27 kHz, below the 3x mesh line (2387 Hz):
+    // the metric must flag that line of the mesh force, not hide it.
+    assert!(
+        err.lines_off.iter().any(|l| l.starts_with("mesh_force_n: 3x mesh")),
+        "3x mesh line of the mesh force not flagged: {:?}",
+        err.lines_off
+    );
+}
+
+/// `line_amplitude` measures a line at its own frequency, off the DFT
+/// bins: a 123.4 Hz sine of amplitude 2.5 on an offset, 0.1 s at 1e-5 s
+/// (12.34 periods), is read to 1e-3 (the Hann window's leakage from the
+/// negative-frequency image at 12 periods is ~1e-4), and a line where
+/// there is none reads near zero.
+#[test]
+fn line_amplitude_reads_an_off_bin_sine() {
+    use drivetrain::analysis::reduced::line_amplitude;
+    let dt = 1e-5;
+    let x: Vec<f64> = (0..10_000).map(|k| 7.0 + 2.5 * (2.0 * std::f64::consts::PI * 123.4 * k as f64 * dt + 0.3).sin()).collect();
+    let a = line_amplitude(&x, dt, 123.4);
+    assert!((a - 2.5).abs() < 2.5e-3, "amplitude {a}");
+    let none = line_amplitude(&x, dt, 611.0);
+    assert!(none < 1e-3 * 2.5, "no line at 611 Hz, read {none}");
 }
 
 /// 6. The unbalance-response resonances sit at the Campbell critical

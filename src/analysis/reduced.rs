@@ -26,8 +26,10 @@ pub enum Truncation {
 }
 
 /// The documented default: 40 modes (up to 2.27 kHz on the default model at
-/// 100 rad/s) plus the static load vectors; its spectral lines agree with the
-/// full order to about 1e-3 (tests/time_response.rs).
+/// 100 rad/s) plus the static load vectors. The displacements' 1x and mesh
+/// lines agree with the full order to about 1e-3 (tests/time_response.rs);
+/// the 3x mesh line (2.39 kHz, above the basis) and the mesh-force
+/// fluctuation do not: [`Assembly::reduction_error`] reports both.
 pub const DEFAULT_TRUNCATION: Truncation = Truncation::Modes(40);
 
 /// Column-major dense r×r matrix times vector, accumulated: y += A x.
@@ -464,31 +466,199 @@ impl Assembly {
     }
 }
 
-/// Error of the reduced integration against the full order over a check run.
+/// Error of the reduced integration against the full order over a check
+/// run, on the part that vibrates: each signal minus its mean over the
+/// window. (Against max|full| the static offset would hide it: a mesh-force
+/// fluctuation off by 100 % can read as 5e-4.)
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct ReductionError {
     pub check_time_s: f64,
-    /// max over time of |q_reduced − q_full| / max over time of |q_full|, per probe.
-    pub per_probe: Vec<(String, f64)>,
-    pub worst: f64,
+    /// Every output: the probes, each mesh's force, the shaft torques.
+    pub signals: Vec<SignalError>,
+    /// Largest relative RMS error of the fluctuating part over the signals.
+    pub worst_rms: f64,
+    /// Largest relative line-amplitude error over the listed lines that
+    /// count (see [`LINE_FLOOR`]).
+    pub worst_line: f64,
+    /// Lines off by more than [`LINE_TOLERANCE`]: "signal: line".
+    pub lines_off: Vec<String>,
+}
+
+/// A listed line is flagged when its reduced amplitude is off by more than this.
+pub const LINE_TOLERANCE: f64 = 0.01;
+/// Lines weaker than this fraction of the signal's strongest listed line
+/// are listed but not flagged (their relative error is noise).
+pub const LINE_FLOOR: f64 = 0.01;
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct SignalError {
+    pub name: String,
+    /// RMS of the full order's fluctuating part (the scale) [signal unit].
+    pub rms_full: f64,
+    /// RMS of the difference of the fluctuating parts / `rms_full`.
+    pub rms: f64,
+    /// max |difference of the fluctuating parts| / max |full fluctuation|.
+    pub max: f64,
+    pub lines: Vec<LineError>,
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct LineError {
+    pub line: String,
+    pub frequency_hz: f64,
+    /// Amplitudes (Hann-windowed DFT at the line's exact frequency).
+    pub full: f64,
+    pub reduced: f64,
+    /// |reduced − full| / full.
+    pub rel: f64,
+    /// Whether the line is strong enough to be flagged ([`LINE_FLOOR`]).
+    pub counts: bool,
+}
+
+/// Amplitude of the component at `f` [Hz] of `x` sampled at `dt`: a
+/// Hann-windowed DFT evaluated at f itself (not at the nearest bin), so a
+/// line is measured where it is; 2|Σ w x e^{−iωt}| / Σ w.
+pub fn line_amplitude(x: &[f64], dt: f64, f: f64) -> f64 {
+    let n = x.len();
+    if n < 2 {
+        return 0.0;
+    }
+    let mean = x.iter().sum::<f64>() / n as f64;
+    let (mut re, mut im, mut sw) = (0.0, 0.0, 0.0);
+    for (k, &v) in x.iter().enumerate() {
+        let w = 0.5 - 0.5 * (2.0 * std::f64::consts::PI * k as f64 / (n - 1) as f64).cos();
+        let ph = 2.0 * std::f64::consts::PI * f * k as f64 * dt;
+        re += w * (v - mean) * ph.cos();
+        im -= w * (v - mean) * ph.sin();
+        sw += w;
+    }
+    2.0 * (re * re + im * im).sqrt() / sw
 }
 
 impl Assembly {
+    /// The lines a reduced run is checked at, at input speed `speed` [rad/s]:
+    /// 1x of every shaft and the first three harmonics of every mesh.
+    pub fn check_lines(&self, speed: f64) -> Vec<(String, f64)> {
+        let mut lines = Vec::new();
+        for (s, eta) in self.topology.speed_ratio.iter().enumerate() {
+            lines.push((format!("1x shaft {}", s + 1), (eta * speed).abs() / (2.0 * std::f64::consts::PI)));
+        }
+        for (i, m) in self.meshes.iter().enumerate() {
+            let fm = m.geometry.mesh_frequency_hz(speed);
+            for h in 1..=3 {
+                let name = if self.meshes.len() == 1 { format!("{h}x mesh") } else { format!("{h}x mesh {}", i + 1) };
+                lines.push((name, h as f64 * fm));
+            }
+        }
+        lines
+    }
+
     /// Runs the full and the reduced model side by side for `check_time`
-    /// seconds (same options otherwise) and compares the probes.
+    /// seconds (same options otherwise) and compares every output's
+    /// fluctuating part and its lines ([`Assembly::check_lines`]; lines with
+    /// fewer than four periods in the window are left out).
     pub fn reduction_error(self: &Arc<Self>, opts: &SimOptions, trunc: Truncation, check_time: f64) -> Result<ReductionError, String> {
         let short = SimOptions { t_end: check_time, keep_last: check_time, ..opts.clone() };
         let full = self.simulate(&short, |_| {})?;
         let (red, _) = self.simulate_reduced(&short, trunc, |_| {})?;
-        let mut per_probe = Vec::new();
-        let mut worst: f64 = 0.0;
+        let lines: Vec<(String, f64)> = self.check_lines(opts.op.speed_rad_s).into_iter().filter(|(_, f)| *f * check_time >= 4.0).collect();
+        let mut pairs: Vec<(String, &[f64], &[f64])> = Vec::new();
         for (k, p) in short.probes.iter().enumerate() {
-            let scale = full.values[k].iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-            let diff = full.values[k].iter().zip(&red.values[k]).fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
-            let e = if scale > 0.0 { diff / scale } else { diff };
-            worst = worst.max(e);
-            per_probe.push((p.column(), e));
+            pairs.push((p.column(), &full.values[k], &red.values[k]));
         }
-        Ok(ReductionError { check_time_s: check_time, per_probe, worst })
+        if !full.mesh_force.is_empty() {
+            pairs.push(("mesh_force_n".into(), &full.mesh_force, &red.mesh_force));
+        }
+        for ((name, a), (_, b)) in full.torques.iter().zip(&red.torques) {
+            pairs.push((name.clone(), a, b));
+        }
+        let mut signals = Vec::new();
+        let (mut worst_rms, mut worst_line, mut lines_off) = (0.0_f64, 0.0_f64, Vec::new());
+        for (name, a, b) in pairs {
+            let n = a.len().min(b.len());
+            let (a, b) = (&a[..n], &b[..n]);
+            let (ma, mb) = (a.iter().sum::<f64>() / n as f64, b.iter().sum::<f64>() / n as f64);
+            let (mut ss_a, mut ss_d, mut max_a, mut max_d) = (0.0, 0.0, 0.0_f64, 0.0_f64);
+            for (x, y) in a.iter().zip(b) {
+                let (fa, d) = (x - ma, (y - mb) - (x - ma));
+                ss_a += fa * fa;
+                ss_d += d * d;
+                max_a = max_a.max(fa.abs());
+                max_d = max_d.max(d.abs());
+            }
+            let rms_full = (ss_a / n as f64).sqrt();
+            let rel = |num: f64, den: f64| if den > 0.0 { num / den } else { num };
+            let rms = rel((ss_d / n as f64).sqrt(), rms_full);
+            let max = rel(max_d, max_a);
+            let mut le: Vec<LineError> = lines
+                .iter()
+                .map(|(line, f)| {
+                    let (fa, fr) = (line_amplitude(a, full.dt, *f), line_amplitude(b, red.dt, *f));
+                    LineError { line: line.clone(), frequency_hz: *f, full: fa, reduced: fr, rel: rel((fr - fa).abs(), fa), counts: false }
+                })
+                .collect();
+            let strongest = le.iter().fold(0.0_f64, |m, l| m.max(l.full));
+            for l in &mut le {
+                l.counts = strongest > 0.0 && l.full >= LINE_FLOOR * strongest;
+                if l.counts {
+                    worst_line = worst_line.max(l.rel);
+                    if l.rel > LINE_TOLERANCE {
+                        lines_off.push(format!("{name}: {} ({:.1} Hz) off by {:.1} %", l.line, l.frequency_hz, 100.0 * l.rel));
+                    }
+                }
+            }
+            worst_rms = worst_rms.max(rms);
+            signals.push(SignalError { name, rms_full, rms, max, lines: le });
+        }
+        Ok(ReductionError { check_time_s: check_time, signals, worst_rms, worst_line, lines_off })
+    }
+}
+
+impl ReductionError {
+    /// The error table as Markdown: per output, the fluctuating part's RMS
+    /// and max error, and each line's amplitudes and error.
+    pub fn markdown(&self) -> String {
+        let mut s = format!(
+            "Reduced against full order over {} s, on the fluctuating part (signal minus its mean):\n\n| output | RMS of fluctuation | RMS error | max error | lines: full → reduced (error) |\n|---|---|---|---|---|\n",
+            self.check_time_s
+        );
+        for sig in &self.signals {
+            let lines: Vec<String> = sig
+                .lines
+                .iter()
+                .map(|l| {
+                    format!(
+                        "{} {:.3e} → {:.3e} ({:.2} %{})",
+                        l.line,
+                        l.full,
+                        l.reduced,
+                        100.0 * l.rel,
+                        if l.counts { "" } else { ", weak" }
+                    )
+                })
+                .collect();
+            s += &format!(
+                "| {} | {:.3e} | {:.2} % | {:.2} % | {} |\n",
+                sig.name,
+                sig.rms_full,
+                100.0 * sig.rms,
+                100.0 * sig.max,
+                lines.join("; ")
+            );
+        }
+        s += &format!(
+            "\nWorst: RMS error {:.2} % of the fluctuation; line error {:.2} % (lines at least {} % of the signal's strongest; tolerance {} %).\n",
+            100.0 * self.worst_rms,
+            100.0 * self.worst_line,
+            100.0 * LINE_FLOOR,
+            100.0 * LINE_TOLERANCE
+        );
+        if !self.lines_off.is_empty() {
+            s += &format!("\nWARNING: {} listed line(s) off by more than {} %:\n", self.lines_off.len(), 100.0 * LINE_TOLERANCE);
+            for l in &self.lines_off {
+                s += &format!("- {l}\n");
+            }
+        }
+        s
     }
 }

@@ -56,6 +56,8 @@ struct Run {
     spectra: Vec<ColumnSpectrum>,
     wall_s: f64,
     steps: usize,
+    /// `--reduced`: its error against the full order (Markdown).
+    reduction: Option<String>,
 }
 
 fn kind_name(k: BearingKind) -> &'static str {
@@ -122,11 +124,15 @@ pub fn run(c: &Common, a: &PaperArgs) -> Result<String, String> {
         } else {
             asm.simulate(&opts, |f| pb.set_position((f * 1000.0) as u64))?
         };
+        // The reduced run's lines are only as good as its check against
+        // the full order: 0.3 s holds four periods of the slowest 1x line.
+        let reduction =
+            if a.reduced { Some(asm.reduction_error(&opts, DEFAULT_TRUNCATION, 0.3_f64.min(a.t_end))?.markdown()) } else { None };
         pb.finish_and_clear();
         let wall_s = t.elapsed().as_secs_f64();
         let series = to_series(&r);
         let sp = spectra(&series.names, &series.columns, r.dt, Window::Hann, 12, 1e-7)?;
-        runs.push(Run { kind, series, spectra: sp, wall_s, steps: r.steps });
+        runs.push(Run { kind, series, spectra: sp, wall_s, steps: r.steps, reduction });
     }
 
     // Figures 7–14: per node, roller above journal.
@@ -186,7 +192,14 @@ pub fn run(c: &Common, a: &PaperArgs) -> Result<String, String> {
     }
     let report = report(&asm, a, torque, &runs, &camps);
     std::fs::write(out("report.md"), &report).map_err(|e| format!("cannot write report: {e}"))?;
-    Ok(format!("{}\nwrote {}/report.md and the figures beside it\n", summary(&runs, a), a.out.display()))
+    let mut warn = String::new();
+    for run in &runs {
+        if let Some(at) = run.reduction.as_deref().and_then(|m| m.find("WARNING")) {
+            let red = &run.reduction.as_deref().unwrap_or_default()[at..];
+            warn += &format!("{} bearings, reduced order — {red}", kind_name(run.kind));
+        }
+    }
+    Ok(format!("{}\n{warn}wrote {}/report.md and the figures beside it\n", summary(&runs, a), a.out.display()))
 }
 
 fn write_spectra(path: &Path, sp: &[ColumnSpectrum], fmax: f64) -> Result<(), String> {
@@ -255,6 +268,11 @@ fn report(asm: &Assembly, a: &PaperArgs, torque: f64, runs: &[Run], camps: &[Cam
     );
     let _ = writeln!(s, "{}\n", summary(runs, a).replace('\n', "  \n"));
     let _ = writeln!(s, "Figures: `mesh_stiffness.png` (Fig. 6), `time_node{{1,23,34,56}}.png` (Figs. 7–10), `spectrum_node{{1,23,34,56}}.png` (Figs. 11–14), `campbell_roller.png` and `campbell_journal.png` (Fig. 15). Data: `time_*.csv` (last 0.5 s), `spectrum_*.csv`.\n");
+    for run in runs {
+        if let Some(red) = &run.reduction {
+            let _ = writeln!(s, "## Reduced order: error against the full order, {} bearings\n\n{red}", kind_name(run.kind));
+        }
+    }
     let _ = writeln!(s, "## Spectral peaks\n");
     let _ = writeln!(s, "| bearings | output | frequency [Hz] | amplitude | line |\n|---|---|---|---|---|");
     for run in runs {

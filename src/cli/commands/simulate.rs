@@ -48,8 +48,8 @@ pub struct SimulateArgs {
     /// Reduced integrator keeping the modes up to this frequency [Hz] (implies --reduced).
     #[arg(long)]
     pub cutoff_hz: Option<f64>,
-    /// Length of the full-order check run the reduced integrator reports its error against [s].
-    #[arg(long, default_value_t = 0.05)]
+    /// Length of the full-order check run the reduced integrator reports its error against [s] (1x lines need four periods in it).
+    #[arg(long, default_value_t = 0.3)]
     pub check_time: f64,
 }
 
@@ -155,12 +155,12 @@ pub fn run(c: &Common, a: &SimulateArgs) -> Result<String, String> {
     if let Some((tr, red)) = reduced {
         let err = asm.reduction_error(&opts, tr, a.check_time.min(opts.t_end))?;
         note = format!(
-            "reduced basis: {} modes (up to {:.1} Hz) + {} static vectors; error against the full order over the first {} s: worst {:.3e} (max |difference| / max |full|)\n",
-            red.modes, red.highest_mode_hz, red.augmented, err.check_time_s, err.worst
+            "reduced basis: {} modes (up to {:.1} Hz) + {} static vectors.\n{}",
+            red.modes,
+            red.highest_mode_hz,
+            red.augmented,
+            err.markdown()
         );
-        for (name, e) in &err.per_probe {
-            note += &format!("  {name}: {e:.3e}\n");
-        }
     }
     let series = to_series(&r);
     write_csv(&a.out, &series)?;
