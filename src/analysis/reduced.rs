@@ -9,6 +9,7 @@
 //! average-acceleration scheme as the full model runs on the small dense
 //! system with the mesh again as a rank-one Sherman–Morrison update.
 
+use super::newmark::{LinearSystem, State};
 use super::time_response::{Probe, SimOptions, Simulator, TimeResponse};
 use crate::assembly::{dof_index, Assembly};
 use crate::elements::dof;
@@ -54,6 +55,7 @@ const GROUP: usize = 8;
 /// multiple of [`BLOCK`], so a product runs over whole blocks of rows held
 /// in registers (one vector FMA per column and block, no stores in the
 /// inner loop).
+#[derive(Clone)]
 struct Padded {
     r: usize,
     rp: usize,
@@ -104,7 +106,6 @@ struct Coefficients {
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
 fn reduced_step(
     c: Coefficients,
-    (f_const, unb, coef): (&[f64], &[(Vec<f64>, Vec<f64>)], &[(f64, f64)]),
     m_r: Option<&Padded>,
     d_r: &Padded,
     e: &Padded,
@@ -120,13 +121,8 @@ fn reduced_step(
         u1[i] = a0 * q[i] + a2 * v[i] + a[i];
         u2[i] = a1 * q[i] + v[i];
     }
-    // The load: constant part plus each unbalance's rotating force.
-    rhs.copy_from_slice(f_const);
-    for ((rx, ry), &(cx, cy)) in unb.iter().zip(coef) {
-        for i in 0..r {
-            rhs[i] += cx * rx[i] + cy * ry[i];
-        }
-    }
+    // rhs holds the load on entry (constant part plus the unbalances'
+    // rotating forces) and becomes the effective right-hand side.
     match m_r {
         None => {
             for i in 0..r {
@@ -162,6 +158,7 @@ fn reduced_step(
     }
 }
 
+#[derive(Clone)]
 pub struct ReducedModel {
     /// Basis, n × r.
     pub basis: Mat<f64>,
@@ -273,196 +270,377 @@ impl Assembly {
         trunc: Truncation,
         mut progress: impl FnMut(f64),
     ) -> Result<(TimeResponse, ReducedModel), String> {
-        let red = self.reduced_basis(opts, trunc)?;
-        let n = self.n_dof;
-        let r = red.basis.ncols();
-        let phi = &red.basis;
-        // The full model supplies the operating point's banded matrices,
-        // load, start and phase bookkeeping.
-        let full = Simulator::new(self.clone(), opts.op, opts.dt, opts.mesh, opts.start)?;
-        let sys = full.system();
-        let project = |apply: &dyn Fn(&[f64], &mut [f64])| -> Vec<f64> {
-            // Column-major r×r: Φᵀ A Φ.
-            let mut out = vec![0.0; r * r];
-            let mut ax = vec![0.0; n];
-            for j in 0..r {
-                let col: Vec<f64> = (0..n).map(|i| phi[(i, j)]).collect();
-                ax.iter_mut().for_each(|x| *x = 0.0);
-                apply(&col, &mut ax);
-                for i in 0..r {
-                    out[j * r + i] = (0..n).map(|k| phi[(k, i)] * ax[k]).sum();
-                }
-            }
-            out
-        };
-        let d_r = project(&|x, y| sys.d.mul_add(x, y));
-        let k_r = project(&|x, y| sys.k0.mul_add(x, y));
-        let m_r = project(&|x, y| sys.m.mul_add(x, y));
-        let proj_vec = |v: &[f64]| -> Vec<f64> { (0..r).map(|j| (0..n).map(|i| phi[(i, j)] * v[i]).sum()).collect() };
-        let meshes: Vec<(Vec<f64>, f64)> = sys
-            .meshes
-            .iter()
-            .map(|mt| {
-                let mut h = vec![0.0; n];
-                for k in 0..10 {
-                    h[mt.dofs[k]] += mt.h[k];
-                }
-                (proj_vec(&h), mt.damping)
-            })
-            .collect();
-        if meshes.len() > 1 {
-            return Err("the reduced integrator handles one mesh; use the full order for gear trains".into());
-        }
-        // Φ is M-orthonormal, so M_r = I up to round-off: skip that product.
-        let m_identity = (0..r).all(|j| (0..r).all(|i| (m_r[j * r + i] - if i == j { 1.0 } else { 0.0 }).abs() < 1e-10));
-        let (a0, a1) = (4.0 / (opts.dt * opts.dt), 2.0 / opts.dt);
-        let eff = Mat::from_fn(r, r, |i, j| k_r[j * r + i] + a0 * m_r[j * r + i] + a1 * d_r[j * r + i]);
-        let inv = eff.partial_piv_lu().inverse();
-        let e: Vec<f64> = (0..r * r).map(|k| inv[(k % r, k / r)]).collect();
-        let mut w = vec![0.0; r];
-        let mut gamma = 0.0;
-        if let Some((h, _)) = meshes.first() {
-            gemv_add(&e, r, h, &mut w);
-            gamma = h.iter().zip(&w).map(|(a, b)| a * b).sum();
-        }
-        // Initial state: M-orthogonal projection of the full start.
-        let mq = |v: &[f64]| -> Vec<f64> {
-            let mut y = vec![0.0; n];
-            sys.m.mul_add(v, &mut y);
-            proj_vec(&y)
-        };
-        let mut q = mq(&full.state.q);
-        let mut v = mq(&full.state.v);
-        // Constant load (gravity, torque, journal film terms), projected.
-        let f_const_r = proj_vec(full.constant_load());
-        let unb: Vec<(Vec<f64>, Vec<f64>, f64, f64, f64)> = self
-            .model
-            .unbalances
-            .iter()
-            .map(|u| {
-                let row = |d: usize| (0..r).map(|j| phi[(dof_index(u.node, d), j)]).collect::<Vec<f64>>();
-                (row(dof::X), row(dof::Y), u.magnitude_kg_m, u.phase_rad, self.topology.eta_of_node(u.node))
-            })
-            .collect();
-        let omega = opts.op.speed_rad_s;
-        let mesh_k = |phase: f64| -> f64 {
-            if self.meshes.is_empty() {
-                0.0
-            } else {
-                self.mesh_stiffness(0, opts.mesh, phase)
-            }
-        };
-        let load = |phase: f64, f: &mut [f64]| {
-            f.copy_from_slice(&f_const_r);
-            for (rx, ry, u, ph, eta) in &unb {
-                let ws = eta * omega;
-                let th = ph + eta * phase;
-                let (cx, cy) = (u * ws * ws * th.cos(), u * ws * ws * th.sin());
-                for j in 0..r {
-                    f[j] += cx * rx[j] + cy * ry[j];
-                }
-            }
-        };
-        let mut f = vec![0.0; r];
-        // Consistent initial acceleration of the reduced system:
-        // a = M_r⁻¹ (f − D_r v − (K_r + k h hᵀ) q).
-        let mut a = {
-            load(0.0, &mut f);
-            let mut res = f.clone();
-            let neg = |m: &[f64], x: &[f64], res: &mut [f64]| {
-                let mut t = vec![0.0; r];
-                gemv_add(m, r, x, &mut t);
-                for i in 0..r {
-                    res[i] -= t[i];
-                }
-            };
-            neg(&d_r, &v, &mut res);
-            neg(&k_r, &q, &mut res);
-            if let Some((h, c)) = meshes.first() {
-                let s =
-                    mesh_k(0.0) * h.iter().zip(&q).map(|(x, y)| x * y).sum::<f64>() + c * h.iter().zip(&v).map(|(x, y)| x * y).sum::<f64>();
-                for i in 0..r {
-                    res[i] -= s * h[i];
-                }
-            }
-            let mm = Mat::from_fn(r, r, |i, j| m_r[j * r + i]);
-            let mut b = Mat::from_fn(r, 1, |i, _| res[i]);
-            mm.partial_piv_lu().solve_in_place(&mut b);
-            (0..r).map(|i| b[(i, 0)]).collect::<Vec<f64>>()
-        };
+        let mut sim = Simulator::new(self.clone(), opts.op, opts.dt, opts.mesh, opts.start)?;
+        let info = sim.reduce(trunc, &[])?;
+        let core = sim.reduced_core().expect("just reduced");
         let steps = (opts.t_end / opts.dt).round() as usize;
         let keep = ((opts.keep_last.min(opts.t_end) / opts.dt).round() as usize).min(steps);
         let first = steps - keep + 1;
-        let rows: Vec<Vec<f64>> =
-            opts.probes.iter().map(|p: &Probe| (0..r).map(|j| phi[(dof_index(p.node, p.dof), j)]).collect()).collect();
+        let rows: Vec<Vec<f64>> = opts.probes.iter().map(|p: &Probe| core.row(dof_index(p.node, p.dof))).collect();
         let mut values: Vec<Vec<f64>> = rows.iter().map(|_| Vec::with_capacity(keep)).collect();
         let mut mesh_force = Vec::new();
         // Shaft torques are linear in (q, q'): project their functionals on the basis.
         let probes = self.torque_probes();
-        let project = |c: &[(usize, f64)]| -> Vec<f64> { (0..r).map(|j| c.iter().map(|&(i, x)| x * phi[(i, j)]).sum()).collect() };
-        let torque_rows: Vec<(Vec<f64>, Vec<f64>)> = probes.iter().map(|p| (project(&p.q), project(&p.v))).collect();
+        let torque_rows: Vec<(Vec<f64>, Vec<f64>)> = probes.iter().map(|p| (core.functional(&p.q), core.functional(&p.v))).collect();
         let mut torques: Vec<(String, Vec<f64>)> = probes.iter().map(|p| (p.column(), Vec::with_capacity(keep))).collect();
-        let (mut u1, mut u2, mut rhs, mut qn) = (vec![0.0; r], vec![0.0; r], vec![0.0; r], vec![0.0; r]);
-        let (pm, pd, pe) = (Padded::new(&m_r, r), Padded::new(&d_r, r), Padded::new(&e, r));
+        let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(a, b)| a * b).sum::<f64>();
         let tick = (steps / 100).max(1);
-        let mut phase = 0.0;
-        // Unbalance force directions advance by a fixed rotation per step
-        // (no trigonometry in the loop), resynchronised from the exact
-        // phase every 1024 steps so no rounding drift accumulates.
-        let unb_vecs: Vec<(Vec<f64>, Vec<f64>)> = unb.iter().map(|(rx, ry, ..)| (rx.clone(), ry.clone())).collect();
-        let rot: Vec<(f64, f64, f64)> = unb
-            .iter()
-            .map(|&(_, _, u, _, eta)| (u * (eta * omega).powi(2), (eta * omega * opts.dt).cos(), (eta * omega * opts.dt).sin()))
-            .collect();
-        let exact = |phase: f64| -> Vec<(f64, f64)> {
-            unb.iter().map(|&(_, _, _, ph, eta)| ((ph + eta * phase).cos(), (ph + eta * phase).sin())).collect()
-        };
-        let mut dir = exact(0.0);
-        let mut coef = vec![(0.0, 0.0); unb.len()];
         for step in 1..=steps {
-            phase += omega * opts.dt;
-            if step % 1024 == 0 {
-                dir = exact(phase);
-            } else {
-                for (d, &(_, c, s)) in dir.iter_mut().zip(&rot) {
-                    *d = (d.0 * c - d.1 * s, d.1 * c + d.0 * s);
-                }
-            }
-            for ((cf, d), &(amp, _, _)) in coef.iter_mut().zip(&dir).zip(&rot) {
-                *cf = (amp * d.0, amp * d.1);
-            }
-            let k = mesh_k(phase);
-            let mesh = meshes.first().map(|(h, c)| (h.as_slice(), *c, w.as_slice(), gamma));
-            reduced_step(
-                Coefficients { a0, a1, dt: opts.dt },
-                (&f_const_r, &unb_vecs, &coef),
-                if m_identity { None } else { Some(&pm) },
-                &pd,
-                &pe,
-                mesh,
-                k,
-                (&mut q, &mut v, &mut a),
-                (&mut u1, &mut u2, &mut rhs, &mut qn),
-            );
+            sim.step();
             if step >= first {
+                let core = sim.reduced_core().expect("reduced");
+                let (q, v) = (core.q(), core.v());
                 for (col, row) in values.iter_mut().zip(&rows) {
-                    col.push(row.iter().zip(&q).map(|(x, y)| x * y).sum());
+                    col.push(dot(row, q));
                 }
-                if let Some((h, _)) = meshes.first() {
-                    mesh_force.push(k * h.iter().zip(&q).map(|(x, y)| x * y).sum::<f64>());
+                if let Some(h) = core.mesh_vector() {
+                    mesh_force.push(sim.last_mesh_stiffness()[0] * dot(h, q));
                 }
                 for ((_, col), (lq, lv)) in torques.iter_mut().zip(&torque_rows) {
-                    col.push(lq.iter().zip(&q).map(|(x, y)| x * y).sum::<f64>() + lv.iter().zip(&v).map(|(x, y)| x * y).sum::<f64>());
+                    col.push(dot(lq, q) + dot(lv, v));
                 }
             }
             if step % tick == 0 {
                 progress(step as f64 / steps as f64);
             }
         }
-        if q.iter().any(|x| !x.is_finite()) {
+        if sim.reduced_core().expect("reduced").q().iter().any(|x| !x.is_finite()) {
             return Err("the reduced integration produced a non-finite state".into());
         }
-        Ok((TimeResponse { dt: opts.dt, t0: first as f64 * opts.dt, probes: opts.probes.clone(), values, mesh_force, torques, steps }, red))
+        Ok((
+            TimeResponse { dt: opts.dt, t0: first as f64 * opts.dt, probes: opts.probes.clone(), values, mesh_force, torques, steps },
+            info,
+        ))
+    }
+}
+
+/// The reduced integrator's state and matrices inside a [`Simulator`]
+/// ([`Simulator::reduce`]): the basis Φ (M-orthonormal), the projected
+/// system at the simulator's operating point, and the reduced state
+/// (q_r, q_r', q_r''), with q = Φ q_r. The basis is built once, at the
+/// operating point of the reduction; an operating-point change re-projects
+/// the new system on it (the Ritz subspace stays a good one while the
+/// speed and loads move moderately; the mesh vector's static response is
+/// for the flank loaded then).
+#[derive(Clone)]
+pub struct ReducedCore {
+    n: usize,
+    r: usize,
+    /// Φ row-major, n × r: row i gives DOF i in terms of q_r.
+    phi: Vec<f64>,
+    m_r: Vec<f64>,
+    d_r: Vec<f64>,
+    k_r: Vec<f64>,
+    m_identity: bool,
+    pm: Padded,
+    pd: Padded,
+    /// Inverse effective matrix of the nominal step, and of another size.
+    pe: (f64, Padded),
+    pe_other: Option<(f64, Padded)>,
+    /// Projected mesh vector and its damping (one mesh at most).
+    mesh: Option<(Vec<f64>, f64)>,
+    /// W = E h and γ = hᵀW for each step size in `pe`, `pe_other`.
+    w: (Vec<f64>, f64),
+    w_other: (Vec<f64>, f64),
+    f_const_r: Vec<f64>,
+    /// Unbalance force directions projected: (Φᵀe_x, Φᵀe_y, U, phase, η).
+    unb: Vec<(Vec<f64>, Vec<f64>, f64, f64, f64)>,
+    /// Current direction (cos, sin) of each unbalance, advanced by a fixed
+    /// rotation per nominal step and resynchronised from the exact phase
+    /// every 1024 steps and after any other step.
+    dir: Vec<(f64, f64)>,
+    since_sync: usize,
+    q: Vec<f64>,
+    v: Vec<f64>,
+    a: Vec<f64>,
+    work: (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>),
+    /// Full DOFs whose displacement is expanded after every step (the
+    /// rest only at [`ReducedCore::expand`]).
+    watched: Vec<usize>,
+    pub info: ReducedModel,
+}
+
+impl ReducedCore {
+    pub(crate) fn new(
+        basis: ReducedModel,
+        sys: &LinearSystem,
+        f_const: &[f64],
+        asm: &Assembly,
+        dt: f64,
+        watched: &[usize],
+    ) -> Result<ReducedCore, String> {
+        let (n, r) = (basis.basis.nrows(), basis.basis.ncols());
+        let phi: Vec<f64> = (0..n).flat_map(|i| (0..r).map(move |j| (i, j))).map(|(i, j)| basis.basis[(i, j)]).collect();
+        let unb = asm
+            .model
+            .unbalances
+            .iter()
+            .map(|u| {
+                let row = |d: usize| phi[dof_index(u.node, d) * r..(dof_index(u.node, d) + 1) * r].to_vec();
+                (row(dof::X), row(dof::Y), u.magnitude_kg_m, u.phase_rad, asm.topology.eta_of_node(u.node))
+            })
+            .collect::<Vec<_>>();
+        let empty = Padded::new(&[], 0);
+        let mut core = ReducedCore {
+            n,
+            r,
+            phi,
+            m_r: Vec::new(),
+            d_r: Vec::new(),
+            k_r: Vec::new(),
+            m_identity: false,
+            pm: empty.clone(),
+            pd: empty.clone(),
+            pe: (dt, empty),
+            pe_other: None,
+            mesh: None,
+            w: (Vec::new(), 0.0),
+            w_other: (Vec::new(), 0.0),
+            f_const_r: vec![0.0; r],
+            dir: vec![(1.0, 0.0); unb.len()],
+            unb,
+            since_sync: 0,
+            q: vec![0.0; r],
+            v: vec![0.0; r],
+            a: vec![0.0; r],
+            work: (vec![0.0; r], vec![0.0; r], vec![0.0; r], vec![0.0; r]),
+            watched: watched.to_vec(),
+            info: basis,
+        };
+        core.project_system(sys, f_const, dt)?;
+        Ok(core)
+    }
+
+    pub fn r(&self) -> usize {
+        self.r
+    }
+    /// Row of Φ for full DOF `i`.
+    pub fn row(&self, i: usize) -> Vec<f64> {
+        self.phi[i * self.r..(i + 1) * self.r].to_vec()
+    }
+    /// A linear functional Σ c_i q_i of the full DOFs on the reduced ones.
+    pub fn functional(&self, c: &[(usize, f64)]) -> Vec<f64> {
+        (0..self.r).map(|j| c.iter().map(|&(i, x)| x * self.phi[i * self.r + j]).sum()).collect()
+    }
+    pub fn q(&self) -> &[f64] {
+        &self.q
+    }
+    pub fn v(&self) -> &[f64] {
+        &self.v
+    }
+    pub fn mesh_vector(&self) -> Option<&[f64]> {
+        self.mesh.as_ref().map(|(h, _)| h.as_slice())
+    }
+
+    /// Φᵀ x.
+    fn project(&self, x: &[f64]) -> Vec<f64> {
+        let mut y = vec![0.0; self.r];
+        for (i, &xi) in x.iter().enumerate() {
+            if xi != 0.0 {
+                for (yj, pj) in y.iter_mut().zip(&self.phi[i * self.r..(i + 1) * self.r]) {
+                    *yj += pj * xi;
+                }
+            }
+        }
+        y
+    }
+
+    /// Projects the system's M, D, K₀, mesh and constant load on Φ and
+    /// inverts the effective matrix of step `dt`.
+    pub(crate) fn project_system(&mut self, sys: &LinearSystem, f_const: &[f64], dt: f64) -> Result<(), String> {
+        let (n, r) = (self.n, self.r);
+        let cols: Vec<Vec<f64>> = (0..r).map(|j| (0..n).map(|i| self.phi[i * r + j]).collect()).collect();
+        let project = |apply: &dyn Fn(&[f64], &mut [f64])| -> Vec<f64> {
+            // Column-major r×r: Φᵀ A Φ.
+            let mut out = vec![0.0; r * r];
+            let mut ax = vec![0.0; n];
+            for (j, col) in cols.iter().enumerate() {
+                ax.iter_mut().for_each(|x| *x = 0.0);
+                apply(col, &mut ax);
+                for (i, ci) in cols.iter().enumerate() {
+                    out[j * r + i] = ci.iter().zip(&ax).map(|(a, b)| a * b).sum();
+                }
+            }
+            out
+        };
+        self.d_r = project(&|x, y| sys.d.mul_add(x, y));
+        self.k_r = project(&|x, y| sys.k0.mul_add(x, y));
+        self.m_r = project(&|x, y| sys.m.mul_add(x, y));
+        if sys.meshes.len() > 1 {
+            return Err("the reduced integrator handles one mesh; use the full order for gear trains".into());
+        }
+        self.mesh = sys.meshes.first().map(|mt| {
+            let mut h = vec![0.0; n];
+            for k in 0..10 {
+                h[mt.dofs[k]] += mt.h[k];
+            }
+            (self.project(&h), mt.damping)
+        });
+        // Φ is M-orthonormal, so M_r = I up to round-off: skip that product.
+        self.m_identity = (0..r).all(|j| (0..r).all(|i| (self.m_r[j * r + i] - if i == j { 1.0 } else { 0.0 }).abs() < 1e-10));
+        self.pm = Padded::new(&self.m_r, r);
+        self.pd = Padded::new(&self.d_r, r);
+        self.f_const_r = self.project(f_const);
+        let (pe, w) = self.effective(dt)?;
+        self.pe = (dt, pe);
+        self.w = w;
+        self.pe_other = None;
+        Ok(())
+    }
+
+    /// Only the constant load changed.
+    pub(crate) fn project_load(&mut self, f_const: &[f64]) {
+        self.f_const_r = self.project(f_const);
+    }
+
+    /// E = (K_r + a₀M_r + a₁D_r)⁻¹ for step `dt`, and W = E h, γ = hᵀW.
+    fn effective(&self, dt: f64) -> Result<(Padded, (Vec<f64>, f64)), String> {
+        let r = self.r;
+        let (a0, a1) = (4.0 / (dt * dt), 2.0 / dt);
+        let eff = Mat::from_fn(r, r, |i, j| self.k_r[j * r + i] + a0 * self.m_r[j * r + i] + a1 * self.d_r[j * r + i]);
+        let inv = eff.partial_piv_lu().inverse();
+        let e: Vec<f64> = (0..r * r).map(|k| inv[(k % r, k / r)]).collect();
+        if e.iter().any(|x| !x.is_finite()) {
+            return Err("reduced effective matrix is singular".into());
+        }
+        let mut w = vec![0.0; r];
+        let mut gamma = 0.0;
+        if let Some((h, _)) = &self.mesh {
+            gemv_add(&e, r, h, &mut w);
+            gamma = h.iter().zip(&w).map(|(a, b)| a * b).sum();
+        }
+        Ok((Padded::new(&e, r), (w, gamma)))
+    }
+
+    /// Takes the full state's projection (q_r = ΦᵀMq, likewise q'), the
+    /// reduced acceleration from the reduced equation of motion at `phase`
+    /// with mesh stiffness `k` and load speed `omega`, and writes the
+    /// expansion back into `state` (so the full state lies in the basis).
+    /// With `from_equation` false q_r'' is the projection of q'' instead.
+    pub(crate) fn take_state(
+        &mut self,
+        state: &mut State,
+        m: &crate::linalg::banded::BandMatrix,
+        phase: f64,
+        omega: f64,
+        k: f64,
+        from_equation: bool,
+    ) -> Result<(), String> {
+        let r = self.r;
+        let mq = |core: &Self, x: &[f64]| {
+            let mut y = vec![0.0; core.n];
+            m.mul_add(x, &mut y);
+            core.project(&y)
+        };
+        self.q = mq(self, &state.q);
+        self.v = mq(self, &state.v);
+        self.sync(phase);
+        if !from_equation {
+            self.a = mq(self, &state.a);
+            self.expand(state);
+            return Ok(());
+        }
+        let mut res = vec![0.0; r];
+        self.load(omega, &mut res);
+        let neg = |a: &[f64], x: &[f64], res: &mut [f64]| {
+            let mut t = vec![0.0; r];
+            gemv_add(a, r, x, &mut t);
+            for i in 0..r {
+                res[i] -= t[i];
+            }
+        };
+        neg(&self.d_r, &self.v, &mut res);
+        neg(&self.k_r, &self.q, &mut res);
+        if let Some((h, c)) = &self.mesh {
+            let s = k * h.iter().zip(&self.q).map(|(x, y)| x * y).sum::<f64>() + c * h.iter().zip(&self.v).map(|(x, y)| x * y).sum::<f64>();
+            for i in 0..r {
+                res[i] -= s * h[i];
+            }
+        }
+        let mm = Mat::from_fn(r, r, |i, j| self.m_r[j * r + i]);
+        let mut b = Mat::from_fn(r, 1, |i, _| res[i]);
+        mm.partial_piv_lu().solve_in_place(&mut b);
+        self.a = (0..r).map(|i| b[(i, 0)]).collect();
+        if self.q.iter().chain(&self.v).chain(&self.a).any(|x| !x.is_finite()) {
+            return Err("the reduced start state is not finite".into());
+        }
+        self.expand(state);
+        Ok(())
+    }
+
+    /// The load f_r at the current unbalance directions.
+    fn load(&self, omega: f64, f: &mut [f64]) {
+        f.copy_from_slice(&self.f_const_r);
+        for ((rx, ry, u, _, eta), d) in self.unb.iter().zip(&self.dir) {
+            let a = u * (eta * omega).powi(2);
+            for j in 0..self.r {
+                f[j] += a * (d.0 * rx[j] + d.1 * ry[j]);
+            }
+        }
+    }
+
+    fn sync(&mut self, phase: f64) {
+        for (d, (_, _, _, ph, eta)) in self.dir.iter_mut().zip(&self.unb) {
+            *d = ((ph + eta * phase).cos(), (ph + eta * phase).sin());
+        }
+        self.since_sync = 0;
+    }
+
+    /// One step of size `dt` to input angle `phase` (load speed `omega`,
+    /// mesh stiffness `k` at the new time); updates the watched DOFs of
+    /// `full_q`.
+    pub(crate) fn step(&mut self, dt: f64, phase: f64, omega: f64, k: f64, full_q: &mut [f64]) -> Result<(), String> {
+        let nominal = dt == self.pe.0;
+        if nominal && self.since_sync < 1023 {
+            for (d, (_, _, _, _, eta)) in self.dir.iter_mut().zip(&self.unb) {
+                let (c, s) = ((eta * omega * dt).cos(), (eta * omega * dt).sin());
+                *d = (d.0 * c - d.1 * s, d.1 * c + d.0 * s);
+            }
+            self.since_sync += 1;
+        } else {
+            self.sync(phase);
+        }
+        if !nominal && self.pe_other.as_ref().is_none_or(|(h, _)| *h != dt) {
+            let (pe, w) = self.effective(dt)?;
+            self.pe_other = Some((dt, pe));
+            self.w_other = w;
+        }
+        let (pe, (w, gamma)) = if nominal {
+            (&self.pe.1, (&self.w.0, self.w.1))
+        } else {
+            (&self.pe_other.as_ref().expect("set").1, (&self.w_other.0, self.w_other.1))
+        };
+        let mut f = std::mem::take(&mut self.work.2);
+        self.load(omega, &mut f);
+        let (u1, u2, qn) = (&mut self.work.0, &mut self.work.1, &mut self.work.3);
+        reduced_step(
+            Coefficients { a0: 4.0 / (dt * dt), a1: 2.0 / dt, dt },
+            if self.m_identity { None } else { Some(&self.pm) },
+            &self.pd,
+            pe,
+            self.mesh.as_ref().map(|(h, c)| (h.as_slice(), *c, w.as_slice(), gamma)),
+            k,
+            (&mut self.q, &mut self.v, &mut self.a),
+            (u1, u2, &mut f, qn),
+        );
+        self.work.2 = f;
+        let r = self.r;
+        for &i in &self.watched {
+            full_q[i] = self.phi[i * r..(i + 1) * r].iter().zip(&self.q).map(|(a, b)| a * b).sum();
+        }
+        Ok(())
+    }
+
+    /// Writes q = Φq_r, q' = Φq_r', q'' = Φq_r'' into `state`.
+    pub(crate) fn expand(&self, state: &mut State) {
+        let r = self.r;
+        for i in 0..self.n {
+            let row = &self.phi[i * r..(i + 1) * r];
+            let dot = |x: &[f64]| row.iter().zip(x).map(|(a, b)| a * b).sum::<f64>();
+            state.q[i] = dot(&self.q);
+            state.v[i] = dot(&self.v);
+            state.a[i] = dot(&self.a);
+        }
     }
 }
 

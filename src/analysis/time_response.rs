@@ -8,6 +8,7 @@
 //! under piecewise-constant speed.
 
 use super::newmark::{LinearSystem, MeshTerm, Scratch, State, StepFactors};
+use super::reduced::{ReducedCore, ReducedModel, Truncation};
 use crate::assembly::{dof_index, Assembly, OperatingPoint};
 use crate::elements::bearing::{BearingCoefficients, BearingKind};
 use crate::elements::dof;
@@ -94,6 +95,10 @@ pub struct Simulator {
     scratch: Scratch,
     f: Vec<f64>,
     k: Vec<f64>,
+    /// The reduced-order integrator, when [`Simulator::reduce`] chose it.
+    reduced: Option<Box<ReducedCore>>,
+    /// Set by [`Simulator::install`]: the reduced core must re-project.
+    system_changed: bool,
 }
 
 impl Assembly {
@@ -240,6 +245,8 @@ impl Simulator {
             scratch: Scratch::new(n, r),
             f: vec![0.0; n],
             k: vec![0.0; r],
+            reduced: None,
+            system_changed: false,
         };
         sim.start(start)?;
         Ok(sim)
@@ -290,10 +297,66 @@ impl Simulator {
         self.refresh_acceleration()
     }
 
-    /// Recomputes q'' from the equation of motion at the current state.
+    /// Recomputes q'' from the equation of motion at the current state
+    /// (reduced order: re-projects the system when it changed, the state
+    /// on the basis, and expands it back).
     pub fn refresh_acceleration(&mut self) -> Result<(), String> {
         self.load_at(self.phase);
+        if let Some(core) = self.reduced.as_mut() {
+            if std::mem::take(&mut self.system_changed) {
+                core.project_system(&self.sys, &self.f_const, self.dt)?;
+            } else {
+                core.project_load(&self.f_const);
+            }
+            let k = self.k.first().copied().unwrap_or(0.0);
+            return core.take_state(&mut self.state, &self.sys.m, self.phase, self.op.speed_rad_s, k, true);
+        }
         self.state.a = self.sys.initial_acceleration(&self.state.q, &self.state.v, &self.k, &self.f)?;
+        Ok(())
+    }
+
+    /// Switches to the reduced-order integrator with a basis of `trunc`
+    /// built at the current operating point (speed drive, one mesh at most;
+    /// see [`crate::analysis::reduced`]). The state is projected on the
+    /// basis. `watched`: full DOFs whose displacement `state.q` carries after
+    /// every internal step (for per-step statistics); the whole state is
+    /// expanded at the end of each [`Simulator::advance`].
+    pub fn reduce(&mut self, trunc: Truncation, watched: &[usize]) -> Result<ReducedModel, String> {
+        if self.drive == Drive::Torque {
+            return Err("the reduced integrator needs the speed drive (its static vectors need a torsionally held train)".into());
+        }
+        let opts = SimOptions {
+            op: self.op,
+            t_end: 0.0,
+            dt: self.dt,
+            keep_last: 0.0,
+            start: Start::Rest,
+            mesh: self.mesh_model,
+            probes: Vec::new(),
+        };
+        let basis = self.asm.reduced_basis(&opts, trunc)?;
+        let mut core = ReducedCore::new(basis, &self.sys, &self.f_const, &self.asm, self.dt, watched)?;
+        self.load_at(self.phase);
+        let k = self.k.first().copied().unwrap_or(0.0);
+        core.take_state(&mut self.state, &self.sys.m, self.phase, self.op.speed_rad_s, k, true)?;
+        let info = core.info.clone();
+        self.reduced = Some(Box::new(core));
+        Ok(info)
+    }
+
+    /// The reduced-order core, if the simulator runs reduced.
+    pub fn reduced_core(&self) -> Option<&ReducedCore> {
+        self.reduced.as_deref()
+    }
+
+    /// Replaces the state (a saved one); reduced order: projected on the
+    /// basis (q_r = ΦᵀMq; exact to rounding for a state the core expanded).
+    pub fn set_state(&mut self, state: State) -> Result<(), String> {
+        self.state = state;
+        if let Some(core) = self.reduced.as_mut() {
+            let k = self.k.first().copied().unwrap_or(0.0);
+            core.take_state(&mut self.state, &self.sys.m, self.phase, self.op.speed_rad_s, k, false)?;
+        }
         Ok(())
     }
 
@@ -328,6 +391,17 @@ impl Simulator {
     #[inline]
     pub fn step(&mut self) {
         let phi = self.phase + self.op.speed_rad_s * self.dt;
+        if let Some(core) = self.reduced.as_mut() {
+            if let Some(k) = self.k.first_mut() {
+                *k = self.asm.mesh_stiffness(0, self.mesh_model, phi);
+            }
+            let k = self.k.first().copied().unwrap_or(0.0);
+            // The nominal step size never needs a new factorisation.
+            let _ = core.step(self.dt, phi, self.op.speed_rad_s, k, &mut self.state.q);
+            self.state.t += self.dt;
+            self.phase = phi;
+            return;
+        }
         self.load_at(phi);
         self.sys.step(&self.factors, &mut self.state, &self.f, &self.k, &mut self.scratch);
         self.phase = phi;
@@ -339,10 +413,20 @@ impl Simulator {
             self.step();
             return Ok(());
         }
+        let phi = self.phase + self.op.speed_rad_s * h;
+        if let Some(core) = self.reduced.as_mut() {
+            if let Some(k) = self.k.first_mut() {
+                *k = self.asm.mesh_stiffness(0, self.mesh_model, phi);
+            }
+            let k = self.k.first().copied().unwrap_or(0.0);
+            core.step(h, phi, self.op.speed_rad_s, k, &mut self.state.q)?;
+            self.state.t += h;
+            self.phase = phi;
+            return Ok(());
+        }
         if self.other.as_ref().is_none_or(|f| f.dt != h) {
             self.other = Some(self.sys.factorise(h)?);
         }
-        let phi = self.phase + self.op.speed_rad_s * h;
         self.load_at(phi);
         let fac = self.other.as_ref().expect("just set");
         self.sys.step(fac, &mut self.state, &self.f, &self.k, &mut self.scratch);
@@ -387,6 +471,9 @@ impl Simulator {
         if rest > 0.0 {
             self.step_by(rest).map_err(|e| format!("remainder step {rest} s: {e}"))?;
             each(self);
+        }
+        if let Some(core) = &self.reduced {
+            core.expand(&mut self.state);
         }
         if self.state.q.iter().chain(&self.state.v).any(|x| !x.is_finite()) {
             return Err("the integration produced a non-finite state".into());
@@ -483,6 +570,7 @@ impl Simulator {
         let (sys, f_const) = self.asm.linear_system_with(&op, &terms);
         self.factors = sys.factorise(self.dt)?;
         self.sys = sys;
+        self.system_changed = true;
         self.f_const = f_const;
         self.other = None;
         self.bearing_terms = terms;
