@@ -1,7 +1,8 @@
 //! Benchmark: one 5 ms communication step of the FMU (full model, 500
 //! internal Newmark steps of 1e-5 s, Cai mesh, roller bearings) through the
-//! C ABI, on one core (issue 5 target: under 5 ms wall).
-//! Run: `cargo bench --bench fmu_step`.
+//! C ABI, on one core, at full order and with the reduced integrator
+//! (`reduced_modes` = 40); issue 10 targets: 2.5 ms full, 0.5 ms reduced.
+//! Run: `cargo bench --bench fmu_step [-- full|reduced]`.
 
 use drivetrain::fmi::abi::*;
 use drivetrain::fmi::variables::VariableTable;
@@ -12,11 +13,24 @@ use std::time::Instant;
 fn main() {
     faer::set_global_parallelism(faer::Par::Seq);
     let guid = CString::new(VariableTable::for_model(&Model::paper_default(), Drive::Speed).guid()).unwrap();
+    let table = VariableTable::for_model(&Model::paper_default(), Drive::Speed);
+    let modes_vr = table.variables.iter().find(|v| v.name == "reduced_modes").expect("reduced_modes").vr;
+    // `-- full` or `-- reduced` runs one case only (for profiling).
+    let only = std::env::args().skip(1).find(|a| a == "full" || a == "reduced");
+    for modes in [0, 40] {
+        if only.as_deref().is_none_or(|o| (o == "full") == (modes == 0)) {
+            step_cost(&guid, modes_vr, modes);
+        }
+    }
+}
+
+fn step_cost(guid: &CString, modes_vr: u32, modes: i32) {
     let name = CString::new("bench").unwrap();
     unsafe {
         let c = fmi2Instantiate(name.as_ptr(), fmi2CoSimulation, guid.as_ptr(), std::ptr::null(), std::ptr::null(), 0, 0);
         assert!(!c.is_null());
         assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), 0);
+        assert_eq!(fmi2SetInteger(c, [modes_vr].as_ptr(), 1, [modes].as_ptr()), 0);
         assert_eq!(fmi2EnterInitializationMode(c), 0);
         // 100 N·m on the input, as in the paper's run.
         assert_eq!(fmi2SetReal(c, [1u32].as_ptr(), 1, [100.0].as_ptr()), 0);
@@ -40,10 +54,12 @@ fn main() {
         times.sort_by(|a, b| a.partial_cmp(b).unwrap());
         let mean = times.iter().sum::<f64>() / n as f64;
         println!(
-            "fmi2DoStep(h = 5 ms, 500 internal steps) + fmi2GetReal of all outputs: mean {:.3} ms, median {:.3} ms, max {:.3} ms (target < 5 ms)",
+            "{}: fmi2DoStep(h = 5 ms, 500 internal steps) + fmi2GetReal of all outputs: mean {:.3} ms, median {:.3} ms, max {:.3} ms (real-time factor {:.1} by the median)",
+            if modes == 0 { "full order".to_string() } else { format!("reduced, {modes} modes") },
             mean * 1e3,
             times[n / 2] * 1e3,
-            times[n - 1] * 1e3
+            times[n - 1] * 1e3,
+            h / times[n / 2]
         );
     }
 }

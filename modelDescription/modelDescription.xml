@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="GearedDrivetrain" guid="{c158fa9a-aebd-5900-8e15-ab14216b2aee}" description="Finite-element multi-shaft helical-geared drivetrain, speed drive (input speed imposed, torque reacted by the generator support): Paper two-shaft helical-geared drivetrain (SPEC section 8)" generationTool="drivetrain 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="GearedDrivetrain" guid="{008fd356-546a-5eb5-ad8b-a399a423fcc6}" description="Finite-element multi-shaft helical-geared drivetrain, speed drive (input speed imposed, torque reacted by the generator support): Paper two-shaft helical-geared drivetrain (SPEC section 8)" generationTool="drivetrain 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="GearedDrivetrain" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -87,118 +87,120 @@
     <ScalarVariable name="max_internal_steps" valueReference="12" description="Most internal Newmark steps one communication step may take; a longer step is refused with fmi2Error (bounds the work of one call)" causality="parameter" variability="fixed" initial="exact">
       <Integer start="1000000" min="1" max="2147483647"/>
     </ScalarVariable>
-    <ScalarVariable name="model_file" valueReference="13" description="Model JSON file; empty = the packaged resource" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="reduced_modes" valueReference="13" description="Integrator: 0 full order (default); N &gt; 0 the modal-reduced integrator with the lowest N modes plus static vectors, basis built at the start&apos;s operating point (one mesh at most; its cut-off is logged under logEvents). Mesh-force fluctuations need the full order" causality="parameter" variability="fixed" initial="exact">
+      <Integer start="0" min="0" max="500000"/>
+    </ScalarVariable>
+    <ScalarVariable name="model_file" valueReference="14" description="Model JSON file; empty = the packaged resource" causality="parameter" variability="fixed" initial="exact">
       <String start=""/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.x" valueReference="14" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.x" valueReference="15" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.y" valueReference="15" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.y" valueReference="16" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.fx" valueReference="16" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.fx" valueReference="17" description="x force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.fy" valueReference="17" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.fy" valueReference="18" description="y force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.r_max" valueReference="18" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.r_max" valueReference="19" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.x" valueReference="19" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.x" valueReference="20" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.y" valueReference="20" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.y" valueReference="21" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.fx" valueReference="21" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.fx" valueReference="22" description="x force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.fy" valueReference="22" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.fy" valueReference="23" description="y force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.r_max" valueReference="23" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.r_max" valueReference="24" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.x" valueReference="24" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.x" valueReference="25" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.y" valueReference="25" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.y" valueReference="26" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.fx" valueReference="26" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.fx" valueReference="27" description="x force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.fy" valueReference="27" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.fy" valueReference="28" description="y force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.r_max" valueReference="28" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.r_max" valueReference="29" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.x" valueReference="29" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.x" valueReference="30" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.y" valueReference="30" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.y" valueReference="31" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.fx" valueReference="31" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.fx" valueReference="32" description="x force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.fy" valueReference="32" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.fy" valueReference="33" description="y force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.r_max" valueReference="33" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.r_max" valueReference="34" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n23.x" valueReference="34" description="x of the gear node" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n23.x" valueReference="35" description="x of the gear node" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n23.y" valueReference="35" description="y of the gear node" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n23.y" valueReference="36" description="y of the gear node" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n23.theta_z" valueReference="36" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n23.theta_z" valueReference="37" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
       <Real unit="rad" nominal="0.001"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n34.x" valueReference="37" description="x of the gear node" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n34.x" valueReference="38" description="x of the gear node" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n34.y" valueReference="38" description="y of the gear node" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n34.y" valueReference="39" description="y of the gear node" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n34.theta_z" valueReference="39" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n34.theta_z" valueReference="40" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
       <Real unit="rad" nominal="0.001"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.deflection" valueReference="40" description="mesh deflection h&apos;q along the tooth normal, static part included" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.deflection" valueReference="41" description="mesh deflection h&apos;q along the tooth normal, static part included" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.force" valueReference="41" description="mesh force k(t) h&apos;q, positive in compression" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.force" valueReference="42" description="mesh force k(t) h&apos;q, positive in compression" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.stiffness" valueReference="42" description="mesh stiffness k(t)" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.stiffness" valueReference="43" description="mesh stiffness k(t)" causality="output" variability="continuous">
       <Real unit="N/m"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.force_rms" valueReference="43" description="RMS of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.force_rms" valueReference="44" description="RMS of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.force_max" valueReference="44" description="max of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.force_max" valueReference="45" description="max of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="output_speed" valueReference="45" description="Speed of node 56 (signed): its shaft&apos;s ratio times the input shaft&apos;s reference speed plus its torsional velocity" causality="output" variability="continuous">
+    <ScalarVariable name="output_speed" valueReference="46" description="Speed of node 56 (signed): its shaft&apos;s ratio times the input shaft&apos;s reference speed plus its torsional velocity" causality="output" variability="continuous">
       <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
-    <ScalarVariable name="input_shaft_torque" valueReference="46" description="Torque in the input shaft&apos;s element next to node 1 (elastic plus damping), positive transmitting drive torque into the train" causality="output" variability="continuous">
+    <ScalarVariable name="input_shaft_torque" valueReference="47" description="Torque in the input shaft&apos;s element next to node 1 (elastic plus damping), positive transmitting drive torque into the train" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="generator_shaft_torque" valueReference="47" description="Torque in the shaft element next to the generator node 56 (elastic plus damping), positive driving the generator" causality="output" variability="continuous">
+    <ScalarVariable name="generator_shaft_torque" valueReference="48" description="Torque in the shaft element next to the generator node 56 (elastic plus damping), positive driving the generator" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="generator_torque" valueReference="48" description="Reaction torque of the generator support, positive opposing the generator shaft&apos;s rotation" causality="output" variability="continuous">
+    <ScalarVariable name="generator_torque" valueReference="49" description="Reaction torque of the generator support, positive opposing the generator shaft&apos;s rotation" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="15" dependencies=""/>
       <Unknown index="16" dependencies=""/>
       <Unknown index="17" dependencies=""/>
       <Unknown index="18" dependencies=""/>
@@ -233,9 +235,9 @@
       <Unknown index="47" dependencies=""/>
       <Unknown index="48" dependencies=""/>
       <Unknown index="49" dependencies=""/>
+      <Unknown index="50" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="15"/>
       <Unknown index="16"/>
       <Unknown index="17"/>
       <Unknown index="18"/>
@@ -270,6 +272,7 @@
       <Unknown index="47"/>
       <Unknown index="48"/>
       <Unknown index="49"/>
+      <Unknown index="50"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

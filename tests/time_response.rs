@@ -558,3 +558,30 @@ fn unbalance_peaks_at_critical_speeds() {
     }
     assert!(bad.is_empty(), "unbalance peaks and critical speeds disagree: {bad:#?}");
 }
+
+/// `Simulator::reduce` refuses what the reduced integrator cannot carry,
+/// naming why: a gear train with several meshes (the 5 MW example has
+/// three) and the torque drive (a free train has no static vectors).
+#[test]
+fn reduce_refuses_gear_trains_and_the_torque_drive() {
+    use drivetrain::analysis::reduced::Truncation;
+    use drivetrain::analysis::time_response::Simulator;
+    use drivetrain::model::Drive;
+    let nrel = Model::from_json(include_str!("../models/nrel5mw_parallel.json")).unwrap();
+    let a = Arc::new(Assembly::new(&nrel).unwrap());
+    let mut sim = Simulator::new(a, OperatingPoint::new(1.267, 4.18e6, BearingKind::Roller), 4e-5, MeshModel::Cai, Start::Static).unwrap();
+    let e = sim.reduce(Truncation::Modes(40), &[]).err().expect("three meshes must be refused");
+    assert!(e.contains("one mesh"), "{e}");
+    let free = Arc::new(Assembly::new(&Model::paper_default().for_torque_drive().unwrap()).unwrap());
+    let mut sim = Simulator::with_drive(
+        free,
+        OperatingPoint::new(100.0, 100.0, BearingKind::Roller),
+        1e-5,
+        MeshModel::Cai,
+        Start::Static,
+        Drive::Torque,
+    )
+    .unwrap();
+    let e = sim.reduce(Truncation::Modes(40), &[]).err().expect("the torque drive must be refused");
+    assert!(e.contains("speed drive"), "{e}");
+}

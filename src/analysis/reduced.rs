@@ -314,6 +314,34 @@ impl Assembly {
     }
 }
 
+/// `f += cx·x + cy·y`.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx2", "x86_64+avx2"))]
+fn add_two_scaled(f: &mut [f64], (cx, x): (f64, &[f64]), (cy, y): (f64, &[f64])) {
+    for ((fi, xi), yi) in f.iter_mut().zip(x).zip(y) {
+        *fi += cx * xi + cy * yi;
+    }
+}
+
+/// `y[w] = rows[w]·q` for rows stored one after another (len(q) each),
+/// with four partial sums per row (short dependency chains).
+fn expand_rows(rows: &[f64], q: &[f64], y: &mut [f64]) {
+    let r = q.len();
+    for (w, yw) in y.iter_mut().enumerate() {
+        let row = &rows[w * r..(w + 1) * r];
+        let mut s = [0.0; 4];
+        let (head, tail) = (r / 4 * 4, r % 4);
+        for k in (0..head).step_by(4) {
+            for l in 0..4 {
+                s[l] += row[k + l] * q[k + l];
+            }
+        }
+        for k in head..head + tail {
+            s[0] += row[k] * q[k];
+        }
+        *yw = (s[0] + s[1]) + (s[2] + s[3]);
+    }
+}
+
 /// The reduced integrator's state and matrices inside a [`Simulator`]
 /// ([`Simulator::reduce`]): the basis Φ (M-orthonormal), the projected
 /// system at the simulator's operating point, and the reduced state
@@ -350,13 +378,19 @@ pub struct ReducedCore {
     /// every 1024 steps and after any other step.
     dir: Vec<(f64, f64)>,
     since_sync: usize,
+    /// (cos, sin) of each unbalance's turn per step, for the (ω, Δt) given.
+    rot: Vec<(f64, f64)>,
+    rot_for: (f64, f64),
     q: Vec<f64>,
     v: Vec<f64>,
     a: Vec<f64>,
     work: (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>),
     /// Full DOFs whose displacement is expanded after every step (the
-    /// rest only at [`ReducedCore::expand`]).
+    /// rest only at [`ReducedCore::expand`]), their rows of Φ one after
+    /// another, and the results.
     watched: Vec<usize>,
+    watched_t: Vec<f64>,
+    watched_q: Vec<f64>,
     pub info: ReducedModel,
 }
 
@@ -400,10 +434,14 @@ impl ReducedCore {
             dir: vec![(1.0, 0.0); unb.len()],
             unb,
             since_sync: 0,
+            rot: Vec::new(),
+            rot_for: (f64::NAN, f64::NAN),
             q: vec![0.0; r],
             v: vec![0.0; r],
             a: vec![0.0; r],
             work: (vec![0.0; r], vec![0.0; r], vec![0.0; r], vec![0.0; r]),
+            watched_t: watched.iter().flat_map(|&i| (0..r).map(move |j| (i, j))).map(|(i, j)| basis.basis[(i, j)]).collect(),
+            watched_q: vec![0.0; watched.len()],
             watched: watched.to_vec(),
             info: basis,
         };
@@ -427,6 +465,10 @@ impl ReducedCore {
     }
     pub fn v(&self) -> &[f64] {
         &self.v
+    }
+    /// The mesh deflection hᵀq = (Φᵀh)ᵀq_r of the one mesh, if any.
+    pub fn mesh_deflection(&self) -> Option<f64> {
+        self.mesh.as_ref().map(|(h, _)| h.iter().zip(&self.q).map(|(a, b)| a * b).sum())
     }
     pub fn mesh_vector(&self) -> Option<&[f64]> {
         self.mesh.as_ref().map(|(h, _)| h.as_slice())
@@ -573,9 +615,7 @@ impl ReducedCore {
         f.copy_from_slice(&self.f_const_r);
         for ((rx, ry, u, _, eta), d) in self.unb.iter().zip(&self.dir) {
             let a = u * (eta * omega).powi(2);
-            for j in 0..self.r {
-                f[j] += a * (d.0 * rx[j] + d.1 * ry[j]);
-            }
+            add_two_scaled(f, (a * d.0, rx), (a * d.1, ry));
         }
     }
 
@@ -592,8 +632,11 @@ impl ReducedCore {
     pub(crate) fn step(&mut self, dt: f64, phase: f64, omega: f64, k: f64, full_q: &mut [f64]) -> Result<(), String> {
         let nominal = dt == self.pe.0;
         if nominal && self.since_sync < 1023 {
-            for (d, (_, _, _, _, eta)) in self.dir.iter_mut().zip(&self.unb) {
-                let (c, s) = ((eta * omega * dt).cos(), (eta * omega * dt).sin());
+            if self.rot_for != (omega, dt) {
+                self.rot = self.unb.iter().map(|(_, _, _, _, eta)| ((eta * omega * dt).cos(), (eta * omega * dt).sin())).collect();
+                self.rot_for = (omega, dt);
+            }
+            for (d, &(c, s)) in self.dir.iter_mut().zip(&self.rot) {
                 *d = (d.0 * c - d.1 * s, d.1 * c + d.0 * s);
             }
             self.since_sync += 1;
@@ -624,9 +667,11 @@ impl ReducedCore {
             (u1, u2, &mut f, qn),
         );
         self.work.2 = f;
-        let r = self.r;
-        for &i in &self.watched {
-            full_q[i] = self.phi[i * r..(i + 1) * r].iter().zip(&self.q).map(|(a, b)| a * b).sum();
+        if !self.watched.is_empty() {
+            expand_rows(&self.watched_t, &self.q, &mut self.watched_q);
+            for (&i, &x) in self.watched.iter().zip(&self.watched_q) {
+                full_q[i] = x;
+            }
         }
         Ok(())
     }

@@ -672,6 +672,10 @@ impl Simulator {
 
     /// Mesh deflection hᵀq of mesh `i` [m].
     pub fn mesh_deflection(&self, i: usize) -> f64 {
+        if let Some(d) = self.reduced.as_ref().and_then(|c| c.mesh_deflection()) {
+            // Reduced order (one mesh): (Φᵀh)ᵀq_r, current after every step.
+            return d;
+        }
         let m = &self.sys.meshes[i];
         (0..10).map(|k| m.h[k] * self.state.q[m.dofs[k]]).sum()
     }

@@ -5,6 +5,7 @@
 
 use super::variables::{Causality, Role, Start as VarStart, VariableTable};
 use super::xml::LOG_CATEGORIES;
+use crate::analysis::reduced::Truncation;
 use crate::analysis::time_response::{MeshModel, Simulator, Start};
 use crate::assembly::{dof_index, Assembly, OperatingPoint};
 use crate::elements::bearing::BearingKind;
@@ -57,6 +58,9 @@ pub struct Params {
     pub initial_rotor_speed: f64,
     /// A communication step needing more internal steps is refused.
     pub max_internal_steps: i32,
+    /// 0 full order, else the reduced integrator with this many modes.
+    #[serde(default)]
+    pub reduced_modes: i32,
 }
 
 /// Per-communication-step statistics over the internal steps.
@@ -147,6 +151,7 @@ fn default_params(model: &Model, table: &VariableTable) -> Params {
         model_file: String::new(),
         initial_rotor_speed: model.rated_input_speed_rad_s.unwrap_or(100.0),
         max_internal_steps: DEFAULT_MAX_INTERNAL_STEPS,
+        reduced_modes: 0,
     }
 }
 
@@ -370,7 +375,35 @@ impl Instance {
         }
         self.plant = None;
         let dt = asm.model.newmark_step_s.unwrap_or(self.params.newmark_step);
-        let sim = Simulator::with_drive(asm, self.operating_point(), dt, mesh, start, self.drive)?;
+        let mut sim = Simulator::with_drive(asm, self.operating_point(), dt, mesh, start, self.drive)?;
+        if self.params.reduced_modes > 0 {
+            let asm = sim.assembly().clone();
+            let n = asm.n_dof;
+            if self.params.reduced_modes as usize >= n {
+                return Err(format!(
+                    "reduced_modes = {}: the model has {n} DOFs; use fewer modes, or 0 for the full order",
+                    self.params.reduced_modes
+                ));
+            }
+            // The per-step statistics read the bearing displacements (the
+            // mesh deflection comes from the reduced state itself).
+            let watched: Vec<usize> = asm.bearings.iter().flat_map(|b| [dof_index(b.node, dof::X), dof_index(b.node, dof::Y)]).collect();
+            let info = sim
+                .reduce(Truncation::Modes(self.params.reduced_modes as usize), &watched)
+                .map_err(|e| format!("reduced_modes = {}: {e}", self.params.reduced_modes))?;
+            self.log(
+                Status::Ok,
+                &format!(
+                    "reduced order: {} modes (cut-off {:.1} Hz) + {} static vectors = {} DOFs of {n}; basis at {} rad/s, {} N.m",
+                    info.modes,
+                    info.highest_mode_hz,
+                    info.augmented,
+                    info.modes + info.augmented,
+                    sim.operating_point().speed_rad_s,
+                    sim.operating_point().torque_n_m
+                ),
+            );
+        }
         self.plant = Some(Plant {
             torques: sim.assembly().torque_probes(),
             sim,
@@ -500,8 +533,14 @@ impl Instance {
             }
             st.samples += 1;
             for (j, b) in asm.bearings.iter().enumerate() {
-                let r = sim.state.q[dof_index(b.node, dof::X)].hypot(sim.state.q[dof_index(b.node, dof::Y)]);
-                st.r_max[j] = st.r_max[j].max(r);
+                let (x, y) = (sim.state.q[dof_index(b.node, dof::X)], sim.state.q[dof_index(b.node, dof::Y)]);
+                // Squares compared, one square root per new maximum: no
+                // overflow risk at bearing displacements, and hypot costs
+                // as much as a reduced step's load.
+                let r2 = x * x + y * y;
+                if r2 > st.r_max[j] * st.r_max[j] {
+                    st.r_max[j] = r2.sqrt();
+                }
             }
         };
         if let Err(e) = plant.sim.advance(h, record) {
@@ -637,20 +676,24 @@ impl Instance {
             Role::BearingModel => Ok(self.params.bearing_model),
             Role::MeshStiffnessModel => Ok(self.params.mesh_stiffness_model),
             Role::MaxInternalSteps => Ok(self.params.max_internal_steps),
+            Role::ReducedModes => Ok(self.params.reduced_modes),
             _ => Err(format!("value reference {vr} ({}) is not an Integer", v.name)),
         }
     }
 
     pub fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), String> {
         let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?.clone();
-        if !matches!(v.role, Role::BearingModel | Role::MeshStiffnessModel | Role::MaxInternalSteps) {
+        if !matches!(v.role, Role::BearingModel | Role::MeshStiffnessModel | Role::MaxInternalSteps | Role::ReducedModes) {
             return Err(format!("value reference {vr} ({}) is not an Integer", v.name));
         }
         self.check_settable(&v.name, v.causality)?;
+        let (lo, hi) = v.int_range();
+        if !(lo..=hi).contains(&value) {
+            return Err(format!("{} = {value}: must lie in [{lo}, {hi}]", v.name));
+        }
         match v.role {
-            Role::MaxInternalSteps if value < 1 => return Err(format!("{} = {value}: must be >= 1", v.name)),
             Role::MaxInternalSteps => self.params.max_internal_steps = value,
-            _ if !(1..=2).contains(&value) => return Err(format!("{} = {value}: must be 1 or 2", v.name)),
+            Role::ReducedModes => self.params.reduced_modes = value,
             Role::BearingModel => self.params.bearing_model = value,
             _ => self.params.mesh_stiffness_model = value,
         }
@@ -906,6 +949,9 @@ fn check_params(p: &Params, model: &Model) -> Result<(), String> {
     if p.max_internal_steps < 1 {
         return Err(format!("max_internal_steps = {} must be >= 1", p.max_internal_steps));
     }
+    if p.reduced_modes < 0 {
+        return Err(format!("reduced_modes = {} must be >= 0", p.reduced_modes));
+    }
     Ok(())
 }
 
@@ -998,8 +1044,8 @@ impl Instance {
                 self.plant = saved.2;
                 built?;
                 let p = plant.as_mut().expect("built");
-                p.sim.state = sp.state;
                 p.sim.phase = sp.phase;
+                p.sim.set_state(sp.state)?;
                 p.sim.carry = sp.carry;
                 p.stats = sp.stats;
                 plant

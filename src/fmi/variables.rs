@@ -47,6 +47,7 @@ pub enum Role {
     StartAtEquilibrium,
     JournalMinSpeed,
     MaxInternalSteps,
+    ReducedModes,
     ModelFile,
     /// Output of bearing `index` (model order): 0 x, 1 y, 2 fx, 3 fy, 4 r_max.
     Bearing(usize, u8),
@@ -111,6 +112,14 @@ impl Variable {
             (Causality::Output, Some("m")) => Some(1e-5),
             (Causality::Output, Some("rad")) if matches!(self.role, Role::Gear(..)) => Some(1e-3),
             _ => None,
+        }
+    }
+    /// (min, max) of an Integer parameter.
+    pub fn int_range(&self) -> (i32, i32) {
+        match self.role {
+            Role::MaxInternalSteps => (1, i32::MAX),
+            Role::ReducedModes => (0, 5 * crate::model::validate::MAX_NODES as i32),
+            _ => (1, 2),
         }
     }
     pub fn type_name(&self) -> &'static str {
@@ -310,6 +319,16 @@ impl VariableTable {
             Start::Integer(1_000_000),
             Role::MaxInternalSteps,
         );
+        if drive == Drive::Speed {
+            push(
+                "reduced_modes".into(),
+                "Integrator: 0 full order (default); N > 0 the modal-reduced integrator with the lowest N modes plus static vectors, basis built at the start's operating point (one mesh at most; its cut-off is logged under logEvents). Mesh-force fluctuations need the full order".into(),
+                Parameter,
+                None,
+                Start::Integer(0),
+                Role::ReducedModes,
+            );
+        }
         push(
             "model_file".into(),
             "Model JSON file; empty = the packaged resource".into(),

@@ -131,9 +131,9 @@ pub fn model_description(table: &VariableTable, model_name: &str) -> String {
             t.push_attribute(("start", s.as_str()));
         }
         if let (Start::Integer(_), Causality::Parameter) = (&v.start, v.causality) {
-            let max = if v.role == super::variables::Role::MaxInternalSteps { "2147483647" } else { "2" };
-            t.push_attribute(("min", "1"));
-            t.push_attribute(("max", max));
+            let (min, max) = v.int_range();
+            t.push_attribute(("min", min.to_string().as_str()));
+            t.push_attribute(("max", max.to_string().as_str()));
         }
         w.write_event(Event::Empty(t)).expect(ok);
         w.write_event(Event::End(BytesEnd::new("ScalarVariable"))).expect(ok);

@@ -12,35 +12,41 @@ T_END = 0.2
 NODES = GEAR_NODES + BEARING_NODES
 
 
-def _cli_args(speed, torque, bearings="roller", mesh="cai", dt=DT, model=None):
+def _cli_args(speed, torque, bearings="roller", mesh="cai", dt=DT, model=None, modes=0):
     args = []
     if model:
         args += ["--model", model]
     args += ["simulate", "--speed", repr(speed), "--torque", repr(torque), "--t-end", repr(T_END),
              "--dt", repr(dt), "--nodes", ",".join(map(str, NODES)), "--dofs", "x,y,theta_z",
              "--start", "steady", "--bearings", bearings, "--mesh", mesh]
+    if modes:
+        args += ["--modes", str(modes), "--check-time", "0.01"]
     return args
 
 
 CASES = {
-    # id: (speed, torque, bearing_model, mesh_stiffness_model, newmark_step)
-    "roller-T0": (100.0, 0.0, 1, 1, DT),
-    "roller-T100": (100.0, 100.0, 1, 1, DT),
-    "journal-T100": (100.0, 100.0, 2, 1, DT),
-    "roller-T100-mean-mesh": (100.0, 100.0, 1, 2, DT),
-    "roller-T50-dt2e-5": (100.0, 50.0, 1, 1, 2e-5),
+    # id: (speed, torque, bearing_model, mesh_stiffness_model, newmark_step, reduced_modes)
+    "roller-T0": (100.0, 0.0, 1, 1, DT, 0),
+    "roller-T100": (100.0, 100.0, 1, 1, DT, 0),
+    "journal-T100": (100.0, 100.0, 2, 1, DT, 0),
+    "roller-T100-mean-mesh": (100.0, 100.0, 1, 2, DT, 0),
+    "roller-T50-dt2e-5": (100.0, 50.0, 1, 1, 2e-5, 0),
+    # the reduced integrator: the FMU's run must be the CLI's `simulate --modes 40`
+    "roller-T100-reduced40": (100.0, 100.0, 1, 1, DT, 40),
+    "journal-T100-reduced40": (100.0, 100.0, 2, 1, DT, 40),
 }
 
 
 @pytest.mark.parametrize("case", list(CASES))
 def test_outputs_equal_cli_simulate(case, fmu, run_cli):
-    speed, torque, bearing_model, mesh_model, dt = CASES[case]
+    speed, torque, bearing_model, mesh_model, dt, modes = CASES[case]
     csv = run_cli(_cli_args(speed, torque, "roller" if bearing_model == 1 else "journal",
-                            "cai" if mesh_model == 1 else "mean", dt))
+                            "cai" if mesh_model == 1 else "mean", dt, modes=modes))
     t_csv = csv["time_s"]
     assert t_csv[0] == pytest.approx(dt, rel=1e-12), "CLI's first row is at t = dt"
 
-    params = {"bearing_model": bearing_model, "mesh_stiffness_model": mesh_model, "newmark_step": dt}
+    params = {"bearing_model": bearing_model, "mesh_stiffness_model": mesh_model, "newmark_step": dt,
+              "reduced_modes": modes}
     names = ([f"gear_n{n}.{q}" for n in GEAR_NODES for q in ("x", "y", "theta_z")]
              + [f"bearing_n{n}.{q}" for n in BEARING_NODES for q in ("x", "y")]
              + ["mesh.force", "mesh.force_max", "mesh.force_rms", "mesh.stiffness", "mesh.deflection"]

@@ -94,6 +94,7 @@ EXPECTED_PARAMETERS = {
     "start_at_equilibrium": ("Boolean", True),
     "journal_min_speed": ("Real", 10.0),
     "max_internal_steps": ("Integer", 1000000),
+    "reduced_modes": ("Integer", 0),
     "model_file": ("String", ""),
 }
 
