@@ -416,6 +416,12 @@ fn reduced_matches_full_order() {
     let want = fluct_rms_err(&f_run.mesh_force, &r_run.mesh_force);
     let mesh = err.signals.iter().find(|s| s.name == "mesh_force_n").unwrap();
     assert!((mesh.rms - want).abs() <= 1e-9 * want, "mesh force: metric {:e} vs recomputed {want:e}", mesh.rms);
+    // The reference's own error column: the full order at Δt/2, sampled at
+    // the same times, against the full order.
+    let fine = asm().simulate(&SimOptions { dt: short.dt / 2.0, ..short.clone() }, |_| {}).unwrap();
+    let fine_force: Vec<f64> = fine.mesh_force.iter().skip(1).step_by(2).copied().collect();
+    let want = fluct_rms_err(&f_run.mesh_force, &fine_force);
+    assert!((mesh.full_dt_rms - want).abs() <= 1e-9 * want, "mesh force Δt/2: metric {:e} vs recomputed {want:e}", mesh.full_dt_rms);
     // The default basis stops at 2.27 kHz, below the 3x mesh line (2387 Hz):
     // the metric must flag that line of the mesh force, not hide it.
     assert!(

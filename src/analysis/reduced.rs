@@ -722,6 +722,10 @@ pub struct SignalError {
     pub rms: f64,
     /// max |difference of the fluctuating parts| / max |full fluctuation|.
     pub max: f64,
+    /// The reference's own error: the full order at Δt against Δt/2, RMS
+    /// of the difference of the fluctuating parts / `rms_full`. A reduced
+    /// error below it is below what the full order itself resolves.
+    pub full_dt_rms: f64,
     pub lines: Vec<LineError>,
 }
 
@@ -734,6 +738,8 @@ pub struct LineError {
     pub reduced: f64,
     /// |reduced − full| / full.
     pub rel: f64,
+    /// |full at Δt/2 − full| / full: the reference's own error at the line.
+    pub full_dt_rel: f64,
     /// Whether the line is strong enough to be flagged ([`LINE_FLOOR`]).
     pub counts: bool,
 }
@@ -784,6 +790,16 @@ impl Assembly {
         let short = SimOptions { t_end: check_time, keep_last: check_time, ..opts.clone() };
         let full = self.simulate(&short, |_| {})?;
         let (red, _) = self.simulate_reduced(&short, trunc, |_| {})?;
+        // The full order at Δt/2, sampled at the same times (every second step).
+        let fine = self.simulate(&SimOptions { dt: opts.dt / 2.0, ..short.clone() }, |_| {})?;
+        let every2 = |x: &[f64]| -> Vec<f64> { x.iter().skip(1).step_by(2).copied().collect() };
+        let mut fine_cols: Vec<Vec<f64>> = fine.values.iter().map(|v| every2(v)).collect();
+        if !full.mesh_force.is_empty() {
+            fine_cols.push(every2(&fine.mesh_force));
+        }
+        for (_, t) in &fine.torques {
+            fine_cols.push(every2(t));
+        }
         let lines: Vec<(String, f64)> = self.check_lines(opts.op.speed_rad_s).into_iter().filter(|(_, f)| *f * check_time >= 4.0).collect();
         let mut pairs: Vec<(String, &[f64], &[f64])> = Vec::new();
         for (k, p) in short.probes.iter().enumerate() {
@@ -797,9 +813,9 @@ impl Assembly {
         }
         let mut signals = Vec::new();
         let (mut worst_rms, mut worst_line, mut lines_off) = (0.0_f64, 0.0_f64, Vec::new());
-        for (name, a, b) in pairs {
-            let n = a.len().min(b.len());
-            let (a, b) = (&a[..n], &b[..n]);
+        for ((name, a, b), c) in pairs.into_iter().zip(&fine_cols) {
+            let n = a.len().min(b.len()).min(c.len());
+            let (a, b, c) = (&a[..n], &b[..n], &c[..n]);
             let (ma, mb) = (a.iter().sum::<f64>() / n as f64, b.iter().sum::<f64>() / n as f64);
             let (mut ss_a, mut ss_d, mut max_a, mut max_d) = (0.0, 0.0, 0.0_f64, 0.0_f64);
             for (x, y) in a.iter().zip(b) {
@@ -813,11 +829,22 @@ impl Assembly {
             let rel = |num: f64, den: f64| if den > 0.0 { num / den } else { num };
             let rms = rel((ss_d / n as f64).sqrt(), rms_full);
             let max = rel(max_d, max_a);
+            let mc = c.iter().sum::<f64>() / n as f64;
+            let ss_c: f64 = a.iter().zip(c).map(|(x, y)| ((y - mc) - (x - ma)).powi(2)).sum();
+            let full_dt_rms = rel((ss_c / n as f64).sqrt(), rms_full);
             let mut le: Vec<LineError> = lines
                 .iter()
                 .map(|(line, f)| {
-                    let (fa, fr) = (line_amplitude(a, full.dt, *f), line_amplitude(b, red.dt, *f));
-                    LineError { line: line.clone(), frequency_hz: *f, full: fa, reduced: fr, rel: rel((fr - fa).abs(), fa), counts: false }
+                    let (fa, fr, fc) = (line_amplitude(a, full.dt, *f), line_amplitude(b, red.dt, *f), line_amplitude(c, full.dt, *f));
+                    LineError {
+                        line: line.clone(),
+                        frequency_hz: *f,
+                        full: fa,
+                        reduced: fr,
+                        rel: rel((fr - fa).abs(), fa),
+                        full_dt_rel: rel((fc - fa).abs(), fa),
+                        counts: false,
+                    }
                 })
                 .collect();
             let strongest = le.iter().fold(0.0_f64, |m, l| m.max(l.full));
@@ -831,7 +858,7 @@ impl Assembly {
                 }
             }
             worst_rms = worst_rms.max(rms);
-            signals.push(SignalError { name, rms_full, rms, max, lines: le });
+            signals.push(SignalError { name, rms_full, rms, max, full_dt_rms, lines: le });
         }
         Ok(ReductionError { check_time_s: check_time, signals, worst_rms, worst_line, lines_off })
     }
@@ -842,7 +869,7 @@ impl ReductionError {
     /// and max error, and each line's amplitudes and error.
     pub fn markdown(&self) -> String {
         let mut s = format!(
-            "Reduced against full order over {} s, on the fluctuating part (signal minus its mean):\n\n| output | RMS of fluctuation | RMS error | max error | lines: full → reduced (error) |\n|---|---|---|---|---|\n",
+            "Reduced against full order over {} s, on the fluctuating part (signal minus its mean); \"full Δt/2\": the full order at half the step against the full order, the reference's own error:\n\n| output | RMS of fluctuation | RMS error | max error | full Δt/2: RMS | lines: full → reduced (error; full Δt/2) |\n|---|---|---|---|---|---|\n",
             self.check_time_s
         );
         for sig in &self.signals {
@@ -851,21 +878,23 @@ impl ReductionError {
                 .iter()
                 .map(|l| {
                     format!(
-                        "{} {:.3e} → {:.3e} ({:.2} %{})",
+                        "{} {:.3e} → {:.3e} ({:.2} %; {:.2} %{})",
                         l.line,
                         l.full,
                         l.reduced,
                         100.0 * l.rel,
+                        100.0 * l.full_dt_rel,
                         if l.counts { "" } else { ", weak" }
                     )
                 })
                 .collect();
             s += &format!(
-                "| {} | {:.3e} | {:.2} % | {:.2} % | {} |\n",
+                "| {} | {:.3e} | {:.2} % | {:.2} % | {:.2} % | {} |\n",
                 sig.name,
                 sig.rms_full,
                 100.0 * sig.rms,
                 100.0 * sig.max,
+                100.0 * sig.full_dt_rms,
                 lines.join("; ")
             );
         }
