@@ -160,6 +160,7 @@ fn banded_lu_matches_pivoted_dense_lu_on_newmark_matrices() {
             assert!(add_err <= 1e-15 * scale, "{kind:?} dt={dt}: add_scaled off by {add_err:e}");
             // A random right-hand side (all modes) and the static load.
             for (name, rhs) in [("random", rng.vec(eff.n)), ("static load", f.clone())] {
+                assert_solve_is_full_band_sweep(&eff, &rhs);
                 let (e, er) = band_vs_dense(&eff, &rhs);
                 println!(
                     "banded LU, {kind:?}, dt = {dt:e}, {name}: rel. diff to faer partial-pivot LU {e:.2e}, to refined solution {er:.2e}"
@@ -213,6 +214,19 @@ fn diagonal_pair_product(a: &BandMatrix, x: &[f64], y0: &[f64]) -> Vec<f64> {
     y
 }
 
+/// The solve skips the factors' exact zeros (shorter dependency chains);
+/// that must change no bit against the sweep over every band entry, which
+/// is the kernel the integrator used before.
+fn assert_solve_is_full_band_sweep(a: &BandMatrix, rhs: &[f64]) {
+    let lu = a.lu().expect("factorises");
+    let (mut x, mut y) = (rhs.to_vec(), rhs.to_vec());
+    lu.solve_in_place(&mut x);
+    lu.solve_in_place_full_band(&mut y);
+    for (i, (p, q)) in x.iter().zip(&y).enumerate() {
+        assert_eq!(p.to_bits(), q.to_bits(), "n = {}: entry {i}: {p:e} vs {q:e}", a.n);
+    }
+}
+
 /// A random, non-symmetric, diagonally dominant band matrix covering the
 /// full band and the short edge rows (n < 2·BW + 1 and n ≫ BW), so every
 /// branch of the kernel is exercised, not only the default model's pattern.
@@ -229,6 +243,7 @@ fn banded_kernel_on_random_full_band_matrices() {
         }
         let x = rng.vec(n);
         let (e, er) = band_vs_dense(&a, &x);
+        assert_solve_is_full_band_sweep(&a, &x);
         // Well conditioned (diagonal dominance ≥ 2): a few tens of ε.
         assert!(e < 1e-13 && er < 1e-13, "n={n}: banded LU vs dense LU {e:e}, vs refined {er:e}");
         let exact = matvec(&dense(&a), &x);

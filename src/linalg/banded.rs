@@ -128,7 +128,11 @@ impl BandMatrix {
             }
         }
         let inv_diag = (0..n).map(|i| 1.0 / a[i * W + BW]).collect();
-        Ok(BandLu { n, data: a, inv_diag })
+        // Forward rows i ≥ BW: L at positions 0..BW = columns i − BW + p;
+        // backward rows i + BW < n: U at columns i + 1 + p.
+        let fwd = SkipRows::new(n, BW.min(n)..n, |i, p| i - BW + p, |i, p| a[i * W + p]);
+        let bwd = SkipRows::new(n, 0..n.saturating_sub(BW), |i, p| i + 1 + p, |i, p| a[i * W + BW + 1 + p]);
+        Ok(BandLu { n, data: a, inv_diag, fwd, bwd })
     }
 }
 
@@ -222,68 +226,131 @@ pub struct BandLu {
     n: usize,
     data: Vec<f64>,
     inv_diag: Vec<f64>,
+    /// The factors' nonzeros per row and partial sum, for the sweeps.
+    fwd: SkipRows,
+    bwd: SkipRows,
+}
+
+/// A triangular factor's off-diagonal nonzeros of full-band rows, split by
+/// the partial sum they enter (band position mod 3, as in the three-way
+/// dot product the sweeps compute), in ascending position within each.
+/// Skipping an exact zero changes no bit of a sum, but removes the wait for
+/// the value it multiplies: the bending and torsion DOFs decouple in the
+/// factors, so a row stops waiting for its predecessor when that one
+/// belongs to the other family.
+#[derive(Debug, Clone)]
+struct SkipRows {
+    /// Per row: start of partial sums 0, 1, 2 and the end, into `entries`.
+    ptr: Vec<[u32; 4]>,
+    /// (column, value).
+    entries: Vec<(u32, f64)>,
+}
+
+impl SkipRows {
+    /// `pos_col(i, p)` gives the column of band position p (0..BW) of row i
+    /// and `val(i, p)` its value; rows outside `rows` get empty lists.
+    fn new(n: usize, rows: std::ops::Range<usize>, pos_col: impl Fn(usize, usize) -> usize, val: impl Fn(usize, usize) -> f64) -> SkipRows {
+        let (mut ptr, mut entries) = (Vec::with_capacity(n), Vec::new());
+        for i in 0..n {
+            let mut p4 = [entries.len() as u32; 4];
+            if rows.contains(&i) {
+                for l in 0..3 {
+                    p4[l] = entries.len() as u32;
+                    for k in 0..BW / 3 {
+                        let p = 3 * k + l;
+                        let v = val(i, p);
+                        if v != 0.0 {
+                            entries.push((pos_col(i, p) as u32, v));
+                        }
+                    }
+                }
+            }
+            p4[3] = entries.len() as u32;
+            ptr.push(p4);
+        }
+        SkipRows { ptr, entries }
+    }
+
+    /// ((s₀ + s₁) + s₂) of row i over `b`, each s_l from 0.0 in ascending position.
+    #[inline(always)]
+    fn sum(&self, i: usize, b: &[f64]) -> f64 {
+        let [p0, p1, p2, p3] = self.ptr[i];
+        let part = |a: u32, z: u32| {
+            let mut s = 0.0;
+            for &(c, v) in &self.entries[a as usize..z as usize] {
+                s += v * b[c as usize];
+            }
+            s
+        };
+        (part(p0, p1) + part(p1, p2)) + part(p2, p3)
+    }
 }
 
 impl BandLu {
-    /// Solves `A x = b` in place. The triangular sweeps are latency-bound
-    /// (row i needs row i−1's result), so each row first sums its six
-    /// oldest terms as a short tree (independent of the rows just solved,
-    /// it overlaps with them) and then subtracts the three newest values,
-    /// kept in registers, newest last: the chain from one row to the next
-    /// is one multiply and one subtract. No fused multiply-add, so the
+    /// Solves `A x = b` in place. Each full-band row subtracts the
+    /// three-way partial sums ((s₀ + s₁) + s₂) of its band positions
+    /// (position mod 3) over the factor's nonzeros only ([`SkipRows`]); the
+    /// edge rows sum in ascending column. No fused multiply-add, so the
     /// results do not depend on the CPU.
     #[inline]
     pub fn solve_in_place(&self, b: &mut [f64]) {
         let n = self.n;
         let a = &self.data;
-        #[inline(always)]
-        fn tree6(r: &[f64], x: &[f64]) -> f64 {
-            ((r[0] * x[0] + r[1] * x[1]) + (r[2] * x[2] + r[3] * x[3])) + (r[4] * x[4] + r[5] * x[5])
-        }
-        // Forward: L y = b (unit diagonal); row[k] multiplies b[i − BW + k].
-        let head = BW.min(n);
-        for i in 0..head {
+        // Forward: L y = b (unit diagonal).
+        for i in 0..BW.min(n) {
             let row = &a[i * W..i * W + BW];
-            let mut s = b[i];
+            let mut s = 0.0;
             for j in 0..i {
-                s -= row[j + BW - i] * b[j];
+                s += row[j + BW - i] * b[j];
             }
-            b[i] = s;
+            b[i] -= s;
         }
-        if n > BW {
-            let (mut p3, mut p2, mut p1) = (b[BW - 3], b[BW - 2], b[BW - 1]);
-            for i in BW..n {
-                let row = &a[i * W..i * W + BW];
-                let mut s = b[i] - tree6(&row[..6], &b[i - BW..i - 3]);
-                s -= row[6] * p3;
-                s -= row[7] * p2;
-                s -= row[8] * p1;
-                b[i] = s;
-                (p3, p2, p1) = (p2, p1, s);
-            }
+        for i in BW.min(n)..n {
+            let s = self.fwd.sum(i, b);
+            b[i] -= s;
         }
-        // Backward: U x = y; row[k] multiplies b[i + 1 + k], newest (k = 0) last.
-        let tail = n.saturating_sub(BW);
-        for i in (tail..n).rev() {
+        // Backward: U x = y.
+        for i in (n.saturating_sub(BW)..n).rev() {
             let row = &a[i * W + BW + 1..(i + 1) * W];
-            let mut s = b[i];
-            for j in (i + 1..n).rev() {
-                s -= row[j - i - 1] * b[j];
+            let mut s = 0.0;
+            for j in i + 1..n {
+                s += row[j - i - 1] * b[j];
             }
-            b[i] = s * self.inv_diag[i];
+            b[i] = (b[i] - s) * self.inv_diag[i];
         }
-        if n > BW {
-            let (mut p3, mut p2, mut p1) = (b[tail + 2], b[tail + 1], b[tail]);
-            for i in (0..tail).rev() {
-                let row = &a[i * W + BW + 1..(i + 1) * W];
-                let mut s = b[i] - tree6(&row[3..], &b[i + 4..i + BW + 1]);
-                s -= row[2] * p3;
-                s -= row[1] * p2;
-                s -= row[0] * p1;
-                s *= self.inv_diag[i];
-                b[i] = s;
-                (p3, p2, p1) = (p2, p1, s);
+        for i in (0..n.saturating_sub(BW)).rev() {
+            let s = self.bwd.sum(i, b);
+            b[i] = (b[i] - s) * self.inv_diag[i];
+        }
+    }
+
+    /// The same sweeps over every band entry, zeros included: the reference
+    /// [`BandLu::solve_in_place`] must match bit for bit (tests/newmark.rs).
+    pub fn solve_in_place_full_band(&self, b: &mut [f64]) {
+        let n = self.n;
+        let a = &self.data;
+        let dot3 = |r: &[f64], x: &[f64]| {
+            let mut s = [0.0; 3];
+            for k in 0..BW / 3 {
+                for l in 0..3 {
+                    s[l] += r[3 * k + l] * x[3 * k + l];
+                }
             }
+            (s[0] + s[1]) + s[2]
+        };
+        for i in 0..n {
+            let row = &a[i * W..i * W + BW];
+            let s = if i >= BW { dot3(row, &b[i - BW..i]) } else { (0..i).map(|j| row[j + BW - i] * b[j]).fold(0.0, |s, t| s + t) };
+            b[i] -= s;
+        }
+        for i in (0..n).rev() {
+            let row = &a[i * W + BW + 1..(i + 1) * W];
+            let s = if i + BW < n {
+                dot3(row, &b[i + 1..i + BW + 1])
+            } else {
+                (i + 1..n).map(|j| row[j - i - 1] * b[j]).fold(0.0, |s, t| s + t)
+            };
+            b[i] = (b[i] - s) * self.inv_diag[i];
         }
     }
 }
