@@ -124,12 +124,13 @@ pub fn run(c: &Common, a: &PaperArgs) -> Result<String, String> {
         } else {
             asm.simulate(&opts, |f| pb.set_position((f * 1000.0) as u64))?
         };
-        // The reduced run's lines are only as good as its check against
-        // the full order: 0.3 s holds four periods of the slowest 1x line.
-        let reduction =
-            if a.reduced { Some(asm.reduction_error(&opts, DEFAULT_TRUNCATION, 0.3_f64.min(a.t_end))?.markdown()) } else { None };
         pb.finish_and_clear();
         let wall_s = t.elapsed().as_secs_f64();
+        // The reduced run's lines are only as good as its check against
+        // the full order: 0.3 s holds four periods of the slowest 1x line
+        // (outside the run's wall time above).
+        let reduction =
+            if a.reduced { Some(asm.reduction_error(&opts, DEFAULT_TRUNCATION, 0.3_f64.min(a.t_end))?.markdown()) } else { None };
         let series = to_series(&r);
         let sp = spectra(&series.names, &series.columns, r.dt, Window::Hann, 12, 1e-7)?;
         runs.push(Run { kind, series, spectra: sp, wall_s, steps: r.steps, reduction });
