@@ -198,3 +198,27 @@ fn journal_campbell_reports_instability_and_skips() {
     let v = ok_json(&["campbell", "--bearings", "journal", "--speeds", "250:350:11", "--modes", "8", "--format", "json"]);
     assert_eq!(v["instability_onset"]["unstable_from_first_point"], false);
 }
+
+/// The paper report's sentences come from the run's own numbers (issue 14):
+/// on a model whose torsional support is 16× stiffer the roller diagram's
+/// lowest mode is no longer the default's 37.3 Hz torsional one, and the
+/// report must say what this sweep found, which `modal` confirms.
+#[test]
+fn paper_report_sentences_follow_the_model() {
+    let mut m = drivetrain::model::Model::paper_default();
+    for t in &mut m.torsional_supports {
+        t.stiffness_n_m_rad *= 16.0;
+    }
+    let p = tmp("stiff_support.json");
+    std::fs::write(&p, serde_json::to_string(&m).unwrap()).unwrap();
+    let out_dir = tmp("paper_stiff");
+    let out = run(&["--model", p.to_str().unwrap(), "paper", "--t-end", "0.05", "--keep-last", "0.04", "--out", out_dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
+    let modal = ok_json(&["--model", p.to_str().unwrap(), "modal", "--speed", "0", "--format", "json"]);
+    let f0 = modal["modes"][0]["damped_frequency_hz"].as_f64().expect("lowest mode");
+    let want = format!("roller: the lowest mode is {f0:.2} Hz");
+    assert!(report.contains(&want), "report lacks {want:?}:\n{report}");
+    assert!(!report.contains("37.3 Hz torsional"), "a fixed sentence survived:\n{report}");
+    assert!(report.contains("journal/roller:"), "no derived roller/journal comparison:\n{report}");
+}

@@ -309,8 +309,9 @@ fn report(asm: &Assembly, a: &PaperArgs, torque: f64, runs: &[Run], camps: &[Cam
     }
     let _ = writeln!(
         s,
-        "\nAmplitudes in m (lines: interpolated Hann peaks; RMS: of the displacement minus its mean over the analysed window). The Table 3 films are softer than the 7e7 N/m roller bearings, so from the steady start the journal case has the larger disk amplitudes; started from rest, as the paper ran, the barely damped roller transient dominates instead (SPEC §8): compare with `--start rest`.\n"
+        "\nAmplitudes in m (lines: interpolated Hann peaks; RMS: of the displacement minus its mean over the analysed window)."
     );
+    let _ = writeln!(s, "{}\n", comparison_sentence(asm, a, torque, r, j));
     let _ = writeln!(s, "## Campbell diagrams (constant mean mesh stiffness)\n");
     for (camp, kind) in camps.iter().zip(["roller", "journal"]) {
         let onset = camp.instability_onset.as_ref().map_or("none in the sweep".to_string(), |o| {
@@ -327,6 +328,95 @@ fn report(asm: &Assembly, a: &PaperArgs, torque: f64, runs: &[Run], camps: &[Cam
             camp.tracks.iter().filter_map(|t| t.points.first()).map(|p| format!("{:.2}", p.damped_frequency_hz)).take(6).collect();
         let _ = writeln!(s, "  lowest modes at the first analysed speed [Hz]: {}", low.join(", "));
     }
-    let _ = writeln!(s, "\nWith journal bearings the lowest modes start near 0 Hz and rise with speed (the films are soft at low speed), as the paper describes; the roller diagram's lowest mode is the 37.3 Hz torsional one.");
+    let _ = writeln!(s, "\n{}", campbell_sentence(camps));
     s
+}
+
+/// The roller/journal comparison in words, from this run's numbers only:
+/// the film stiffness against the roller bearings' at the run's speed, and
+/// which case has the larger vibration at the disk nodes.
+fn comparison_sentence(asm: &Assembly, a: &PaperArgs, torque: f64, r: &Run, j: &Run) -> String {
+    let mut out = String::new();
+    let direct = |kind| {
+        asm.bearing_state(&OperatingPoint::new(a.speed, torque, kind), None)
+            .map(|bs| bs.terms.iter().flat_map(|(c, _, _)| [c.k[(0, 0)], c.k[(1, 1)]]).collect::<Vec<f64>>())
+            .unwrap_or_default()
+    };
+    let (kr, kj) = (direct(BearingKind::Roller), direct(BearingKind::Journal));
+    let range = |k: &[f64]| {
+        let (lo, hi) = k.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+        if (hi - lo).abs() <= 1e-9 * hi {
+            format!("{lo:.3e} N/m")
+        } else {
+            format!("{lo:.3e} to {hi:.3e} N/m")
+        }
+    };
+    if !kr.is_empty() && !kj.is_empty() {
+        let _ = write!(
+            out,
+            "At {} rad/s the journal films' direct stiffness is {} against the roller bearings' {}. ",
+            a.speed,
+            range(&kj),
+            range(&kr)
+        );
+    }
+    let disks: Vec<usize> = asm.model.disks.iter().map(|d| d.node).collect();
+    let mut ratios = Vec::new();
+    for (i, name) in r.series.names.iter().enumerate().filter(|(_, n)| n.ends_with("_m")) {
+        if disks.iter().any(|n| name.starts_with(&format!("node{n}_"))) {
+            let (rr, rj) = (rms_dynamic(&r.series.columns[i]), rms_dynamic(&j.series.columns[i]));
+            if rr > 0.0 {
+                ratios.push((name.clone(), rj / rr));
+            }
+        }
+    }
+    if !ratios.is_empty() {
+        let larger = ratios.iter().filter(|(_, x)| *x > 1.0).count();
+        let which = match larger {
+            0 => "the roller case has the larger vibration (RMS) at every disk output",
+            n if n == ratios.len() => "the journal case has the larger vibration (RMS) at every disk output",
+            _ => "neither case has the larger vibration at every disk output",
+        };
+        let list: Vec<String> = ratios.iter().map(|(n, x)| format!("{n} {x:.2}")).collect();
+        let _ = write!(out, "From the `{:?}` start, {which} (journal/roller: {}).", a.start, list.join(", "));
+    }
+    out
+}
+
+/// The Campbell diagrams' lowest modes in words, from the sweeps themselves.
+fn campbell_sentence(camps: &[Campbell]) -> String {
+    let mut parts = Vec::new();
+    for (camp, kind) in camps.iter().zip(["roller", "journal"]) {
+        // First and last analysed speeds (a journal sweep skips speeds where a film is outside its theory).
+        let analysed = || camp.tracks.iter().flat_map(|t| t.points.iter()).map(|p| p.speed_index);
+        let (Some(k0), Some(k1)) = (analysed().min(), analysed().max()) else { continue };
+        let (s0, s1) = (camp.speeds_rad_s[k0], camp.speeds_rad_s[k1]);
+        let lowest_at = |k: usize| {
+            camp.tracks
+                .iter()
+                .flat_map(|t| t.points.iter())
+                .filter(|p| p.speed_index == k)
+                .min_by(|a, b| a.damped_frequency_hz.total_cmp(&b.damped_frequency_hz))
+        };
+        if let (Some(p0), Some(p1)) = (lowest_at(k0), lowest_at(k1)) {
+            let trend = if p1.damped_frequency_hz > 1.1 * p0.damped_frequency_hz {
+                "rising with speed"
+            } else if p1.damped_frequency_hz < p0.damped_frequency_hz / 1.1 {
+                "falling with speed"
+            } else {
+                "nearly constant"
+            };
+            let whirl = format!("{:?}", p0.whirl).to_lowercase();
+            let kind_of = if whirl == "torsional" { whirl } else { format!("{whirl} whirl") };
+            parts.push(format!(
+                "{kind}: the lowest mode is {:.2} Hz ({kind_of}) at {s0} rad/s and {:.2} Hz at {s1} rad/s, {trend}",
+                p0.damped_frequency_hz, p1.damped_frequency_hz
+            ));
+        }
+    }
+    if parts.is_empty() {
+        String::new()
+    } else {
+        format!("Lowest modes over the sweeps — {}.", parts.join("; "))
+    }
 }
