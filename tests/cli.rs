@@ -222,3 +222,56 @@ fn paper_report_sentences_follow_the_model() {
     assert!(!report.contains("37.3 Hz torsional"), "a fixed sentence survived:\n{report}");
     assert!(report.contains("journal/roller:"), "no derived roller/journal comparison:\n{report}");
 }
+
+/// No input panics the CLI (issue 14): every subcommand over a table of
+/// degenerate arguments exits with code 2 and an `error:` line, never 101.
+/// The first two once indexed an empty stored window (`--plot` after a run
+/// shorter than one step, or a `--keep-last` shorter than one step).
+#[test]
+fn degenerate_arguments_exit_2_with_a_message() {
+    let (csv, png) = (tmp("degenerate.csv"), tmp("degenerate.png"));
+    let (csv, png) = (csv.to_str().unwrap(), png.to_str().unwrap());
+    let empty = tmp("empty.csv");
+    std::fs::write(&empty, "time_s,node1_x_m\n").unwrap();
+    let one = tmp("one_row.csv");
+    std::fs::write(&one, "time_s,node1_x_m\n0,1\n").unwrap();
+    let paper_out = tmp("paper_degenerate");
+    let po = paper_out.to_str().unwrap();
+    let cases: Vec<Vec<&str>> = vec![
+        vec!["simulate", "--speed", "100", "--t-end", "1e-7", "--out", csv, "--plot", png],
+        vec!["simulate", "--speed", "100", "--t-end", "0.01", "--keep-last", "1e-9", "--out", csv, "--plot", png],
+        vec!["simulate", "--speed", "100", "--dt", "0", "--out", csv],
+        vec!["simulate", "--speed", "100", "--t-end", "inf", "--out", csv],
+        vec!["simulate", "--speed", "100", "--t-end", "0.001", "--nodes", "999", "--out", csv],
+        vec!["simulate", "--speed", "100", "--t-end", "0.001", "--modes", "0", "--out", csv],
+        vec!["simulate", "--speed", "100", "--t-end", "0.001", "--out", csv, "--plot", "x.xyz"],
+        vec!["simulate", "--speed", "100", "--t-end", "0.001", "--out", "/nonexistent-dir/a.csv"],
+        vec!["paper", "--t-end", "0", "--out", po],
+        vec!["paper", "--dt", "0", "--out", po],
+        vec!["paper", "--keep-last", "1e-9", "--out", po],
+        vec!["paper", "--speed", "0", "--t-end", "0.01", "--keep-last", "0.005", "--out", po],
+        vec!["model", "--model", "/nonexistent.json"],
+        vec!["modal", "--speed", "nan"],
+        vec!["modal", "--speed", "100", "--modes", "0"],
+        vec!["campbell", "--speeds", "0:0:0"],
+        vec!["campbell", "--speeds", "0:100:2", "--modes", "0"],
+        vec!["static", "--speed", "inf"],
+        vec!["bearing", "--speed", "0", "--load", "100"],
+        vec!["bearing", "--speed", "100", "--load", "0"],
+        vec!["bearing", "--speed", "100", "--load", "100", "--node", "999"],
+        vec!["unbalance", "--speeds", "5:1:0"],
+        vec!["unbalance", "--speeds", "10:20:3", "--nodes", "0"],
+        vec!["mesh-stiffness", "--samples", "0"],
+        vec!["mesh-stiffness", "--speed", "0"],
+        vec!["spectrum", "/nonexistent.csv"],
+        vec!["spectrum", empty.to_str().unwrap()],
+        vec!["spectrum", one.to_str().unwrap()],
+        vec!["fmu", "--out", "/nonexistent-dir/x.fmu"],
+    ];
+    for args in &cases {
+        let out = run(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: exit {:?}, stderr: {err}", out.status.code());
+        assert!(err.contains("error:") && !err.contains("panicked"), "{args:?}: stderr {err:?}");
+    }
+}

@@ -98,6 +98,7 @@ pub fn run(c: &Common, a: &PaperArgs) -> Result<String, String> {
             return Err(format!("the paper's figures use nodes {NODES:?}; this model has only {} nodes", asm.topology.n_nodes));
         }
     }
+    super::simulate::window_args(a.t_end, a.dt, Some(a.keep_last))?;
     std::fs::create_dir_all(&a.out).map_err(|e| format!("cannot create {}: {e}", a.out.display()))?;
     let out = |name: &str| a.out.join(name);
     let probes: Vec<Probe> = NODES.iter().flat_map(|&n| [0, 1].map(|d| Probe { node: n, dof: d })).collect();

@@ -92,6 +92,7 @@ pub fn probes(nodes: &[usize], dofs: &[String]) -> Result<Vec<Probe>, String> {
 
 pub fn options(c: &Common, a: &SimulateArgs) -> Result<SimOptions, String> {
     let w = speed_arg(c, "speed", a.speed)?;
+    window_args(a.t_end, a.dt, a.keep_last)?;
     Ok(SimOptions {
         op: operating_point(c, w)?,
         t_end: a.t_end,
@@ -108,6 +109,29 @@ pub fn options(c: &Common, a: &SimulateArgs) -> Result<SimOptions, String> {
         },
         probes: probes(&a.nodes, &a.dofs)?,
     })
+}
+
+/// Checks `--t-end`, `--dt` and `--keep-last` before a run: each finite and
+/// positive, and at least one step long, so the stored window is never empty.
+pub fn window_args(t_end: f64, dt: f64, keep_last: Option<f64>) -> Result<(), String> {
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(format!("--dt {dt} s: must be finite and > 0"));
+    }
+    if !(t_end.is_finite() && t_end > 0.0) {
+        return Err(format!("--t-end {t_end} s: must be finite and > 0"));
+    }
+    if t_end < dt {
+        return Err(format!("--t-end {t_end} s is shorter than one step (--dt {dt} s): nothing would be computed"));
+    }
+    if let Some(k) = keep_last {
+        if !(k.is_finite() && k > 0.0) {
+            return Err(format!("--keep-last {k} s: must be finite and > 0"));
+        }
+        if k < dt {
+            return Err(format!("--keep-last {k} s is shorter than one step (--dt {dt} s): nothing would be stored"));
+        }
+    }
+    Ok(())
 }
 
 /// A progress bar with ETA on a terminal, nothing otherwise.
