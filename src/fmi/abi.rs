@@ -359,6 +359,10 @@ pub unsafe extern "C" fn fmi2Instantiate(
         }
         let mut inst = Instance::new(&name, model, drive, loggingOn != fmi2False, sink(&name, logger));
         inst.resource_dir = resource_dir;
+        // Live instances of this library copy, this one included: a master
+        // (or a test) sees at once whether freed instances stay allocated.
+        let live = LIVE_INSTANCES.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+        inst.log(Status::Ok, &format!("fmi2Instantiate: {live} live instance(s) of this library"));
         Box::into_raw(Box::new(Component { inst })) as fmi2Component
     }));
     result.unwrap_or(std::ptr::null_mut())
@@ -368,8 +372,12 @@ pub unsafe extern "C" fn fmi2Instantiate(
 pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
     if !c.is_null() {
         let _ = catch_unwind(AssertUnwindSafe(|| drop(Box::from_raw(c as *mut Component))));
+        LIVE_INSTANCES.fetch_sub(1, std::sync::atomic::Ordering::SeqCst);
     }
 }
+
+/// Instances allocated by fmi2Instantiate and not yet freed.
+static LIVE_INSTANCES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetDebugLogging(

@@ -163,15 +163,22 @@ def test_gravity_and_unbalance_parameters(fmu):
         assert np.allclose(yb, 2 * ya, rtol=1e-9)
 
 
-def test_generator_parameters_change_the_torsional_response(fmu):
-    names = ["gear_n34.theta_z", "output_speed"]
-    with fmu.new(inputs={"input_torque": 100.0}) as a, \
-            fmu.new(params={"generator_stiffness": 2e5}, inputs={"input_torque": 100.0}) as b:
-        # static twist of the generator spring: theta_56 = T_out / k_gen, T_out = 2.5 * 100 N.m
-        ya = a.get(names)
-        yb = b.get(names)
-        assert np.all(np.isfinite(ya)) and np.all(np.isfinite(yb))
-        assert abs(ya[0] - yb[0]) > 1e-6 * abs(ya[0]), "generator_stiffness has no effect"
+def test_generator_parameters_change_the_torsional_response(fmu, cli_json):
+    """Closed form: at the static start, with no unbalance, the output shaft carries
+    T_out = T_in / |eta_out| and the generator spring twists by T_out / k_gen; the
+    shaft between gear 34 and the generator twists by the same amount in both runs,
+    so theta_34(k_a) - theta_34(k_b) = sgn(eta_out) T_out (1/k_a - 1/k_b)
+    (the output turns the other way: eta_out = -2.5 from the CLI's model summary)."""
+    shafts = {s["name"]: s["speed_ratio"] for s in cli_json(["model"])["shafts"]}
+    eta = shafts["output"]
+    t_in, k_a, k_b = 100.0, 1e5, 2e5
+    p = {"unbalance_disk_n1": 0.0, "unbalance_disk_n56": 0.0}
+    with fmu.new(params=p, inputs={"input_torque": t_in}) as a, \
+            fmu.new(params={**p, "generator_stiffness": k_b}, inputs={"input_torque": t_in}) as b:
+        d = a.get1("gear_n34.theta_z") - b.get1("gear_n34.theta_z")
+    want = np.sign(eta) * (t_in / abs(eta)) * (1 / k_a - 1 / k_b)
+    # a linear static solve: agreement to solver round-off (measured 5e-15)
+    assert d == pytest.approx(want, rel=1e-10), f"delta theta_34 {d:e} rad, closed form {want:e} rad"
 
 
 def test_model_file_parameter(fmu, cli, run_cli, tmp_path):

@@ -74,8 +74,12 @@ def test_custom_fmu_equals_cli_with_the_model(three_shaft, run_cli):
     assert_close_columns(y[:, :6], cli_cols, 1e-9, "three-shaft FMU vs CLI")
     # the CLI's mesh_force_n is the first mesh's force
     assert_close_columns(y[:, 6], csv["mesh_force_n"][idx], 1e-9, "first mesh force vs CLI")
-    # the second mesh carries no static load (shaft 3 is unloaded) but is dynamic
-    assert np.all(np.isfinite(y[:, 7]))
+    # torque balance of shaft 3, which has no load: its mesh transmits no mean torque,
+    # so the second mesh's mean force is only what the gears' weight and vibration put
+    # along its line of action (measured 4.0 N against 1636 N on the loaded mesh); a
+    # mesh wrongly given the train's torque would carry about as much as the first
+    assert abs(y[:, 7].mean()) < 0.01 * abs(y[:, 6].mean()), (y[:, 7].mean(), y[:, 6].mean())
+    assert np.std(y[:, 7]) > 0, "the second mesh must still vibrate"
 
 
 def test_two_fmus_in_one_process(three_shaft, fmu):

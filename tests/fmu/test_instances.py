@@ -5,7 +5,9 @@ import gc
 import numpy as np
 import pytest
 
-from conftest import H, OUTPUTS, assert_close_columns
+import re
+
+from conftest import H, OUTPUTS, Logger, assert_close_columns
 
 EXACT = 1e-12
 A_SETUP = dict(params={}, inputs={"input_speed": 100.0, "input_torque": 0.0})
@@ -75,14 +77,26 @@ def _rss_kb():
     raise RuntimeError("no VmRSS")
 
 
+def _live_instances(fmu):
+    """Instances of the session's library copy still allocated, from the count
+    fmi2Instantiate logs (this probe instance excluded)."""
+    log = Logger()
+    probe = fmu.new(initialize=False, logger=log, logging_on=True)
+    probe.free()
+    counts = [int(m.group(1)) for _, _, msg in log.messages
+              if (m := re.match(r"fmi2Instantiate: (\d+) live instance\(s\) of this library", msg))]
+    assert counts, log.messages
+    return counts[-1] - 1
+
+
 def test_1000_instantiate_free_cycles_without_memory_growth(fmu):
     """1000 fmi2Instantiate/fmi2FreeInstance cycles, and 100 full cycles (initialise, one
     step, terminate, free), on one loaded library. RSS is compared after a warm-up
     (allocator arenas and lazily initialised library state settle in the first cycles).
-    The bound of 20 MB is far below what a leak of any instance would show: an
-    instance holds at least the model and its matrices (hundreds of kB after
-    initialisation), so leaking 100 of them, or the instantiated part 1000 times, would
-    exceed it, while allocator noise stays within a few MB."""
+    RSS is allocator-noisy (a few MB) and an instance holds only hundreds of kB, so
+    RSS alone cannot see one leaked instance; the library's own count of live
+    instances (logged by fmi2Instantiate) must be back where it was. The 20 MB RSS
+    bound catches what the count cannot: memory an instance leaves behind."""
     slave = fmu.slave("cycles")
 
     def bare():
@@ -104,6 +118,7 @@ def test_1000_instantiate_free_cycles_without_memory_growth(fmu):
     alive = fmu.new(**A_SETUP)
     y_alive = []
 
+    live0 = _live_instances(fmu)
     for _ in range(50):
         bare()
     for _ in range(10):
@@ -124,6 +139,8 @@ def test_1000_instantiate_free_cycles_without_memory_growth(fmu):
             y_alive.append(alive.get(OUTPUTS))
     gc.collect()
     rss2 = _rss_kb()
+    # Exact, where RSS cannot be: one instance not freed in the 1160 cycles fails this.
+    assert _live_instances(fmu) == live0, f"{_live_instances(fmu) - live0} instance(s) leaked by the cycles"
     alive.free()
     assert_close_columns(np.array(y_alive), solo, EXACT, "instance alive during the cycles")
     grow_bare = (rss1 - rss0) / 1024
