@@ -158,3 +158,19 @@ fn two_unbalances_on_one_node_are_refused() {
     });
     assert_names(&msg, &["unbalances[2].node", "1", "unbalances[0]"]);
 }
+
+/// The short-bearing theory's limits the README states: L/D ≤ 0.5 (the
+/// default film is at exactly 0.5 and accepted) and c/D < 0.05.
+#[test]
+fn journal_outside_short_bearing_theory_is_refused() {
+    let msg = refused(|v| v["bearings"][0]["journal"]["length_m"] = Value::from(0.0251));
+    assert_names(&msg, &["bearings[0].journal.length_m", "0.0251", "L/D <= 0.5", "0.5020"]);
+    let msg = refused(|v| v["bearings"][0]["journal"]["radial_clearance_m"] = Value::from(0.0025));
+    assert_names(&msg, &["bearings[0].journal.radial_clearance_m", "0.0025", "c/D < 0.05"]);
+    // Just inside both limits: accepted.
+    let mut v = default_json();
+    v["bearings"][0]["journal"]["length_m"] = Value::from(0.025);
+    v["bearings"][0]["journal"]["radial_clearance_m"] = Value::from(0.00249);
+    let m = Model::from_json(&serde_json::to_string(&v).unwrap()).unwrap();
+    assert!(m.validate().is_ok());
+}

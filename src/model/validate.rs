@@ -253,7 +253,8 @@ impl Model {
                         format!("short-bearing theory needs L/D <= 0.5; here L/D = {:.4}", j.length_m / j.diameter_m),
                     ));
                 }
-                if j.radial_clearance_m >= 0.05 * j.diameter_m {
+                // c/D < 0.05, with c/D = 0.05 refused despite the rounding of 0.05·D.
+                if j.radial_clearance_m >= 0.05 * j.diameter_m * (1.0 - 1e-12) {
                     return Err(err(
                         format!("{q}.radial_clearance_m"),
                         j.radial_clearance_m,

@@ -225,12 +225,11 @@ class Logger:
         cb.logger = self._log
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
+        # Without the proxy the variadic messages arrive unformatted: a test
+        # reading them would pass or fail for the wrong reason, so no fallback.
+        from fmpy.logging import addLoggerProxy
 
-            addLoggerProxy(ctypes.byref(cb))
-        except Exception:
-            pass
+        addLoggerProxy(ctypes.byref(cb))
         self.callbacks = cb
 
 

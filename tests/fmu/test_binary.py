@@ -81,8 +81,6 @@ def _fmt(v):
 def so(request, tmp_path_factory):
     """(name in the FMU, path of the extracted library)."""
     path = FMUS[request.param]
-    if request.param == "nrel5mw_torque" and not path.is_file():
-        pytest.skip(f"{path} not built (models/nrel5mw_parallel.json absent)")
     if not path.is_file():
         pytest.fail(f"FMU not found at {path} (build it with scripts/build-fmu)")
     with zipfile.ZipFile(path) as z:

@@ -32,8 +32,8 @@ def test_archive_layout(fmu_path, md):
         assert name in doc, f"documentation/index.html does not mention {name}"
     # modelDescription/ in the repository is the generated copy of the packaged XML
     repo_xml = REPO / "modelDescription" / "modelDescription.xml"
-    if repo_xml.is_file():
-        assert repo_xml.read_bytes() == xml_in_fmu, "modelDescription/modelDescription.xml differs from the FMU's"
+    assert repo_xml.is_file(), f"{repo_xml} is missing (scripts/build-fmu writes it)"
+    assert repo_xml.read_bytes() == xml_in_fmu, "modelDescription/modelDescription.xml differs from the FMU's"
 
 
 def test_model_description_header(md):
