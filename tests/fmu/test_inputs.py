@@ -41,6 +41,11 @@ def test_speed_change_matches_a_run_started_at_the_new_speed_in_mean(fmu):
         _, rb = b.run((100, H), ["bearing_n3.r_max"])
     # unbalance force ~ speed^2: the orbit grows after the change
     assert np.max(ra[50:]) > 1.5 * np.max(ra100)
+    # Budget: the step starts a free vibration of up to the jump in the steady
+    # response, (150^2 - 100^2)/150^2 = 56 % of the new one, and the modes barely
+    # decay (log decrements 1e-5..5e-3, SPEC §8: over 0.25 s about 15 % at most),
+    # so the per-step orbit maxima of the two runs can differ by tens of percent;
+    # 20 % holds the mean over the last 0.25 s (measured 10.1 %).
     assert np.mean(ra[50:]) == pytest.approx(np.mean(rb[50:]), rel=0.2)
 
 
@@ -67,7 +72,12 @@ def test_torque_input_changed_mid_run(fmu, cli_json):
     assert np.mean(y2[:, 0]) == pytest.approx(f40, rel=0.03)
     # statistics consistent with the signal
     assert np.all(y1[:, 2] >= y1[:, 0] - 1e-9 * f100)
-    assert np.mean(y1[:, 1]) == pytest.approx(f100, rel=0.1)
+    # Each step's RMS over its internal samples exceeds that step's mean by half the
+    # squared relative fluctuation: about 25 N RMS on 1638 N (issue 10's error
+    # table), 1.2e-4, below 1e-3 for a fluctuation under 4.5 %. The steps' means
+    # themselves sit within the 1 % of the mean check above (ramp transient).
+    assert np.mean(y1[:, 1]) == pytest.approx(f100, rel=0.01 + 1e-3)
+    assert np.mean(y1[:, 1]) >= np.mean(y1[:, 0]) * (1 - 0.01)
 
 
 def test_journal_start_from_zero_speed_and_ramp_up(fmu, cli_json):
