@@ -384,7 +384,12 @@ impl Simulator {
 
     /// Mesh stiffness of each mesh at the current phase [N/m].
     pub fn mesh_stiffness(&self) -> Vec<f64> {
-        (0..self.asm.meshes.len()).map(|i| self.asm.mesh_stiffness(i, self.mesh_model, self.phase)).collect()
+        (0..self.asm.meshes.len()).map(|i| self.mesh_stiffness_of(i)).collect()
+    }
+
+    /// Mesh stiffness of mesh `i` at the current phase [N/m], without allocating.
+    pub fn mesh_stiffness_of(&self, i: usize) -> f64 {
+        self.asm.mesh_stiffness(i, self.mesh_model, self.phase)
     }
 
     /// One step of the simulator's own size.

@@ -95,7 +95,8 @@ pub struct Snapshot {
 
 pub struct Instance {
     pub name: String,
-    pub table: VariableTable,
+    /// Shared so a lookup can hold a variable while the instance changes.
+    pub table: Arc<VariableTable>,
     /// Speed drive: inputs = (input_speed, input_torque); torque drive:
     /// (rotor_torque, generator_torque).
     pub drive: Drive,
@@ -159,17 +160,20 @@ fn default_params(model: &Model, table: &VariableTable) -> Params {
 /// (10 s of simulated time at 1e-5 s, a few seconds of wall time).
 pub const DEFAULT_MAX_INTERNAL_STEPS: i32 = 1_000_000;
 
-fn default_inputs(drive: Drive) -> (f64, f64) {
-    match drive {
-        Drive::Speed => (100.0, 0.0),
-        Drive::Torque => (0.0, 0.0),
-    }
+/// The two inputs' start values, from the variable table (the one place
+/// they are declared): (speed or rotor torque, torque or generator torque).
+fn default_inputs(table: &VariableTable) -> (f64, f64) {
+    let start = |roles: [Role; 2]| {
+        table.variables.iter().find(|v| roles.contains(&v.role)).map_or(0.0, |v| if let VarStart::Real(x) = v.start { x } else { 0.0 })
+    };
+    (start([Role::InputSpeed, Role::RotorTorque]), start([Role::InputTorque, Role::GeneratorTorqueInput]))
 }
 
 impl Instance {
     pub fn new(name: &str, model: Model, drive: Drive, logging_on: bool, log_sink: LogSink) -> Instance {
-        let table = VariableTable::for_model(&model, drive);
+        let table = Arc::new(VariableTable::for_model(&model, drive));
         let params = default_params(&model, &table);
+        let inputs = default_inputs(&table);
         Instance {
             name: name.to_string(),
             params,
@@ -178,7 +182,7 @@ impl Instance {
             first_step_pending: false,
             base_model: model,
             mode: Mode::Instantiated,
-            inputs: default_inputs(drive),
+            inputs,
             start_time: 0.0,
             time: 0.0,
             plant: None,
@@ -264,7 +268,7 @@ impl Instance {
         let table = self.table.clone();
         self.params = default_params(&self.base_model, &table);
         self.mode = Mode::Instantiated;
-        self.inputs = default_inputs(self.drive);
+        self.inputs = default_inputs(&table);
         self.first_step_pending = false;
         self.start_time = 0.0;
         self.time = 0.0;
@@ -438,7 +442,7 @@ impl Instance {
     /// Statistics outputs before any step: the current values.
     fn reset_stats_to_current(&mut self) {
         let Some(p) = &mut self.plant else { return };
-        let forces: Vec<f64> = (0..p.sim.assembly().meshes.len()).map(|i| p.sim.mesh_stiffness()[i] * p.sim.mesh_deflection(i)).collect();
+        let forces: Vec<f64> = (0..p.sim.assembly().meshes.len()).map(|i| p.sim.mesh_stiffness_of(i) * p.sim.mesh_deflection(i)).collect();
         p.stats.samples = 1;
         p.stats.force_sq_sum = forces.iter().map(|f| f * f).collect();
         p.stats.force_max = forces;
@@ -578,7 +582,8 @@ impl Instance {
 
     /// Value of a Real variable.
     pub fn get_real(&mut self, vr: u32) -> Result<f64, String> {
-        let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?.clone();
+        let table = Arc::clone(&self.table);
+        let v = table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
         if v.type_name() != "Real" {
             return Err(format!("value reference {vr} ({}) is not a Real", v.name));
         }
@@ -614,7 +619,8 @@ impl Instance {
     }
 
     pub fn set_real(&mut self, vr: u32, value: f64) -> Result<(), String> {
-        let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?.clone();
+        let table = Arc::clone(&self.table);
+        let v = table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
         if v.type_name() != "Real" {
             return Err(format!("value reference {vr} ({}) is not a Real", v.name));
         }
@@ -682,7 +688,8 @@ impl Instance {
     }
 
     pub fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), String> {
-        let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?.clone();
+        let table = Arc::clone(&self.table);
+        let v = table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
         if !matches!(v.role, Role::BearingModel | Role::MeshStiffnessModel | Role::MaxInternalSteps | Role::ReducedModes) {
             return Err(format!("value reference {vr} ({}) is not an Integer", v.name));
         }
@@ -710,7 +717,8 @@ impl Instance {
     }
 
     pub fn set_boolean(&mut self, vr: u32, value: bool) -> Result<(), String> {
-        let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?.clone();
+        let table = Arc::clone(&self.table);
+        let v = table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
         if v.role != Role::StartAtEquilibrium {
             return Err(format!("value reference {vr} ({}) is not a Boolean", v.name));
         }
@@ -729,7 +737,8 @@ impl Instance {
     }
 
     pub fn set_string(&mut self, vr: u32, value: &str) -> Result<(), String> {
-        let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?.clone();
+        let table = Arc::clone(&self.table);
+        let v = table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
         if v.role != Role::ModelFile {
             return Err(format!("value reference {vr} ({}) is not a String", v.name));
         }
@@ -826,8 +835,8 @@ fn output(p: &Plant, role: Role) -> f64 {
         Role::Gear(node, k) => q(node, [dof::X, dof::Y, dof::TZ][k as usize]),
         Role::Mesh(i, k) => match k {
             0 => sim.mesh_deflection(i),
-            1 => sim.mesh_stiffness()[i] * sim.mesh_deflection(i),
-            2 => sim.mesh_stiffness()[i],
+            1 => sim.mesh_stiffness_of(i) * sim.mesh_deflection(i),
+            2 => sim.mesh_stiffness_of(i),
             3 => (p.stats.force_sq_sum[i] / p.stats.samples.max(1) as f64).sqrt(),
             _ => p.stats.force_max[i],
         },
