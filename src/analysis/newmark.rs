@@ -202,7 +202,8 @@ pub struct Scratch {
     u1: Vec<f64>,
     u2: Vec<f64>,
     rhs: Vec<f64>,
-    /// The r×r Woodbury system when r > 1 (allocated once, on first use).
+    /// The r×r Woodbury system when r > 1: allocated with the scratch, so a
+    /// step allocates nothing (and rebuilt only for another mesh count).
     lu: Option<SmallLu>,
     work: Vec<f64>,
 }

@@ -11,7 +11,7 @@
 
 use super::newmark::{LinearSystem, State};
 use super::time_response::{Probe, SimOptions, Simulator, TimeResponse};
-use crate::assembly::{dof_index, Assembly};
+use crate::assembly::{dof_index, Assembly, OperatingPoint};
 use crate::elements::dof;
 use faer::linalg::solvers::{DenseSolveCore, Solve};
 use faer::{Mat, Side};
@@ -169,13 +169,12 @@ pub struct ReducedModel {
 }
 
 impl Assembly {
-    /// The Ritz basis at the options' operating point.
-    pub fn reduced_basis(&self, opts: &SimOptions, trunc: Truncation) -> Result<ReducedModel, String> {
+    /// The Ritz basis at operating point `op`.
+    pub fn reduced_basis(&self, op: &OperatingPoint, trunc: Truncation) -> Result<ReducedModel, String> {
         if self.torsion_is_free() {
             // Its static vectors K⁻¹b need a torsionally held train.
             return Err("the reduced integrator needs a torsional support (this train turns freely): use the full order".into());
         }
-        let op = &opts.op;
         let sys = self.system_at(op)?;
         let n = self.n_dof;
         let ks = Mat::from_fn(n, n, |i, j| 0.5 * (sys.k[(i, j)] + sys.k[(j, i)]));
@@ -342,6 +341,16 @@ fn expand_rows(rows: &[f64], q: &[f64], y: &mut [f64]) {
     }
 }
 
+/// The factors of one reduced step size: E = (K_r + a₀M_r + a₁D_r)⁻¹, and
+/// the Sherman–Morrison terms of the mesh, W = E h and γ = hᵀW.
+#[derive(Clone)]
+struct Effective {
+    dt: f64,
+    e: Padded,
+    w: Vec<f64>,
+    gamma: f64,
+}
+
 /// The reduced integrator's state and matrices inside a [`Simulator`]
 /// ([`Simulator::reduce`]): the basis Φ (M-orthonormal), the projected
 /// system at the simulator's operating point, and the reduced state
@@ -362,14 +371,11 @@ pub struct ReducedCore {
     m_identity: bool,
     pm: Padded,
     pd: Padded,
-    /// Inverse effective matrix of the nominal step, and of another size.
-    pe: (f64, Padded),
-    pe_other: Option<(f64, Padded)>,
+    /// The nominal step's factors, and those of the last other step size.
+    nominal: Effective,
+    other: Option<Effective>,
     /// Projected mesh vector and its damping (one mesh at most).
     mesh: Option<(Vec<f64>, f64)>,
-    /// W = E h and γ = hᵀW for each step size in `pe`, `pe_other`.
-    w: (Vec<f64>, f64),
-    w_other: (Vec<f64>, f64),
     f_const_r: Vec<f64>,
     /// Unbalance force directions projected: (Φᵀe_x, Φᵀe_y, U, phase, η).
     unb: Vec<(Vec<f64>, Vec<f64>, f64, f64, f64)>,
@@ -425,11 +431,9 @@ impl ReducedCore {
             m_identity: false,
             pm: empty.clone(),
             pd: empty.clone(),
-            pe: (dt, empty),
-            pe_other: None,
+            nominal: Effective { dt, e: empty, w: Vec::new(), gamma: 0.0 },
+            other: None,
             mesh: None,
-            w: (Vec::new(), 0.0),
-            w_other: (Vec::new(), 0.0),
             f_const_r: vec![0.0; r],
             dir: vec![(1.0, 0.0); unb.len()],
             unb,
@@ -523,10 +527,8 @@ impl ReducedCore {
         self.pm = Padded::new(&self.m_r, r);
         self.pd = Padded::new(&self.d_r, r);
         self.f_const_r = self.project(f_const);
-        let (pe, w) = self.effective(dt)?;
-        self.pe = (dt, pe);
-        self.w = w;
-        self.pe_other = None;
+        self.nominal = self.effective(dt)?;
+        self.other = None;
         Ok(())
     }
 
@@ -536,7 +538,7 @@ impl ReducedCore {
     }
 
     /// E = (K_r + a₀M_r + a₁D_r)⁻¹ for step `dt`, and W = E h, γ = hᵀW.
-    fn effective(&self, dt: f64) -> Result<(Padded, (Vec<f64>, f64)), String> {
+    fn effective(&self, dt: f64) -> Result<Effective, String> {
         let r = self.r;
         let (a0, a1) = (4.0 / (dt * dt), 2.0 / dt);
         let eff = Mat::from_fn(r, r, |i, j| self.k_r[j * r + i] + a0 * self.m_r[j * r + i] + a1 * self.d_r[j * r + i]);
@@ -551,7 +553,7 @@ impl ReducedCore {
             gemv_add(&e, r, h, &mut w);
             gamma = h.iter().zip(&w).map(|(a, b)| a * b).sum();
         }
-        Ok((Padded::new(&e, r), (w, gamma)))
+        Ok(Effective { dt, e: Padded::new(&e, r), w, gamma })
     }
 
     /// Takes the full state's projection (q_r = ΦᵀMq, likewise q'), the
@@ -630,7 +632,7 @@ impl ReducedCore {
     /// mesh stiffness `k` at the new time); updates the watched DOFs of
     /// `full_q`.
     pub(crate) fn step(&mut self, dt: f64, phase: f64, omega: f64, k: f64, full_q: &mut [f64]) -> Result<(), String> {
-        let nominal = dt == self.pe.0;
+        let nominal = dt == self.nominal.dt;
         if nominal && self.since_sync < 1023 {
             if self.rot_for != (omega, dt) {
                 self.rot = self.unb.iter().map(|(_, _, _, _, eta)| ((eta * omega * dt).cos(), (eta * omega * dt).sin())).collect();
@@ -643,16 +645,10 @@ impl ReducedCore {
         } else {
             self.sync(phase);
         }
-        if !nominal && self.pe_other.as_ref().is_none_or(|(h, _)| *h != dt) {
-            let (pe, w) = self.effective(dt)?;
-            self.pe_other = Some((dt, pe));
-            self.w_other = w;
+        if !nominal && self.other.as_ref().is_none_or(|o| o.dt != dt) {
+            self.other = Some(self.effective(dt)?);
         }
-        let (pe, (w, gamma)) = if nominal {
-            (&self.pe.1, (&self.w.0, self.w.1))
-        } else {
-            (&self.pe_other.as_ref().expect("set").1, (&self.w_other.0, self.w_other.1))
-        };
+        let eff = if nominal { &self.nominal } else { self.other.as_ref().expect("just set") };
         let mut f = std::mem::take(&mut self.work.2);
         self.load(omega, &mut f);
         let (u1, u2, qn) = (&mut self.work.0, &mut self.work.1, &mut self.work.3);
@@ -660,8 +656,8 @@ impl ReducedCore {
             Coefficients { a0: 4.0 / (dt * dt), a1: 2.0 / dt, dt },
             if self.m_identity { None } else { Some(&self.pm) },
             &self.pd,
-            pe,
-            self.mesh.as_ref().map(|(h, c)| (h.as_slice(), *c, w.as_slice(), gamma)),
+            &eff.e,
+            self.mesh.as_ref().map(|(h, c)| (h.as_slice(), *c, eff.w.as_slice(), eff.gamma)),
             k,
             (&mut self.q, &mut self.v, &mut self.a),
             (u1, u2, &mut f, qn),
@@ -905,12 +901,22 @@ impl ReductionError {
             100.0 * LINE_FLOOR,
             100.0 * LINE_TOLERANCE
         );
-        if !self.lines_off.is_empty() {
-            s += &format!("\nWARNING: {} listed line(s) off by more than {} %:\n", self.lines_off.len(), 100.0 * LINE_TOLERANCE);
-            for l in &self.lines_off {
-                s += &format!("- {l}\n");
-            }
+        if let Some(w) = self.warning() {
+            s += &format!("\n{w}");
         }
         s
+    }
+
+    /// The warning for the lines off by more than [`LINE_TOLERANCE`], one
+    /// per line, if any.
+    pub fn warning(&self) -> Option<String> {
+        if self.lines_off.is_empty() {
+            return None;
+        }
+        let mut s = format!("WARNING: {} listed line(s) off by more than {} %:\n", self.lines_off.len(), 100.0 * LINE_TOLERANCE);
+        for l in &self.lines_off {
+            s += &format!("- {l}\n");
+        }
+        Some(s)
     }
 }

@@ -325,16 +325,7 @@ impl Simulator {
         if self.drive == Drive::Torque {
             return Err("the reduced integrator needs the speed drive (its static vectors need a torsionally held train)".into());
         }
-        let opts = SimOptions {
-            op: self.op,
-            t_end: 0.0,
-            dt: self.dt,
-            keep_last: 0.0,
-            start: Start::Rest,
-            mesh: self.mesh_model,
-            probes: Vec::new(),
-        };
-        let basis = self.asm.reduced_basis(&opts, trunc)?;
+        let basis = self.asm.reduced_basis(&self.op, trunc)?;
         let mut core = ReducedCore::new(basis, &self.sys, &self.f_const, &self.asm, self.dt, watched)?;
         self.load_at(self.phase);
         let k = self.k.first().copied().unwrap_or(0.0);
@@ -396,20 +387,28 @@ impl Simulator {
     #[inline]
     pub fn step(&mut self) {
         let phi = self.phase + self.op.speed_rad_s * self.dt;
-        if let Some(core) = self.reduced.as_mut() {
-            if let Some(k) = self.k.first_mut() {
-                *k = self.asm.mesh_stiffness(0, self.mesh_model, phi);
-            }
-            let k = self.k.first().copied().unwrap_or(0.0);
-            // The nominal step size never needs a new factorisation.
-            let _ = core.step(self.dt, phi, self.op.speed_rad_s, k, &mut self.state.q);
-            self.state.t += self.dt;
-            self.phase = phi;
+        if self.reduced.is_some() {
+            // The nominal step size has its factors: no error is possible.
+            let _ = self.reduced_step(self.dt, phi);
             return;
         }
         self.load_at(phi);
         self.sys.step(&self.factors, &mut self.state, &self.f, &self.k, &mut self.scratch);
         self.phase = phi;
+    }
+
+    /// Reduced order: one step of size `h` to input angle `phi`, the mesh
+    /// stiffness at the new time kept for [`Simulator::last_mesh_stiffness`].
+    fn reduced_step(&mut self, h: f64, phi: f64) -> Result<(), String> {
+        if let Some(k) = self.k.first_mut() {
+            *k = self.asm.mesh_stiffness(0, self.mesh_model, phi);
+        }
+        let k = self.k.first().copied().unwrap_or(0.0);
+        let core = self.reduced.as_mut().expect("reduced order");
+        core.step(h, phi, self.op.speed_rad_s, k, &mut self.state.q)?;
+        self.state.t += h;
+        self.phase = phi;
+        Ok(())
     }
 
     /// One step of size `h` (its factorisation cached for repeated use).
@@ -419,15 +418,8 @@ impl Simulator {
             return Ok(());
         }
         let phi = self.phase + self.op.speed_rad_s * h;
-        if let Some(core) = self.reduced.as_mut() {
-            if let Some(k) = self.k.first_mut() {
-                *k = self.asm.mesh_stiffness(0, self.mesh_model, phi);
-            }
-            let k = self.k.first().copied().unwrap_or(0.0);
-            core.step(h, phi, self.op.speed_rad_s, k, &mut self.state.q)?;
-            self.state.t += h;
-            self.phase = phi;
-            return Ok(());
+        if self.reduced.is_some() {
+            return self.reduced_step(h, phi);
         }
         if self.other.as_ref().is_none_or(|f| f.dt != h) {
             self.other = Some(self.sys.factorise(h)?);

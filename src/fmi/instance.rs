@@ -156,6 +156,14 @@ fn default_params(model: &Model, table: &VariableTable) -> Params {
     }
 }
 
+/// x² + y² of `node`'s lateral displacement [m²]: the bearing orbit radius
+/// squared (no overflow risk at bearing displacements, and cheaper than
+/// hypot, which costs as much as a reduced step's load).
+fn radius_squared(q: &[f64], node: usize) -> f64 {
+    let (x, y) = (q[dof_index(node, dof::X)], q[dof_index(node, dof::Y)]);
+    x * x + y * y
+}
+
 /// Default bound on the internal steps of one communication step: 1e6
 /// (10 s of simulated time at 1e-5 s, a few seconds of wall time).
 pub const DEFAULT_MAX_INTERNAL_STEPS: i32 = 1_000_000;
@@ -447,8 +455,7 @@ impl Instance {
         p.stats.force_sq_sum = forces.iter().map(|f| f * f).collect();
         p.stats.force_max = forces;
         let asm = p.sim.assembly().clone();
-        p.stats.r_max =
-            asm.bearings.iter().map(|b| p.sim.state.q[dof_index(b.node, dof::X)].hypot(p.sim.state.q[dof_index(b.node, dof::Y)])).collect();
+        p.stats.r_max = asm.bearings.iter().map(|b| radius_squared(&p.sim.state.q, b.node).sqrt()).collect();
     }
 
     pub fn enter_initialization_mode(&mut self) -> Status {
@@ -537,11 +544,8 @@ impl Instance {
             }
             st.samples += 1;
             for (j, b) in asm.bearings.iter().enumerate() {
-                let (x, y) = (sim.state.q[dof_index(b.node, dof::X)], sim.state.q[dof_index(b.node, dof::Y)]);
-                // Squares compared, one square root per new maximum: no
-                // overflow risk at bearing displacements, and hypot costs
-                // as much as a reduced step's load.
-                let r2 = x * x + y * y;
+                // Squares compared, one square root per new maximum.
+                let r2 = radius_squared(&sim.state.q, b.node);
                 if r2 > st.r_max[j] * st.r_max[j] {
                     st.r_max[j] = r2.sqrt();
                 }

@@ -12,7 +12,7 @@ use crate::plot;
 use crate::Common;
 use drivetrain::analysis::campbell::Campbell;
 use drivetrain::analysis::modal::ModalOptions;
-use drivetrain::analysis::reduced::DEFAULT_TRUNCATION;
+use drivetrain::analysis::reduced::{ReductionError, DEFAULT_TRUNCATION};
 use drivetrain::analysis::spectrum::{Peak, Window};
 use drivetrain::analysis::time_response::{MeshModel, Probe, SimOptions, Start};
 use drivetrain::assembly::{Assembly, OperatingPoint};
@@ -57,7 +57,7 @@ struct Run {
     wall_s: f64,
     steps: usize,
     /// `--reduced`: its error against the full order (Markdown).
-    reduction: Option<String>,
+    reduction: Option<ReductionError>,
 }
 
 fn kind_name(k: BearingKind) -> &'static str {
@@ -130,8 +130,7 @@ pub fn run(c: &Common, a: &PaperArgs) -> Result<String, String> {
         // The reduced run's lines are only as good as its check against
         // the full order: 0.3 s holds four periods of the slowest 1x line
         // (outside the run's wall time above).
-        let reduction =
-            if a.reduced { Some(asm.reduction_error(&opts, DEFAULT_TRUNCATION, 0.3_f64.min(a.t_end))?.markdown()) } else { None };
+        let reduction = if a.reduced { Some(asm.reduction_error(&opts, DEFAULT_TRUNCATION, 0.3_f64.min(a.t_end))?) } else { None };
         let series = to_series(&r);
         let sp = spectra(&series.names, &series.columns, r.dt, Window::Hann, 12, 1e-7)?;
         runs.push(Run { kind, series, spectra: sp, wall_s, steps: r.steps, reduction });
@@ -196,8 +195,7 @@ pub fn run(c: &Common, a: &PaperArgs) -> Result<String, String> {
     std::fs::write(out("report.md"), &report).map_err(|e| format!("cannot write report: {e}"))?;
     let mut warn = String::new();
     for run in &runs {
-        if let Some(at) = run.reduction.as_deref().and_then(|m| m.find("WARNING")) {
-            let red = &run.reduction.as_deref().unwrap_or_default()[at..];
+        if let Some(red) = run.reduction.as_ref().and_then(|e| e.warning()) {
             warn += &format!("{} bearings, reduced order — {red}", kind_name(run.kind));
         }
     }
@@ -236,7 +234,7 @@ fn summary(runs: &[Run], a: &PaperArgs) -> String {
         .join("\n")
 }
 
-fn line_amplitude(peaks: &[Peak], f: f64, tol: f64) -> Option<f64> {
+fn peak_amplitude_near(peaks: &[Peak], f: f64, tol: f64) -> Option<f64> {
     peaks.iter().filter(|p| (p.frequency_hz - f).abs() <= tol).map(|p| p.amplitude).fold(None, |m, v| Some(m.map_or(v, |x: f64| x.max(v))))
 }
 
@@ -272,7 +270,7 @@ fn report(asm: &Assembly, a: &PaperArgs, torque: f64, runs: &[Run], camps: &[Cam
     let _ = writeln!(s, "Figures: `mesh_stiffness.png` (Fig. 6), `time_node{{1,23,34,56}}.png` (Figs. 7–10), `spectrum_node{{1,23,34,56}}.png` (Figs. 11–14), `campbell_roller.png` and `campbell_journal.png` (Fig. 15). Data: `time_*.csv` (last 0.5 s), `spectrum_*.csv`.\n");
     for run in runs {
         if let Some(red) = &run.reduction {
-            let _ = writeln!(s, "## Reduced order: error against the full order, {} bearings\n\n{red}", kind_name(run.kind));
+            let _ = writeln!(s, "## Reduced order: error against the full order, {} bearings\n\n{}", kind_name(run.kind), red.markdown());
         }
     }
     let _ = writeln!(s, "## Spectral peaks\n");
@@ -296,7 +294,8 @@ fn report(asm: &Assembly, a: &PaperArgs, torque: f64, runs: &[Run], camps: &[Cam
     let _ = writeln!(s, "| output | 1x input, roller | 1x input, journal | 1x output, roller | 1x output, journal | RMS roller | RMS journal | RMS journal/roller |\n|---|---|---|---|---|---|---|---|");
     let (r, j) = (&runs[0], &runs[1]);
     for (i, name) in r.series.names.iter().enumerate().filter(|(_, n)| n.ends_with("_m")) {
-        let amp = |run: &Run, f: f64| line_amplitude(&run.spectra[i].peaks, f, 2.0 * df).map_or("–".to_string(), |v| format!("{v:.3e}"));
+        let amp =
+            |run: &Run, f: f64| peak_amplitude_near(&run.spectra[i].peaks, f, 2.0 * df).map_or("–".to_string(), |v| format!("{v:.3e}"));
         let (rr, rj) = (rms_dynamic(&r.series.columns[i]), rms_dynamic(&j.series.columns[i]));
         let _ = writeln!(
             s,
