@@ -5,7 +5,7 @@
 //! Run: `cargo bench --bench time_response [-- SECONDS]` (default 2 s simulated).
 
 use drivetrain::analysis::reduced::DEFAULT_TRUNCATION;
-use drivetrain::analysis::time_response::{MeshModel, Probe, SimOptions, Simulator, Start};
+use drivetrain::analysis::time_response::{InitialCondition, MeshModel, Probe, SimOptions, Simulator};
 use drivetrain::assembly::{Assembly, OperatingPoint};
 use drivetrain::elements::bearing::BearingKind;
 use drivetrain::model::Model;
@@ -18,7 +18,7 @@ fn main() {
     let asm = Arc::new(Assembly::new(&Model::paper_default()).expect("default model"));
     for kind in [BearingKind::Roller, BearingKind::Journal] {
         let op = OperatingPoint::new(100.0, 100.0, kind);
-        let mut sim = Simulator::new(asm.clone(), op, 1e-5, MeshModel::Cai, Start::Steady).unwrap();
+        let mut sim = Simulator::new(asm.clone(), op, 1e-5, MeshModel::Cai, InitialCondition::Steady).unwrap();
         let steps = (simulated / 1e-5).round() as usize;
         let t = Instant::now();
         for _ in 0..steps {
@@ -35,7 +35,8 @@ fn main() {
         // Reduced order, the same run through the library entry point (the
         // basis construction is included; it is a one-off ~0.1 s).
         let probes: Vec<Probe> = [1, 23, 34, 56].iter().flat_map(|&n| [0, 1].map(|d| Probe { node: n, dof: d })).collect();
-        let opts = SimOptions { op, t_end: simulated, dt: 1e-5, keep_last: 0.1, start: Start::Steady, mesh: MeshModel::Cai, probes };
+        let opts =
+            SimOptions { op, t_end: simulated, dt: 1e-5, keep_last: 0.1, start: InitialCondition::Steady, mesh: MeshModel::Cai, probes };
         let t = Instant::now();
         let (r, red) = asm.simulate_reduced(&opts, DEFAULT_TRUNCATION, |_| {}).unwrap();
         let wall = t.elapsed().as_secs_f64();

@@ -180,3 +180,58 @@ fn missing_packaged_model_is_refused() {
     let c = unsafe { fmi2Instantiate(name.as_ptr(), fmi2CoSimulation, guid.as_ptr(), uri.as_ptr(), std::ptr::null(), 0, 0) };
     assert!(c.is_null());
 }
+
+// Pointers the importer got elsewhere, or already freed, are refused with
+// fmi2Error and never dereferenced (the registries in abi.rs): a foreign
+// or freed component, a state of another instance, a freed state, and a
+// double free of either.
+#[test]
+fn foreign_and_freed_pointers_are_refused() {
+    let t = VariableTable::for_model(&Model::paper_default(), Drive::Speed);
+    let name = CString::new("ptr").unwrap();
+    let guid = CString::new(t.guid()).unwrap();
+    unsafe {
+        let new = || fmi2Instantiate(name.as_ptr(), fmi2CoSimulation, guid.as_ptr(), std::ptr::null(), std::ptr::null(), 0, 0);
+        let (a, b) = (new(), new());
+        assert!(!a.is_null() && !b.is_null());
+        // A foreign component: a pointer to some other memory.
+        let mut junk = [0u64; 64];
+        let foreign = junk.as_mut_ptr() as fmi2Component;
+        assert_eq!(fmi2EnterInitializationMode(foreign), 3);
+        assert_eq!(fmi2Reset(foreign), 3);
+        fmi2FreeInstance(foreign); // ignored, not freed
+        assert_eq!(junk, [0u64; 64], "a foreign component was written through");
+        // States: b's state is foreign to a; junk is foreign to both.
+        let mut sb: fmi2FMUstate = std::ptr::null_mut();
+        assert_eq!(fmi2GetFMUstate(b, &mut sb), 0);
+        assert_eq!(fmi2SetFMUstate(a, sb), 3);
+        let mut size = 0usize;
+        assert_eq!(fmi2SerializedFMUstateSize(a, sb, &mut size), 3);
+        let mut sj = junk.as_mut_ptr() as fmi2FMUstate;
+        assert_eq!(fmi2SetFMUstate(a, sj), 3);
+        assert_eq!(fmi2GetFMUstate(a, &mut sj), 3, "fmi2GetFMUstate must not overwrite a foreign state");
+        assert_eq!(fmi2FreeFMUstate(a, &mut sj), 3);
+        assert_eq!(junk, [0u64; 64], "a foreign state was written through");
+        // Freed states: refused afterwards, and freeing NULL is a no-op.
+        let mut sa: fmi2FMUstate = std::ptr::null_mut();
+        assert_eq!(fmi2GetFMUstate(a, &mut sa), 0);
+        let stale = sa;
+        assert_eq!(fmi2FreeFMUstate(a, &mut sa), 0);
+        assert!(sa.is_null());
+        assert_eq!(fmi2FreeFMUstate(a, &mut sa), 0);
+        assert_eq!(fmi2SetFMUstate(a, stale), 3);
+        let mut again = stale;
+        assert_eq!(fmi2FreeFMUstate(a, &mut again), 3);
+        // a is still usable; b is freed with its state still allocated
+        // (fmi2FreeInstance frees it), and then refused.
+        assert_eq!(fmi2EnterInitializationMode(a), 0);
+        assert_eq!(fmi2ExitInitializationMode(a), 0);
+        assert_eq!(fmi2DoStep(a, 0.0, 1e-3, 1), 0);
+        fmi2FreeInstance(b);
+        assert_eq!(fmi2SetFMUstate(b, sb), 3);
+        assert_eq!(fmi2EnterInitializationMode(b), 3);
+        fmi2FreeInstance(b); // a double free is ignored
+        fmi2FreeInstance(a);
+        assert_eq!(fmi2DoStep(a, 1e-3, 1e-3, 1), 3);
+    }
+}

@@ -62,7 +62,7 @@
 use drivetrain::assembly::{Assembly, OperatingPoint};
 use drivetrain::elements::bearing::BearingKind;
 use drivetrain::fmi::abi::*;
-use drivetrain::fmi::variables::{Causality, Start, VariableTable};
+use drivetrain::fmi::variables::{Causality, StartValue, VariableTable};
 use drivetrain::model::{Drive, Model, ModelError, DEFAULT_MODEL_JSON};
 use proptest::prelude::*;
 use proptest::sample::Index;
@@ -753,7 +753,7 @@ fn iface(drive: Drive) -> &'static Iface {
                 .variables
                 .iter()
                 .find_map(|v| match (v.name.as_str(), &v.start) {
-                    ("newmark_step", Start::Real(x)) => Some(*x),
+                    ("newmark_step", StartValue::Real(x)) => Some(*x),
                     _ => None,
                 })
                 .unwrap_or(1e-5),
@@ -959,8 +959,8 @@ fn try_state(bytes: &[u8]) -> Result<Outcome, TestCaseError> {
     // What the edits made of the state (if still JSON): mode, steps, carry.
     let parsed = json_part(bytes);
     let param = |k: &str| parsed.as_ref().and_then(|v| v.get("params")).and_then(|p| p.get(k)).and_then(Value::as_f64);
-    let mode = parsed.as_ref().and_then(|v| v.get("mode")).and_then(Value::as_str).map(str::to_string);
-    let steppable = mode.as_deref().is_none_or(|m| m == "StepComplete");
+    let fmi_state = parsed.as_ref().and_then(|v| v.get("fmi_state")).and_then(Value::as_str).map(str::to_string);
+    let steppable = fmi_state.as_deref().is_none_or(|m| m == "StepComplete");
     let dt = param("newmark_step");
     let carry = parsed.as_ref().and_then(|v| v.get("plant")).and_then(|p| find_num(p, "carry")).unwrap_or(0.0);
     let internal = dt.map(|dt| (RESTORE_STEP + carry.max(0.0)) / dt);
@@ -1012,7 +1012,7 @@ fn try_state(bytes: &[u8]) -> Result<Outcome, TestCaseError> {
         return Err(TestCaseError::fail(format!("fmi2FreeFMUstate returned {statuses:?}")));
     }
     if !stepped {
-        return degraded(format!("fmi2DoStep({t}, {RESTORE_STEP}) after the restore returned {s} (mode {mode:?})"));
+        return degraded(format!("fmi2DoStep({t}, {RESTORE_STEP}) after the restore returned {s} (fmi_state {fmi_state:?})"));
     }
     if !fmi_success(s2) {
         return degraded(format!("fmi2GetReal after the step returned {s2}"));
@@ -1168,10 +1168,10 @@ fn mutate_state(edits: &[StateEdit]) -> (Vec<u8>, Vec<String>) {
                 format!("delete {}", path_str(&p))
             }
             StateEdit::Mode(m) => {
-                if let Some(x) = v.get_mut("mode") {
+                if let Some(x) = v.get_mut("fmi_state") {
                     *x = Value::from(*m);
                 }
-                format!("mode = {m:?}")
+                format!("fmi_state = {m:?}")
             }
         };
         log.push(msg);

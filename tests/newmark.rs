@@ -6,7 +6,7 @@
 //! acceleration, and the static start as an equilibrium.
 
 use drivetrain::analysis::newmark::{LinearSystem, Scratch, State};
-use drivetrain::analysis::time_response::{MeshModel, Simulator, Start};
+use drivetrain::analysis::time_response::{InitialCondition, MeshModel, Simulator};
 use drivetrain::assembly::{dof_index, Assembly, OperatingPoint};
 use drivetrain::elements::bearing::BearingKind;
 use drivetrain::elements::dof;
@@ -476,7 +476,7 @@ fn sherman_morrison_step_equals_dense_solve_of_time_varying_matrix() {
     for (asm, speed, torque, dt, kind) in cases {
         let op = OperatingPoint::new(speed, torque, kind);
         let r_meshes = asm.meshes.len();
-        let mut sim = Simulator::new(asm.clone(), op, dt, MeshModel::Cai, Start::Steady).unwrap();
+        let mut sim = Simulator::new(asm.clone(), op, dt, MeshModel::Cai, InitialCondition::Steady).unwrap();
         let (_, f_const) = asm.linear_system(&op).unwrap();
         let sys = sim.system().clone();
         let (a0, a1, a2) = (4.0 / (dt * dt), 2.0 / dt, 4.0 / dt);
@@ -538,7 +538,7 @@ fn steady_start_acceleration_satisfies_equation_of_motion() {
     let asm = default_asm();
     for kind in [BearingKind::Roller, BearingKind::Journal] {
         let op = OperatingPoint::new(100.0, 100.0, kind);
-        let sim = Simulator::new(asm.clone(), op, 1e-5, MeshModel::Cai, Start::Steady).unwrap();
+        let sim = Simulator::new(asm.clone(), op, 1e-5, MeshModel::Cai, InitialCondition::Steady).unwrap();
         let sys = sim.system();
         let (_, f_const) = asm.linear_system(&op).unwrap();
 
@@ -604,7 +604,7 @@ fn static_start_is_an_equilibrium() {
     }
     let asm = Arc::new(Assembly::new(&model).unwrap());
     for op in [OperatingPoint::new(100.0, 100.0, BearingKind::Roller), OperatingPoint::new(100.0, 100.0, BearingKind::Journal)] {
-        let sim0 = Simulator::new(asm.clone(), op, 1e-5, MeshModel::Mean, Start::Static).unwrap();
+        let sim0 = Simulator::new(asm.clone(), op, 1e-5, MeshModel::Mean, InitialCondition::Static).unwrap();
         let q0 = sim0.state.q.clone();
         assert!(max_abs(&sim0.state.v) == 0.0);
 

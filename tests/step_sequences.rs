@@ -13,7 +13,7 @@
 //! the vibration amplitude) per pair; over ≤ 12 pairs 2e-3 of the vibration
 //! amplitude bounds it with margin.
 
-use drivetrain::analysis::time_response::{MeshModel, Simulator, Start, MIN_STEP_FRACTION};
+use drivetrain::analysis::time_response::{InitialCondition, MeshModel, Simulator, MIN_STEP_FRACTION};
 use drivetrain::assembly::{dof_index, Assembly, OperatingPoint};
 use drivetrain::elements::bearing::BearingKind;
 use drivetrain::elements::dof;
@@ -26,7 +26,7 @@ const DT: f64 = 1e-5;
 fn sim() -> Simulator {
     static ASM: OnceLock<Arc<Assembly>> = OnceLock::new();
     let asm = ASM.get_or_init(|| Arc::new(Assembly::new(&Model::paper_default()).unwrap())).clone();
-    Simulator::new(asm, OperatingPoint::new(100.0, 100.0, BearingKind::Roller), DT, MeshModel::Cai, Start::Steady).unwrap()
+    Simulator::new(asm, OperatingPoint::new(100.0, 100.0, BearingKind::Roller), DT, MeshModel::Cai, InitialCondition::Steady).unwrap()
 }
 
 fn probes() -> Vec<usize> {

@@ -23,7 +23,7 @@
 use drivetrain::analysis::modal::{ModalOptions, Whirl};
 use drivetrain::analysis::reduced::DEFAULT_TRUNCATION;
 use drivetrain::analysis::spectrum::{Peak, Spectrum, Window};
-use drivetrain::analysis::time_response::{MeshModel, Probe, SimOptions, Start, TimeResponse};
+use drivetrain::analysis::time_response::{InitialCondition, MeshModel, Probe, SimOptions, TimeResponse};
 use drivetrain::assembly::{dof_index, Assembly, OperatingPoint};
 use drivetrain::elements::bearing::BearingKind;
 use drivetrain::model::Model;
@@ -67,7 +67,7 @@ fn opts(torque: f64, bearings: BearingKind, mesh: MeshModel, t: f64) -> SimOptio
         t_end: t,
         dt: DT,
         keep_last: t,
-        start: Start::Steady,
+        start: InitialCondition::Steady,
         mesh,
         probes: probes(),
     }
@@ -575,7 +575,8 @@ fn reduce_refuses_gear_trains_and_the_torque_drive() {
     use drivetrain::model::Drive;
     let nrel = Model::from_json(include_str!("../models/nrel5mw_parallel.json")).unwrap();
     let a = Arc::new(Assembly::new(&nrel).unwrap());
-    let mut sim = Simulator::new(a, OperatingPoint::new(1.267, 4.18e6, BearingKind::Roller), 4e-5, MeshModel::Cai, Start::Static).unwrap();
+    let mut sim =
+        Simulator::new(a, OperatingPoint::new(1.267, 4.18e6, BearingKind::Roller), 4e-5, MeshModel::Cai, InitialCondition::Static).unwrap();
     let e = sim.reduce(Truncation::Modes(40), &[]).err().expect("three meshes must be refused");
     assert!(e.contains("one mesh"), "{e}");
     let free = Arc::new(Assembly::new(&Model::paper_default().for_torque_drive().unwrap()).unwrap());
@@ -584,7 +585,7 @@ fn reduce_refuses_gear_trains_and_the_torque_drive() {
         OperatingPoint::new(100.0, 100.0, BearingKind::Roller),
         1e-5,
         MeshModel::Cai,
-        Start::Static,
+        InitialCondition::Static,
         Drive::Torque,
     )
     .unwrap();

@@ -4,7 +4,7 @@
 //! drive at a held speed) and the shaft torques against their closed forms.
 
 use drivetrain::analysis::modal::ModalOptions;
-use drivetrain::analysis::time_response::{MeshModel, Simulator, Start};
+use drivetrain::analysis::time_response::{InitialCondition, MeshModel, Simulator};
 use drivetrain::assembly::{dof_index, Assembly, OperatingPoint};
 use drivetrain::elements::bearing::BearingKind;
 use drivetrain::elements::dof;
@@ -115,7 +115,7 @@ fn free_train_modal_and_campbell() {
     assert_eq!(c.speeds_rad_s.len(), 3);
 }
 
-fn torque_sim(asm: &Arc<Assembly>, w: f64, t_rot: f64, t_gen: f64, mesh: MeshModel, start: Start) -> Simulator {
+fn torque_sim(asm: &Arc<Assembly>, w: f64, t_rot: f64, t_gen: f64, mesh: MeshModel, start: InitialCondition) -> Simulator {
     let op = OperatingPoint { generator_torque_n_m: t_gen, ..OperatingPoint::new(w, t_rot, BearingKind::Roller) };
     Simulator::with_drive(asm.clone(), op, 1e-5, mesh, start, Drive::Torque).unwrap()
 }
@@ -126,7 +126,7 @@ fn torque_sim(asm: &Arc<Assembly>, w: f64, t_rot: f64, t_gen: f64, mesh: MeshMod
 #[test]
 fn balanced_torques_hold_the_speed() {
     let asm = free_default();
-    let mut sim = torque_sim(&asm, 100.0, 100.0, 40.0, MeshModel::Cai, Start::Steady);
+    let mut sim = torque_sim(&asm, 100.0, 100.0, 40.0, MeshModel::Cai, InitialCondition::Steady);
     let mut worst: f64 = 0.0;
     for _ in 0..100 {
         sim.advance(0.005, |_| {}).unwrap();
@@ -147,7 +147,7 @@ fn unbalanced_torque_accelerates_the_train() {
     let j = train_inertia_by_hand(&asm.model);
     let (t_rot, t_gen) = (100.0, 30.0);
     let dtq = t_rot - 2.5 * t_gen;
-    let mut sim = torque_sim(&asm, 100.0, t_rot, t_gen, MeshModel::Cai, Start::Static);
+    let mut sim = torque_sim(&asm, 100.0, t_rot, t_gen, MeshModel::Cai, InitialCondition::Static);
     let mut worst: f64 = 0.0;
     for k in 1..=100 {
         sim.advance(0.005, |_| {}).unwrap();
@@ -179,7 +179,7 @@ fn energy_closes_in_the_torque_drive() {
     }
     let asm = Arc::new(Assembly::new(&model).unwrap());
     let (t_rot, t_gen) = (150.0, 20.0);
-    let mut sim = torque_sim(&asm, 100.0, t_rot, t_gen, MeshModel::Mean, Start::Rest);
+    let mut sim = torque_sim(&asm, 100.0, t_rot, t_gen, MeshModel::Mean, InitialCondition::Rest);
     let n = asm.n_dof;
     let (i_in, i_gen) = (dof_index(1, dof::TZ), dof_index(56, dof::TZ));
     let f_g = asm.gravity_force();
@@ -251,8 +251,8 @@ fn held_speed_torque_drive_equals_speed_drive() {
     let speed_asm = Arc::new(Assembly::new(&model).unwrap());
     let torque_asm = Arc::new(Assembly::new(&model.for_torque_drive().unwrap()).unwrap());
     let op = OperatingPoint::new(100.0, 100.0, BearingKind::Roller);
-    let mut a = Simulator::new(speed_asm, op, 1e-5, MeshModel::Cai, Start::Steady).unwrap();
-    let mut b = torque_sim(&torque_asm, 100.0, 100.0, 40.0, MeshModel::Cai, Start::Steady);
+    let mut a = Simulator::new(speed_asm, op, 1e-5, MeshModel::Cai, InitialCondition::Steady).unwrap();
+    let mut b = torque_sim(&torque_asm, 100.0, 100.0, 40.0, MeshModel::Cai, InitialCondition::Steady);
     let probes: Vec<usize> = [3, 27, 30, 54].iter().flat_map(|&n| [dof_index(n, dof::X), dof_index(n, dof::Y)]).collect();
     let (mut diff, mut scale): (f64, f64) = (0.0, 0.0);
     for _ in 0..40 {
@@ -303,14 +303,16 @@ fn torque_drive_refusals_name_the_field() {
     assert_eq!(e.field, "shafts[1].rayleigh_damping.alpha_1_s");
     // A simulator in torque drive refuses a held train.
     let held = Arc::new(Assembly::new(&Model::paper_default()).unwrap());
-    assert!(Simulator::with_drive(held, OperatingPoint::roller(100.0), 1e-5, MeshModel::Cai, Start::Static, Drive::Torque).is_err());
+    assert!(
+        Simulator::with_drive(held, OperatingPoint::roller(100.0), 1e-5, MeshModel::Cai, InitialCondition::Static, Drive::Torque).is_err()
+    );
 }
 
 // A runaway train is an error naming the speed, never a silent NaN.
 #[test]
 fn runaway_is_an_error() {
     let asm = free_default();
-    let mut sim = torque_sim(&asm, 100.0, 1000.0, 0.0, MeshModel::Mean, Start::Static);
+    let mut sim = torque_sim(&asm, 100.0, 1000.0, 0.0, MeshModel::Mean, InitialCondition::Static);
     let mut err = None;
     for _ in 0..2000 {
         if let Err(e) = sim.advance(0.005, |_| {}) {

@@ -23,7 +23,7 @@ pub const MIN_STEP_FRACTION: f64 = 1e-3;
 /// How the run starts (SPEC §7).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
-pub enum Start {
+pub enum InitialCondition {
     /// q = 0, q' = 0.
     Rest,
     /// Static equilibrium under gravity and torque, zero velocity.
@@ -194,7 +194,13 @@ pub struct BearingState {
 impl Simulator {
     /// A simulator at `op` with step `dt`, started as `start` at t = 0 with
     /// the input shaft at angle 0, in the speed drive.
-    pub fn new(asm: Arc<Assembly>, op: OperatingPoint, dt: f64, mesh_model: MeshModel, start: Start) -> Result<Simulator, String> {
+    pub fn new(
+        asm: Arc<Assembly>,
+        op: OperatingPoint,
+        dt: f64,
+        mesh_model: MeshModel,
+        start: InitialCondition,
+    ) -> Result<Simulator, String> {
         Simulator::with_drive(asm, op, dt, mesh_model, start, Drive::Speed)
     }
 
@@ -206,7 +212,7 @@ impl Simulator {
         op: OperatingPoint,
         dt: f64,
         mesh_model: MeshModel,
-        start: Start,
+        start: InitialCondition,
         drive: Drive,
     ) -> Result<Simulator, String> {
         if drive == Drive::Torque && !asm.torsion_is_free() {
@@ -274,13 +280,13 @@ impl Simulator {
     }
 
     /// Sets the initial state at the current time and phase.
-    pub fn start(&mut self, start: Start) -> Result<(), String> {
+    pub fn start(&mut self, start: InitialCondition) -> Result<(), String> {
         let n = self.asm.n_dof;
         let (mut q, mut v) = (vec![0.0; n], vec![0.0; n]);
-        if start != Start::Rest {
+        if start != InitialCondition::Rest {
             q = self.asm.statics_from(&self.op, self.reactions.as_deref())?.q;
         }
-        if start == Start::Steady {
+        if start == InitialCondition::Steady {
             for h in self.asm.unbalance_response(&self.op)? {
                 // The harmonic's phase is that of its shaft: η_s φ.
                 let eta = self.asm.topology.speed_ratio[h.shaft];
@@ -686,7 +692,7 @@ pub struct SimOptions {
     pub dt: f64,
     /// Store only the last `keep_last` seconds.
     pub keep_last: f64,
-    pub start: Start,
+    pub start: InitialCondition,
     pub mesh: MeshModel,
     pub probes: Vec<Probe>,
 }

@@ -1,15 +1,47 @@
 //! The FMI 2.0 C ABI: the 34 functions of fmi2Functions.h with the
-//! standard's exact C types, exported unmangled from the cdylib. Each body
-//! runs inside [`guard`], so a Rust panic becomes fmi2Fatal with a log
-//! message and never unwinds into the importer.
+//! standard's exact C types, exported unmangled from the cdylib. Generic:
+//! it serves whatever [`Slave`] the alias [`Model`] names. Each body runs
+//! inside [`guard`], so a Rust panic becomes fmi2Fatal with a log message
+//! and never unwinds into the importer.
+//!
+//! # Safety contract
+//! What every exported function relies on, and what it checks instead of
+//! trusting:
+//! - **Components.** An `fmi2Component` is used only if this library
+//!   allocated it in fmi2Instantiate and has not freed it: the live ones are
+//!   kept in a registry ([`COMPONENTS`]), looked up before any dereference,
+//!   so NULL, a foreign, a freed or a twice-freed pointer gets fmi2Error and
+//!   nothing is read through it. The importer must not call into one
+//!   instance from two threads at once (FMI 2.0 §2.1.2); calls on different
+//!   instances may run concurrently.
+//! - **FMU states.** An `fmi2FMUstate` is used only if this instance made it
+//!   (fmi2GetFMUstate or fmi2DeSerializeFMUstate) and has not freed it: each
+//!   component lists its states, so a foreign or freed one gets fmi2Error.
+//!   fmi2FreeInstance frees the states the importer did not.
+//! - **Arrays and strings.** `vr`/`value` arrays must hold `nvr` elements,
+//!   strings must be NUL-terminated, out-pointers must be writable, as
+//!   fmi2Functions.h requires; NULL is refused (with n > 0), nothing else
+//!   about them can be checked.
+//! - **Callbacks.** The logger's function pointer and environment are
+//!   copied at fmi2Instantiate and called until fmi2FreeInstance, as the
+//!   standard allows.
 
-#![allow(non_snake_case, non_camel_case_types, non_upper_case_globals, clippy::missing_safety_doc)]
+#![allow(non_snake_case, non_camel_case_types, non_upper_case_globals)]
+#![deny(unsafe_op_in_unsafe_fn)]
 
-use super::instance::{Instance, Mode, Snapshot, Status};
+use super::drivetrain::Drivetrain;
+use super::instance::{FmiState, Instance, Snapshot};
+use super::logging::{Log, LogSink, Status};
+use super::slave::Slave;
 use libc::{c_char, c_int, c_uint, c_void, size_t};
 use std::ffi::{CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::{Mutex, Once, OnceLock};
+
+/// The model this binary serves (the Reference-FMUs' `model.c`).
+type Model = Drivetrain;
+type Fmu = Instance<Model>;
+type State = Snapshot<Model>;
 
 pub type fmi2Component = *mut c_void;
 pub type fmi2ComponentEnvironment = *mut c_void;
@@ -30,9 +62,13 @@ pub const fmi2CoSimulation: fmi2Type = 1;
 const fmi2True: fmi2Boolean = 1;
 const fmi2False: fmi2Boolean = 0;
 
-const OK: fmi2Status = Status::Ok as c_int;
-const ERROR: fmi2Status = Status::Error as c_int;
-const FATAL: fmi2Status = Status::Fatal as c_int;
+// fmi2StatusKind (fmi2FunctionTypes.h).
+pub const fmi2DoStepStatus: fmi2StatusKind = 0;
+pub const fmi2PendingStatus: fmi2StatusKind = 1;
+pub const fmi2LastSuccessfulTime: fmi2StatusKind = 2;
+pub const fmi2Terminated: fmi2StatusKind = 3;
+
+const OK: Status = Status::Ok;
 
 pub type fmi2CallbackLogger = unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
 pub type fmi2CallbackAllocateMemory = unsafe extern "C" fn(size_t, size_t) -> *mut c_void;
@@ -48,9 +84,82 @@ pub struct fmi2CallbackFunctions {
     pub componentEnvironment: fmi2ComponentEnvironment,
 }
 
-/// The instance behind an fmi2Component.
+/// What an fmi2Component points to.
 struct Component {
-    inst: Instance,
+    inst: Fmu,
+    /// FMU states this instance allocated and the importer has not freed.
+    states: Vec<*mut State>,
+}
+
+impl Component {
+    fn owns(&self, s: fmi2FMUstate) -> bool {
+        !s.is_null() && self.states.contains(&(s as *mut State))
+    }
+
+    /// The state `s` if this instance made it, else an error naming `func`.
+    fn state(&self, func: &str, s: fmi2FMUstate) -> Result<&State, Status> {
+        if self.owns(s) {
+            // SAFETY: listed in `states`, so a live Box<State> of this instance.
+            Ok(unsafe { &*(s as *const State) })
+        } else {
+            Err(self.inst.error(&format!("{func}: FMUstate {s:p} was not made by this instance (or was freed)")))
+        }
+    }
+
+    /// Stores `snap` in `*out`: into the state already there (which must be
+    /// this instance's) or a new one.
+    fn put_state(&mut self, func: &str, out: &mut fmi2FMUstate, snap: State) -> Status {
+        if out.is_null() {
+            let p = Box::into_raw(Box::new(snap));
+            self.states.push(p);
+            *out = p as fmi2FMUstate;
+            return OK;
+        }
+        if !self.owns(*out) {
+            return self.inst.error(&format!("{func}: FMUstate {:p} was not made by this instance (or was freed)", *out));
+        }
+        // SAFETY: listed in `states`: a live Box<State> of this instance, not
+        // otherwise borrowed during this call.
+        unsafe { *(*out as *mut State) = snap };
+        OK
+    }
+}
+
+impl Drop for Component {
+    fn drop(&mut self) {
+        for p in self.states.drain(..) {
+            // SAFETY: every listed pointer came from Box::into_raw and is
+            // removed from the list when freed, so each is freed once.
+            drop(unsafe { Box::from_raw(p) });
+        }
+    }
+}
+
+/// Addresses of the live components (allocated by fmi2Instantiate, not
+/// yet freed).
+static COMPONENTS: Mutex<Vec<usize>> = Mutex::new(Vec::new());
+
+fn components() -> std::sync::MutexGuard<'static, Vec<usize>> {
+    COMPONENTS.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Registers a new component; returns how many are live.
+fn register(c: *mut Component) -> usize {
+    let mut list = components();
+    list.push(c as usize);
+    list.len()
+}
+
+/// Removes `c` from the registry; false if it was not live.
+fn unregister(c: fmi2Component) -> bool {
+    let mut list = components();
+    let Some(i) = list.iter().position(|&p| p == c as usize) else { return false };
+    list.swap_remove(i);
+    if list.is_empty() {
+        // Statics are not dropped at dlclose: hold no heap memory when idle.
+        *list = Vec::new();
+    }
+    true
 }
 
 /// Copyable parts of the callbacks, for the log sink (the struct itself may
@@ -61,26 +170,33 @@ struct Logger {
     env: usize,
 }
 
-fn c_str<'a>(p: fmi2String) -> Option<&'a str> {
+/// The string at `p`, if not NULL and UTF-8.
+///
+/// # Safety
+/// `p` is NULL or points to a NUL-terminated string that outlives `'a`.
+unsafe fn c_str<'a>(p: fmi2String) -> Option<&'a str> {
     if p.is_null() {
         None
     } else {
+        // SAFETY: not NULL, and NUL-terminated by the caller's contract.
         unsafe { CStr::from_ptr(p) }.to_str().ok()
     }
 }
 
-fn sink(name: &str, l: Logger) -> super::instance::LogSink {
+fn sink(name: &str, l: Logger) -> LogSink {
     let name = CString::new(name.replace('\0', "")).unwrap_or_default();
     Box::new(move |status: Status, category: &str, msg: &str| {
         if let Some(f) = l.logger {
             let cat = CString::new(category).unwrap_or_default();
             let msg = CString::new(msg.replace('\0', "")).unwrap_or_default();
-            // "%s" so that a '%' in the message is never read as a format.
+            // SAFETY: the importer's logger, valid until fmi2FreeInstance (the
+            // sink dies with the instance); every string argument is a live
+            // CString, and "%s" keeps a '%' in the message from being read
+            // as a format.
             unsafe { f(l.env as *mut c_void, name.as_ptr(), status as c_int, cat.as_ptr(), c"%s".as_ptr(), msg.as_ptr()) };
         }
     })
 }
-
 /// Where the last panic happened, for the log message that replaces the
 /// default hook's stderr text.
 static PANIC_SITE: Mutex<Option<String>> = Mutex::new(None);
@@ -110,43 +226,6 @@ fn injected_panic(func: &str) -> bool {
     AT.get_or_init(|| std::env::var("DRIVETRAIN_FMU_PANIC_IN").ok()).as_deref() == Some(func)
 }
 
-/// Runs `f` on the instance behind `c`, turning a panic into fmi2Fatal.
-fn guard(c: fmi2Component, func: &str, f: impl FnOnce(&mut Instance) -> fmi2Status) -> fmi2Status {
-    guard_args(c, func, String::new, f)
-}
-
-/// [`guard`] that logs the call's arguments under `logCalls` (formatted only then).
-fn guard_args(c: fmi2Component, func: &str, args: impl FnOnce() -> String, f: impl FnOnce(&mut Instance) -> fmi2Status) -> fmi2Status {
-    if c.is_null() {
-        return ERROR;
-    }
-    let comp = unsafe { &mut *(c as *mut Component) };
-    if comp.inst.logs_calls() {
-        comp.inst.log_call(&format!("{func}({})", args()));
-    }
-    let run = || {
-        if injected_panic(func) {
-            panic!("injected by DRIVETRAIN_FMU_PANIC_IN");
-        }
-        f(&mut comp.inst)
-    };
-    match catch_unwind(AssertUnwindSafe(run)) {
-        Ok(s) => s,
-        Err(payload) => {
-            let why = payload
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| payload.downcast_ref::<String>().cloned())
-                .unwrap_or_default();
-            let site = PANIC_SITE.lock().ok().and_then(|mut s| s.take()).map(|s| format!(" at {s}")).unwrap_or_default();
-            let inst = &mut comp.inst;
-            inst.mode = Mode::Error;
-            let _ = catch_unwind(AssertUnwindSafe(|| inst.log(Status::Fatal, &format!("{func}: internal error (panic{site}): {why}"))));
-            FATAL
-        }
-    }
-}
-
 /// Runs `f` on a short-lived thread joined before returning (inline if none
 /// can be started). Why: faer's dense kernels keep thread-local scratch
 /// buffers whose destructors glibc registers against this library, and a
@@ -156,10 +235,10 @@ fn guard_args(c: fmi2Component, func: &str, args: impl FnOnce() -> String, f: im
 /// thread outlives the call. The thread is a bare pthread: `std::thread`
 /// itself registers such a destructor on the spawning thread. Log messages
 /// are queued meanwhile and reach the importer's logger on its own thread.
-fn on_worker(inst: &mut Instance, f: impl FnOnce(&mut Instance) -> fmi2Status) -> fmi2Status {
-    inst.defer_logs(true);
+fn on_worker(inst: &mut Fmu, f: impl FnOnce(&mut Fmu) -> Status) -> Status {
+    inst.log.defer(true);
     let mut job = Some(f);
-    let mut out: Option<std::thread::Result<fmi2Status>> = None;
+    let mut out: Option<std::thread::Result<Status>> = None;
     let ran = {
         let inst_ref = &mut *inst;
         let mut body = || {
@@ -172,19 +251,19 @@ fn on_worker(inst: &mut Instance, f: impl FnOnce(&mut Instance) -> fmi2Status) -
     let status = match out {
         Some(Ok(s)) => s,
         Some(Err(payload)) => {
-            inst.flush_logs();
+            inst.log.flush();
             std::panic::resume_unwind(payload)
         }
         None => {
             debug_assert!(!ran);
-            inst.flush_logs();
+            inst.log.flush();
             match job.take() {
                 Some(f) => f(inst),
-                None => FATAL,
+                None => Status::Fatal,
             }
         }
     };
-    inst.flush_logs();
+    inst.log.flush();
     status
 }
 
@@ -194,12 +273,14 @@ fn run_on_pthread(f: &mut dyn FnMut()) -> bool {
         // SAFETY: `arg` is the `&mut &mut dyn FnMut()` below, alive until the join.
         let f = unsafe { &mut *(arg as *mut &mut dyn FnMut()) };
         // `f` catches its own panics; this keeps any other from unwinding into C.
-        if catch_unwind(AssertUnwindSafe(|| f())).is_err() {
+        if catch_unwind(AssertUnwindSafe(f)).is_err() {
             std::process::abort();
         }
         std::ptr::null_mut()
     }
     let mut obj: &mut dyn FnMut() = f;
+    // SAFETY: plain pthread calls on locals; `obj` outlives the thread,
+    // which is joined before this function returns.
     unsafe {
         let mut attr: libc::pthread_attr_t = std::mem::zeroed();
         if libc::pthread_attr_init(&mut attr) != 0 {
@@ -218,28 +299,86 @@ fn run_on_pthread(f: &mut dyn FnMut()) -> bool {
     true
 }
 
-/// Slices from C arrays; null with n > 0 is refused.
+/// Runs `f` on the component behind `c`, turning a panic into fmi2Fatal.
+///
+/// # Safety
+/// See the module's contract: `c` may be any pointer (only a registered
+/// one is dereferenced); no other call on the same instance may run.
+unsafe fn guard(c: fmi2Component, func: &str, f: impl FnOnce(&mut Component) -> Status) -> fmi2Status {
+    // SAFETY: the caller's contract, passed on.
+    unsafe { guard_args(c, func, String::new, f) }
+}
+
+/// [`guard`] that logs the call's arguments under `logCalls` (formatted only then).
+///
+/// # Safety
+/// As [`guard`].
+unsafe fn guard_args(c: fmi2Component, func: &str, args: impl FnOnce() -> String, f: impl FnOnce(&mut Component) -> Status) -> fmi2Status {
+    if !components().contains(&(c as usize)) {
+        // NULL, foreign or freed: nothing to log to, nothing is read.
+        return Status::Error as fmi2Status;
+    }
+    // SAFETY: registered, so a live Box<Component> from fmi2Instantiate; the
+    // importer makes no other call on it meanwhile (the contract).
+    let comp = unsafe { &mut *(c as *mut Component) };
+    let run = AssertUnwindSafe(|| {
+        if comp.inst.log.logs_calls() {
+            comp.inst.log.log_call(&format!("{func}({})", args()));
+        }
+        if injected_panic(func) {
+            panic!("injected by DRIVETRAIN_FMU_PANIC_IN");
+        }
+        f(&mut *comp)
+    });
+    let status = match catch_unwind(run) {
+        Ok(s) => s,
+        Err(payload) => {
+            let why = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_default();
+            let site = PANIC_SITE.lock().ok().and_then(|mut s| s.take()).map(|s| format!(" at {s}")).unwrap_or_default();
+            let inst = &mut comp.inst;
+            inst.state = FmiState::Error;
+            let _ = catch_unwind(AssertUnwindSafe(|| inst.log.log(Status::Fatal, &format!("{func}: internal error (panic{site}): {why}"))));
+            Status::Fatal
+        }
+    };
+    status as fmi2Status
+}
+
+/// A slice from a C array; NULL with n > 0 is refused.
+///
+/// # Safety
+/// `p` is NULL or points to `n` initialised elements that outlive `'a` and
+/// are not written meanwhile.
 unsafe fn slice<'a, T>(p: *const T, n: size_t) -> Option<&'a [T]> {
     if n == 0 {
         Some(&[])
     } else if p.is_null() {
         None
     } else {
-        Some(std::slice::from_raw_parts(p, n))
+        // SAFETY: not NULL, `n` elements by the caller's contract.
+        Some(unsafe { std::slice::from_raw_parts(p, n) })
     }
 }
+
+/// A mutable slice from a C array; NULL with n > 0 is refused.
+///
+/// # Safety
+/// `p` is NULL or points to `n` writable elements that outlive `'a`, not
+/// otherwise accessed meanwhile.
 unsafe fn slice_mut<'a, T>(p: *mut T, n: size_t) -> Option<&'a mut [T]> {
     if n == 0 {
         Some(&mut [])
     } else if p.is_null() {
         None
     } else {
-        Some(std::slice::from_raw_parts_mut(p, n))
+        // SAFETY: not NULL, `n` writable elements by the caller's contract.
+        Some(unsafe { std::slice::from_raw_parts_mut(p, n) })
     }
 }
-
-const GET_STATES: &[Mode] = &[Mode::InitializationMode, Mode::StepComplete, Mode::StepFailed, Mode::Terminated, Mode::Error];
-const SET_STATES: &[Mode] = &[Mode::Instantiated, Mode::InitializationMode, Mode::StepComplete];
 
 #[no_mangle]
 pub extern "C" fn fmi2GetTypesPlatform() -> fmi2String {
@@ -251,49 +390,9 @@ pub extern "C" fn fmi2GetVersion() -> fmi2String {
     c"2.0".as_ptr()
 }
 
-/// Reads the packaged model from `resources/model.json` under the resource
-/// URI; the embedded default when there is none.
-fn packaged_model(resource_location: Option<&str>) -> Result<(crate::model::Model, Option<std::path::PathBuf>), String> {
-    let Some(uri) = resource_location.filter(|u| !u.is_empty()) else { return Ok((crate::model::Model::paper_default(), None)) };
-    let dir = std::path::PathBuf::from(file_uri_path(uri));
-    let file = dir.join("model.json");
-    // A packaged FMU always has its model: never fall back silently to another.
-    let text = std::fs::read_to_string(&file).map_err(|e| format!("{} (from resource location {uri:?}): {e}", file.display()))?;
-    let model = crate::model::Model::from_json(&text).map_err(|e| format!("{}: {e}", file.display()))?;
-    Ok((model, Some(dir)))
-}
-
-/// The path a `file:` URI names (RFC 8089: file:///p, file://localhost/p and
-/// file:/p all name /p; percent-escapes decoded); anything else unchanged.
-pub(crate) fn file_uri_path(uri: &str) -> String {
-    let path = if let Some(rest) = uri.strip_prefix("file://") {
-        rest.strip_prefix("localhost").unwrap_or(rest)
-    } else if let Some(rest) = uri.strip_prefix("file:") {
-        rest
-    } else {
-        return uri.to_string();
-    };
-    percent_decode(path)
-}
-
-fn percent_decode(s: &str) -> String {
-    let b = s.as_bytes();
-    let mut out = Vec::with_capacity(b.len());
-    let mut i = 0;
-    while i < b.len() {
-        if b[i] == b'%' && i + 2 < b.len() {
-            if let Some(v) = std::str::from_utf8(&b[i + 1..i + 3]).ok().and_then(|h| u8::from_str_radix(h, 16).ok()) {
-                out.push(v);
-                i += 3;
-                continue;
-            }
-        }
-        out.push(b[i]);
-        i += 1;
-    }
-    String::from_utf8_lossy(&out).into_owned()
-}
-
+/// # Safety
+/// Strings NULL or NUL-terminated; `functions` NULL or a valid
+/// fmi2CallbackFunctions (read here only; the logger pointer is kept).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2Instantiate(
     instanceName: fmi2String,
@@ -310,12 +409,14 @@ pub unsafe extern "C" fn fmi2Instantiate(
         // DOFs, where threads do not pay: sequential (this library's own faer).
         faer::set_global_parallelism(faer::Par::Seq);
         quiet_panics();
-        let logger = if functions.is_null() {
-            Logger { logger: None, env: 0 }
-        } else {
-            Logger { logger: (*functions).logger, env: (*functions).componentEnvironment as usize }
+        // SAFETY: NULL or a valid struct (the contract), read once here.
+        let logger = match unsafe { functions.as_ref() } {
+            None => Logger { logger: None, env: 0 },
+            Some(f) => Logger { logger: f.logger, env: f.componentEnvironment as usize },
         };
-        let name = c_str(instanceName).unwrap_or("").to_string();
+        // SAFETY: NULL or NUL-terminated (the contract), for the call's duration.
+        let (name, guid, resources) = unsafe { (c_str(instanceName), c_str(fmuGUID), c_str(fmuResourceLocation)) };
+        let name = name.unwrap_or("").to_string();
         let say = |msg: &str| sink(&name, logger)(Status::Error, "logStatusError", msg);
         if name.is_empty() {
             say("fmi2Instantiate: instanceName must be a non-empty string");
@@ -325,60 +426,38 @@ pub unsafe extern "C" fn fmi2Instantiate(
             say(&format!("fmi2Instantiate: fmuType {fmuType}: this FMU supports Co-Simulation only"));
             return std::ptr::null_mut();
         }
-        let (model, resource_dir) = match packaged_model(c_str(fmuResourceLocation)) {
-            Ok(m) => m,
+        let slave = match Model::instantiate(resources, guid) {
+            Ok(s) => s,
             Err(e) => {
-                say(&format!("fmi2Instantiate: cannot read the packaged model: {e}"));
+                say(&format!("fmi2Instantiate: {e}"));
                 return std::ptr::null_mut();
             }
         };
-        if let Err(e) = model.validate() {
-            say(&format!("fmi2Instantiate: packaged model: {e}"));
-            return std::ptr::null_mut();
-        }
-        // One binary serves both drives: the GUID the importer read from
-        // modelDescription.xml says which interface it was packaged with.
-        use crate::fmi::variables::{model_identifier, VariableTable};
-        use crate::model::Drive;
-        let tables: Vec<(Drive, String)> =
-            [Drive::Speed, Drive::Torque].into_iter().map(|d| (d, VariableTable::for_model(&model, d).guid())).collect();
-        let Some(&(drive, _)) = tables.iter().find(|(_, g)| c_str(fmuGUID) == Some(g.as_str())) else {
-            say(&format!(
-                "fmi2Instantiate: GUID {:?} matches neither this FMU's speed drive ({}, {}) nor its torque drive ({}, {})",
-                c_str(fmuGUID),
-                model_identifier(Drive::Speed),
-                tables[0].1,
-                model_identifier(Drive::Torque),
-                tables[1].1
-            ));
-            return std::ptr::null_mut();
-        };
-        if let Err(e) = model.for_drive(drive) {
-            say(&format!("fmi2Instantiate: packaged model, {} drive: {e}", drive.name()));
-            return std::ptr::null_mut();
-        }
-        let mut inst = Instance::new(&name, model, drive, loggingOn != fmi2False, sink(&name, logger));
-        inst.resource_dir = resource_dir;
+        let inst = Instance::new(&name, slave, Log::new(loggingOn != fmi2False, sink(&name, logger)));
+        let c = Box::into_raw(Box::new(Component { inst, states: Vec::new() }));
         // Live instances of this library copy, this one included: a master
         // (or a test) sees at once whether freed instances stay allocated.
-        let live = LIVE_INSTANCES.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
-        inst.log(Status::Ok, &format!("fmi2Instantiate: {live} live instance(s) of this library"));
-        Box::into_raw(Box::new(Component { inst })) as fmi2Component
+        let live = register(c);
+        // SAFETY: just allocated, not yet shared.
+        unsafe { &*c }.inst.log.log(Status::Ok, &format!("fmi2Instantiate: {live} live instance(s) of this library"));
+        c as fmi2Component
     }));
     result.unwrap_or(std::ptr::null_mut())
 }
 
+/// # Safety
+/// `c` any pointer (only a live component is freed, once).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
-    if !c.is_null() {
-        let _ = catch_unwind(AssertUnwindSafe(|| drop(Box::from_raw(c as *mut Component))));
-        LIVE_INSTANCES.fetch_sub(1, std::sync::atomic::Ordering::SeqCst);
+    if unregister(c) {
+        // SAFETY: was registered, so a live Box<Component>; unregistered
+        // first, so no later call can reach it.
+        let _ = catch_unwind(AssertUnwindSafe(|| drop(unsafe { Box::from_raw(c as *mut Component) })));
     }
 }
 
-/// Instances allocated by fmi2Instantiate and not yet freed.
-static LIVE_INSTANCES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-
+/// # Safety
+/// `categories` NULL or `nCategories` strings (each NULL or NUL-terminated).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetDebugLogging(
     c: fmi2Component,
@@ -386,16 +465,22 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
     nCategories: size_t,
     categories: *const fmi2String,
 ) -> fmi2Status {
-    guard(c, "fmi2SetDebugLogging", |inst| {
-        let Some(cats) = slice(categories, nCategories) else { return inst.error("fmi2SetDebugLogging: categories is NULL") as c_int };
-        let names: Vec<String> = cats.iter().filter_map(|&p| c_str(p).map(str::to_string)).collect();
-        if names.len() != cats.len() {
-            return inst.error("fmi2SetDebugLogging: a category name is NULL or not UTF-8") as c_int;
-        }
-        inst.set_debug_logging(loggingOn != fmi2False, &names) as c_int
-    })
+    // SAFETY (all `unsafe` blocks in these functions): the module's contract.
+    unsafe {
+        guard(c, "fmi2SetDebugLogging", |comp| {
+            let inst = &mut comp.inst;
+            let Some(cats) = slice(categories, nCategories) else { return inst.error("fmi2SetDebugLogging: categories is NULL") };
+            let names: Vec<String> = cats.iter().filter_map(|&p| c_str(p).map(str::to_string)).collect();
+            if names.len() != cats.len() {
+                return inst.error("fmi2SetDebugLogging: a category name is NULL or not UTF-8");
+            }
+            inst.set_debug_logging(loggingOn != fmi2False, &names)
+        })
+    }
 }
 
+/// # Safety
+/// `c` as in the module's contract.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetupExperiment(
     c: fmi2Component,
@@ -406,76 +491,64 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
     _stopTime: fmi2Real,
 ) -> fmi2Status {
     let args = || format!("startTime = {startTime:?} s");
-    guard_args(c, "fmi2SetupExperiment", args, |inst| {
-        if let Err(s) = inst.check("fmi2SetupExperiment", &[Mode::Instantiated]) {
-            return s as c_int;
-        }
-        if !startTime.is_finite() {
-            return inst.error(&format!("fmi2SetupExperiment: startTime = {startTime} must be finite")) as c_int;
-        }
-        inst.start_time = startTime;
-        inst.time = startTime;
-        OK
-    })
+    unsafe { guard_args(c, "fmi2SetupExperiment", args, |comp| comp.inst.setup_experiment(startTime)) }
 }
 
+/// # Safety
+/// `c` as in the module's contract.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
-    guard(c, "fmi2EnterInitializationMode", |inst| inst.enter_initialization_mode() as c_int)
+    unsafe { guard(c, "fmi2EnterInitializationMode", |comp| comp.inst.enter_initialization_mode()) }
 }
 
+/// # Safety
+/// `c` as in the module's contract.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
-    guard(c, "fmi2ExitInitializationMode", |inst| on_worker(inst, |inst| inst.exit_initialization_mode() as c_int))
+    unsafe { guard(c, "fmi2ExitInitializationMode", |comp| on_worker(&mut comp.inst, |inst| inst.exit_initialization_mode())) }
 }
 
+/// # Safety
+/// `c` as in the module's contract.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
-    guard(c, "fmi2Terminate", |inst| {
-        if let Err(s) = inst.check("fmi2Terminate", &[Mode::StepComplete, Mode::StepFailed]) {
-            return s as c_int;
-        }
-        inst.mode = Mode::Terminated;
-        OK
-    })
+    unsafe { guard(c, "fmi2Terminate", |comp| comp.inst.terminate()) }
 }
 
+/// # Safety
+/// `c` as in the module's contract.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
-    guard(c, "fmi2Reset", |inst| {
-        inst.reset();
-        OK
-    })
+    unsafe {
+        guard(c, "fmi2Reset", |comp| {
+            comp.inst.reset();
+            OK
+        })
+    }
 }
 
 macro_rules! getter {
     ($fname:ident, $t:ty, $method:ident, $conv:expr) => {
+        /// # Safety
+        /// `vr` and `value` NULL or `nvr` elements (value writable).
         #[no_mangle]
         pub unsafe extern "C" fn $fname(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *mut $t) -> fmi2Status {
-            let args = || slice(vr, nvr).map_or("NULL".into(), |r| format!("vr {r:?}"));
-            guard_args(c, stringify!($fname), args, |inst| {
-                let body = |inst: &mut Instance| {
-                    if let Err(s) = inst.check(stringify!($fname), GET_STATES) {
-                        return s as c_int;
-                    }
+            unsafe {
+                let args = || slice(vr, nvr).map_or("NULL".into(), |r| format!("vr {r:?}"));
+                guard_args(c, stringify!($fname), args, |comp| {
+                    let inst = &mut comp.inst;
                     let (Some(vrs), Some(out)) = (slice(vr, nvr), slice_mut(value, nvr)) else {
-                        return inst.error(concat!(stringify!($fname), ": vr or value is NULL")) as c_int;
+                        return inst.error(concat!(stringify!($fname), ": vr or value is NULL"));
                     };
-                    for (r, o) in vrs.iter().zip(out.iter_mut()) {
-                        match inst.$method(*r) {
-                            Ok(v) => *o = $conv(v),
-                            Err(e) => return inst.error(&format!("{}: {e}", stringify!($fname))) as c_int,
-                        }
+                    let mut body = |inst: &mut Fmu| inst.get(stringify!($fname), vrs, out, |s, r, ctx| s.$method(r, ctx).map($conv));
+                    // Outputs asked for before the plant exists build it: numerics.
+                    if inst.slave.getters_build() {
+                        on_worker(inst, body)
+                    } else {
+                        body(inst)
                     }
-                    OK
-                };
-                // Outputs asked for before the plant exists build it: numerics.
-                if inst.plant.is_none() {
-                    on_worker(inst, body)
-                } else {
-                    body(inst)
-                }
-            })
+                })
+            }
         }
     };
 }
@@ -484,57 +557,49 @@ getter!(fmi2GetReal, fmi2Real, get_real, |v: f64| v);
 getter!(fmi2GetInteger, fmi2Integer, get_integer, |v: i32| v);
 getter!(fmi2GetBoolean, fmi2Boolean, get_boolean, |v: bool| if v { fmi2True } else { fmi2False });
 
+/// # Safety
+/// `vr` and `value` NULL or `nvr` elements (value writable). The strings
+/// returned stay valid until the instance's next fmi2GetString.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetString(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *mut fmi2String) -> fmi2Status {
-    // The returned strings live in the instance until its next fmi2GetString.
-    guard(c, "fmi2GetString", |inst| {
-        if let Err(s) = inst.check("fmi2GetString", GET_STATES) {
-            return s as c_int;
-        }
-        let (Some(vrs), Some(out)) = (slice(vr, nvr), slice_mut(value, nvr)) else {
-            return inst.error("fmi2GetString: vr or value is NULL") as c_int;
-        };
-        let mut held = Vec::new();
-        for r in vrs {
-            match inst.get_string(*r) {
-                Ok(s) => held.push(CString::new(s).unwrap_or_default()),
-                Err(e) => return inst.error(&format!("fmi2GetString: {e}")) as c_int,
+    unsafe {
+        guard(c, "fmi2GetString", |comp| {
+            let inst = &mut comp.inst;
+            let (Some(vrs), Some(out)) = (slice(vr, nvr), slice_mut(value, nvr)) else {
+                return inst.error("fmi2GetString: vr or value is NULL");
+            };
+            match inst.get_strings(vrs) {
+                Ok(held) => {
+                    for (o, s) in out.iter_mut().zip(held) {
+                        *o = s.as_ptr();
+                    }
+                    OK
+                }
+                Err(s) => s,
             }
-        }
-        for (o, s) in out.iter_mut().zip(&held) {
-            *o = s.as_ptr();
-        }
-        inst.string_buffer = held;
-        OK
-    })
+        })
+    }
 }
 
 macro_rules! setter {
     ($fname:ident, $t:ty, $method:ident, $conv:expr) => {
+        /// # Safety
+        /// `vr` and `value` NULL or `nvr` elements.
         #[no_mangle]
         pub unsafe extern "C" fn $fname(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *const $t) -> fmi2Status {
-            let args = || match (slice(vr, nvr), slice(value, nvr)) {
-                (Some(r), Some(v)) => r.iter().zip(v).map(|(r, v)| format!("vr {r} = {:?}", v)).collect::<Vec<_>>().join(", "),
-                _ => "NULL".into(),
-            };
-            guard_args(c, stringify!($fname), args, |inst| {
-                if let Err(s) = inst.check(stringify!($fname), SET_STATES) {
-                    return s as c_int;
-                }
-                let (Some(vrs), Some(vals)) = (slice(vr, nvr), slice(value, nvr)) else {
-                    return inst.error(concat!(stringify!($fname), ": vr or value is NULL")) as c_int;
+            unsafe {
+                let args = || match (slice(vr, nvr), slice(value, nvr)) {
+                    (Some(r), Some(v)) => r.iter().zip(v).map(|(r, v)| format!("vr {r} = {:?}", v)).collect::<Vec<_>>().join(", "),
+                    _ => "NULL".into(),
                 };
-                // All or nothing: validate on a copy so a refused value
-                // leaves the instance as it was.
-                let before = inst.settings();
-                for (r, v) in vrs.iter().zip(vals) {
-                    if let Err(e) = inst.$method(*r, $conv(*v)) {
-                        inst.restore_settings(before);
-                        return inst.error(&format!("{}: {e}", stringify!($fname))) as c_int;
-                    }
-                }
-                OK
-            })
+                guard_args(c, stringify!($fname), args, |comp| {
+                    let inst = &mut comp.inst;
+                    let (Some(vrs), Some(vals)) = (slice(vr, nvr), slice(value, nvr)) else {
+                        return inst.error(concat!(stringify!($fname), ": vr or value is NULL"));
+                    };
+                    inst.set(stringify!($fname), vrs, vals, |s, r, v, ctx| s.$method(r, $conv(v), ctx))
+                })
+            }
         }
     };
 }
@@ -543,6 +608,8 @@ setter!(fmi2SetReal, fmi2Real, set_real, |v: f64| v);
 setter!(fmi2SetInteger, fmi2Integer, set_integer, |v: i32| v);
 setter!(fmi2SetBoolean, fmi2Boolean, set_boolean, |v: c_int| v != fmi2False);
 
+/// # Safety
+/// `vr` and `value` NULL or `nvr` elements, each string NULL or NUL-terminated.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetString(
     c: fmi2Component,
@@ -550,94 +617,113 @@ pub unsafe extern "C" fn fmi2SetString(
     nvr: size_t,
     value: *const fmi2String,
 ) -> fmi2Status {
-    guard(c, "fmi2SetString", |inst| {
-        if let Err(s) = inst.check("fmi2SetString", SET_STATES) {
-            return s as c_int;
-        }
-        let (Some(vrs), Some(vals)) = (slice(vr, nvr), slice(value, nvr)) else {
-            return inst.error("fmi2SetString: vr or value is NULL") as c_int;
-        };
-        let before = inst.settings();
-        for (r, &v) in vrs.iter().zip(vals) {
-            let Some(s) = c_str(v) else {
-                inst.restore_settings(before);
-                return inst.error("fmi2SetString: value is NULL or not UTF-8") as c_int;
+    unsafe {
+        guard(c, "fmi2SetString", |comp| {
+            let inst = &mut comp.inst;
+            let (Some(vrs), Some(vals)) = (slice(vr, nvr), slice(value, nvr)) else {
+                return inst.error("fmi2SetString: vr or value is NULL");
             };
-            if let Err(e) = inst.set_string(*r, s) {
-                inst.restore_settings(before);
-                return inst.error(&format!("fmi2SetString: {e}")) as c_int;
-            }
-        }
-        OK
-    })
+            inst.set("fmi2SetString", vrs, vals, |s, r, v: fmi2String, ctx| match c_str(v) {
+                Some(v) => s.set_string(r, v, ctx),
+                None => Err("value is NULL or not UTF-8".into()),
+            })
+        })
+    }
 }
 
+/// # Safety
+/// `state` NULL or writable; `*state` NULL or a state of this instance.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
-    guard(c, "fmi2GetFMUstate", |inst| {
-        if state.is_null() {
-            return inst.error("fmi2GetFMUstate: FMUstate pointer is NULL") as c_int;
-        }
-        let snap = inst.snapshot();
-        if !(*state).is_null() {
-            // Overwrite the state the importer passes back in.
-            *((*state) as *mut Snapshot) = snap;
-        } else {
-            *state = Box::into_raw(Box::new(snap)) as fmi2FMUstate;
-        }
-        OK
-    })
+    unsafe {
+        guard(c, "fmi2GetFMUstate", |comp| {
+            let Some(out) = state.as_mut() else { return comp.inst.error("fmi2GetFMUstate: FMUstate pointer is NULL") };
+            let snap = comp.inst.snapshot();
+            comp.put_state("fmi2GetFMUstate", out, snap)
+        })
+    }
 }
 
+/// # Safety
+/// `c` as in the module's contract (`state` is checked).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
-    guard(c, "fmi2SetFMUstate", |inst| {
-        if state.is_null() {
-            return inst.error("fmi2SetFMUstate: FMUstate is NULL") as c_int;
-        }
-        let snap = &*(state as *const Snapshot);
-        inst.restore(snap);
-        OK
-    })
+    unsafe {
+        guard(c, "fmi2SetFMUstate", |comp| match comp.state("fmi2SetFMUstate", state) {
+            Ok(snap) => {
+                let snap = snap.clone();
+                comp.inst.restore(&snap);
+                OK
+            }
+            Err(s) => s,
+        })
+    }
 }
 
+/// # Safety
+/// `state` NULL or writable (`*state` is checked).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
-    guard(c, "fmi2FreeFMUstate", |_inst| {
-        if !state.is_null() && !(*state).is_null() {
-            drop(Box::from_raw((*state) as *mut Snapshot));
-            *state = std::ptr::null_mut();
-        }
-        OK
-    })
+    unsafe {
+        guard(c, "fmi2FreeFMUstate", |comp| {
+            let Some(s) = state.as_mut() else { return OK };
+            if s.is_null() {
+                return OK;
+            }
+            if !comp.owns(*s) {
+                return comp.inst.error(&format!("fmi2FreeFMUstate: FMUstate {:p} was not made by this instance (or was freed)", *s));
+            }
+            comp.states.retain(|&p| p != *s as *mut State);
+            // SAFETY: was listed, so a live Box<State>; delisted first.
+            drop(Box::from_raw(*s as *mut State));
+            *s = std::ptr::null_mut();
+            OK
+        })
+    }
 }
 
+/// # Safety
+/// `size` NULL or writable (`state` is checked).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SerializedFMUstateSize(c: fmi2Component, state: fmi2FMUstate, size: *mut size_t) -> fmi2Status {
-    guard(c, "fmi2SerializedFMUstateSize", |inst| {
-        if state.is_null() || size.is_null() {
-            return inst.error("fmi2SerializedFMUstateSize: NULL argument") as c_int;
-        }
-        *size = inst.serialize(&*(state as *const Snapshot)).len();
-        OK
-    })
+    unsafe {
+        guard(c, "fmi2SerializedFMUstateSize", |comp| {
+            let Some(size) = size.as_mut() else { return comp.inst.error("fmi2SerializedFMUstateSize: size is NULL") };
+            match comp.state("fmi2SerializedFMUstateSize", state) {
+                Ok(snap) => {
+                    *size = comp.inst.serialize(snap).len();
+                    OK
+                }
+                Err(s) => s,
+            }
+        })
+    }
 }
 
+/// # Safety
+/// `bytes` NULL or `size` writable bytes (`state` is checked).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SerializeFMUstate(c: fmi2Component, state: fmi2FMUstate, bytes: *mut fmi2Byte, size: size_t) -> fmi2Status {
-    guard(c, "fmi2SerializeFMUstate", |inst| {
-        if state.is_null() || bytes.is_null() {
-            return inst.error("fmi2SerializeFMUstate: NULL argument") as c_int;
-        }
-        let data = inst.serialize(&*(state as *const Snapshot));
-        if data.len() > size {
-            return inst.error(&format!("fmi2SerializeFMUstate: buffer of {size} bytes, the state needs {}", data.len())) as c_int;
-        }
-        std::ptr::copy_nonoverlapping(data.as_ptr(), bytes as *mut u8, data.len());
-        OK
-    })
+    unsafe {
+        guard(c, "fmi2SerializeFMUstate", |comp| {
+            let snap = match comp.state("fmi2SerializeFMUstate", state) {
+                Ok(snap) => snap,
+                Err(s) => return s,
+            };
+            let data = comp.inst.serialize(snap);
+            let Some(out) = slice_mut(bytes as *mut u8, size) else { return comp.inst.error("fmi2SerializeFMUstate: bytes is NULL") };
+            if data.len() > out.len() {
+                return comp.inst.error(&format!("fmi2SerializeFMUstate: buffer of {size} bytes, the state needs {}", data.len()));
+            }
+            out[..data.len()].copy_from_slice(&data);
+            OK
+        })
+    }
 }
 
+/// # Safety
+/// `bytes` NULL or `size` bytes; `state` NULL or writable, `*state` NULL
+/// or a state of this instance.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     c: fmi2Component,
@@ -645,26 +731,34 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     size: size_t,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    guard(c, "fmi2DeSerializeFMUstate", |inst| {
-        on_worker(inst, |inst| {
-            let (Some(data), false) = (slice(bytes as *const u8, size), state.is_null()) else {
-                return inst.error("fmi2DeSerializeFMUstate: NULL argument") as c_int;
+    unsafe {
+        guard(c, "fmi2DeSerializeFMUstate", |comp| {
+            let (Some(data), Some(out)) = (slice(bytes as *const u8, size), state.as_mut()) else {
+                return comp.inst.error("fmi2DeSerializeFMUstate: NULL argument");
             };
-            match inst.deserialize(data) {
+            if !out.is_null() && !comp.owns(*out) {
+                return comp
+                    .inst
+                    .error(&format!("fmi2DeSerializeFMUstate: FMUstate {:p} was not made by this instance (or was freed)", *out));
+            }
+            let mut result = None;
+            let status = on_worker(&mut comp.inst, |inst| match inst.deserialize(data) {
                 Ok(snap) => {
-                    if !(*state).is_null() {
-                        *((*state) as *mut Snapshot) = snap;
-                    } else {
-                        *state = Box::into_raw(Box::new(snap)) as fmi2FMUstate;
-                    }
+                    result = Some(snap);
                     OK
                 }
-                Err(e) => inst.error(&format!("fmi2DeSerializeFMUstate: {e}")) as c_int,
+                Err(e) => inst.error(&format!("fmi2DeSerializeFMUstate: {e}")),
+            });
+            match result {
+                Some(snap) => comp.put_state("fmi2DeSerializeFMUstate", out, snap),
+                None => status,
             }
         })
-    })
+    }
 }
 
+/// # Safety
+/// `c` as in the module's contract; nothing else is read.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     c: fmi2Component,
@@ -675,11 +769,15 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     _dvKnown: *const fmi2Real,
     _dvUnknown: *mut fmi2Real,
 ) -> fmi2Status {
-    guard(c, "fmi2GetDirectionalDerivative", |inst| {
-        inst.error("fmi2GetDirectionalDerivative: not provided (providesDirectionalDerivative=false)") as c_int
-    })
+    unsafe {
+        guard(c, "fmi2GetDirectionalDerivative", |comp| {
+            comp.inst.error("fmi2GetDirectionalDerivative: not provided (providesDirectionalDerivative=false)")
+        })
+    }
 }
 
+/// # Safety
+/// `c` as in the module's contract; nothing else is read.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
     c: fmi2Component,
@@ -688,11 +786,15 @@ pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
     _order: *const fmi2Integer,
     _value: *const fmi2Real,
 ) -> fmi2Status {
-    guard(c, "fmi2SetRealInputDerivatives", |inst| {
-        inst.error("fmi2SetRealInputDerivatives: inputs are held over a step (canInterpolateInputs=false)") as c_int
-    })
+    unsafe {
+        guard(c, "fmi2SetRealInputDerivatives", |comp| {
+            comp.inst.error("fmi2SetRealInputDerivatives: inputs are held over a step (canInterpolateInputs=false)")
+        })
+    }
 }
 
+/// # Safety
+/// `c` as in the module's contract; nothing else is read.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
     c: fmi2Component,
@@ -701,11 +803,15 @@ pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
     _order: *const fmi2Integer,
     _value: *mut fmi2Real,
 ) -> fmi2Status {
-    guard(c, "fmi2GetRealOutputDerivatives", |inst| {
-        inst.error("fmi2GetRealOutputDerivatives: not provided (maxOutputDerivativeOrder=0)") as c_int
-    })
+    unsafe {
+        guard(c, "fmi2GetRealOutputDerivatives", |comp| {
+            comp.inst.error("fmi2GetRealOutputDerivatives: not provided (maxOutputDerivativeOrder=0)")
+        })
+    }
 }
 
+/// # Safety
+/// `c` as in the module's contract.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2DoStep(
     c: fmi2Component,
@@ -714,53 +820,72 @@ pub unsafe extern "C" fn fmi2DoStep(
     _noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
 ) -> fmi2Status {
     let args = || format!("t = {currentCommunicationPoint:?} s, h = {communicationStepSize:?} s");
-    guard_args(c, "fmi2DoStep", args, |inst| {
-        on_worker(inst, |inst| inst.do_step(currentCommunicationPoint, communicationStepSize) as c_int)
-    })
+    unsafe {
+        guard_args(c, "fmi2DoStep", args, |comp| {
+            on_worker(&mut comp.inst, |inst| inst.do_step(currentCommunicationPoint, communicationStepSize))
+        })
+    }
 }
 
+/// # Safety
+/// `c` as in the module's contract.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
-    guard(c, "fmi2CancelStep", |inst| inst.error("fmi2CancelStep: fmi2DoStep never returns fmi2Pending") as c_int)
+    unsafe { guard(c, "fmi2CancelStep", |comp| comp.inst.error("fmi2CancelStep: fmi2DoStep never returns fmi2Pending")) }
 }
 
+/// # Safety
+/// `c` as in the module's contract; `value` is not written.
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, _s: fmi2StatusKind, _value: *mut fmi2Status) -> fmi2Status {
-    guard(c, "fmi2GetStatus", |inst| inst.error("fmi2GetStatus: no asynchronous steps, nothing to report") as c_int)
+pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, s: fmi2StatusKind, _value: *mut fmi2Status) -> fmi2Status {
+    unsafe {
+        guard(c, "fmi2GetStatus", |comp| {
+            comp.inst.error(&format!("fmi2GetStatus: status kind {s}: no asynchronous steps, nothing to report"))
+        })
+    }
 }
 
+/// # Safety
+/// `value` NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Real) -> fmi2Status {
-    guard(c, "fmi2GetRealStatus", |inst| {
-        // fmi2LastSuccessfulTime = 2
-        if s == 2 && !value.is_null() {
-            *value = inst.time;
-            OK
-        } else {
-            inst.error(&format!("fmi2GetRealStatus: status kind {s} not provided")) as c_int
-        }
-    })
+    unsafe {
+        guard(c, "fmi2GetRealStatus", |comp| match (s, value.as_mut()) {
+            (fmi2LastSuccessfulTime, Some(v)) => {
+                *v = comp.inst.time;
+                OK
+            }
+            _ => comp.inst.error(&format!("fmi2GetRealStatus: status kind {s} not provided (or value is NULL)")),
+        })
+    }
 }
 
+/// # Safety
+/// `c` as in the module's contract; `value` is not written.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, s: fmi2StatusKind, _value: *mut fmi2Integer) -> fmi2Status {
-    guard(c, "fmi2GetIntegerStatus", |inst| inst.error(&format!("fmi2GetIntegerStatus: status kind {s} not provided")) as c_int)
+    unsafe { guard(c, "fmi2GetIntegerStatus", |comp| comp.inst.error(&format!("fmi2GetIntegerStatus: status kind {s} not provided"))) }
 }
 
+/// # Safety
+/// `value` NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Boolean) -> fmi2Status {
-    guard(c, "fmi2GetBooleanStatus", |inst| {
-        // fmi2Terminated = 3: never asks the master to stop.
-        if s == 3 && !value.is_null() {
-            *value = fmi2False;
-            OK
-        } else {
-            inst.error(&format!("fmi2GetBooleanStatus: status kind {s} not provided")) as c_int
-        }
-    })
+    unsafe {
+        guard(c, "fmi2GetBooleanStatus", |comp| match (s, value.as_mut()) {
+            // Never asks the master to stop.
+            (fmi2Terminated, Some(v)) => {
+                *v = fmi2False;
+                OK
+            }
+            _ => comp.inst.error(&format!("fmi2GetBooleanStatus: status kind {s} not provided (or value is NULL)")),
+        })
+    }
 }
 
+/// # Safety
+/// `c` as in the module's contract; `value` is not written.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetStringStatus(c: fmi2Component, s: fmi2StatusKind, _value: *mut fmi2String) -> fmi2Status {
-    guard(c, "fmi2GetStringStatus", |inst| inst.error(&format!("fmi2GetStringStatus: status kind {s} not provided")) as c_int)
+    unsafe { guard(c, "fmi2GetStringStatus", |comp| comp.inst.error(&format!("fmi2GetStringStatus: status kind {s} not provided"))) }
 }

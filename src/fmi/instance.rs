@@ -1,33 +1,15 @@
-//! One FMU instance: the FMI 2.0 Co-Simulation state machine, parameters
-//! and inputs, logging, and the adapter that maps value references onto the
-//! library's [`Simulator`]. No physics here: every number comes from the
-//! library.
+//! One FMU instance, generic: the FMI 2.0 Co-Simulation state machine, the
+//! communication time, the logger and the FMU-state frame. It knows no
+//! drivetrain: everything a value reference names belongs to the
+//! [`Slave`] behind it (`drivetrain.rs`), as in the Reference-FMUs.
 
-use super::variables::{Causality, Role, Start as VarStart, VariableTable};
-use super::xml::LOG_CATEGORIES;
-use crate::analysis::reduced::Truncation;
-use crate::analysis::time_response::{MeshModel, Simulator, Start};
-use crate::assembly::{dof_index, Assembly, OperatingPoint};
-use crate::elements::bearing::BearingKind;
-use crate::elements::dof;
-use crate::model::{Drive, Model};
+use super::logging::{Log, Status};
+use super::slave::{Ctx, Slave, StepError};
 use serde::{Deserialize, Serialize};
-use std::sync::Arc;
-
-/// fmi2Status values.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-#[repr(i32)]
-pub enum Status {
-    Ok = 0,
-    Warning = 1,
-    Discard = 2,
-    Error = 3,
-    Fatal = 4,
-}
 
 /// The instance states of the FMI 2.0 Co-Simulation state machine.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Mode {
+pub enum FmiState {
     Instantiated,
     InitializationMode,
     StepComplete,
@@ -36,451 +18,136 @@ pub enum Mode {
     Error,
 }
 
-/// Where log messages go; the C layer supplies one that calls the
-/// environment's logger.
-pub type LogSink = Box<dyn Fn(Status, &str, &str) + Send>;
+/// States in which fmi2Get* and fmi2Set* are allowed (FMI 2.0 §4.2.4).
+pub const GET_STATES: &[FmiState] =
+    &[FmiState::InitializationMode, FmiState::StepComplete, FmiState::StepFailed, FmiState::Terminated, FmiState::Error];
+pub const SET_STATES: &[FmiState] = &[FmiState::Instantiated, FmiState::InitializationMode, FmiState::StepComplete];
 
-/// Parameter values (settable until fmi2ExitInitializationMode).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Params {
-    pub bearing_model: i32,
-    pub mesh_stiffness_model: i32,
-    pub newmark_step: f64,
-    pub unbalances: Vec<f64>,
-    pub gravity: f64,
-    pub support_stiffness: Vec<f64>,
-    pub support_damping: Vec<f64>,
-    pub start_at_equilibrium: bool,
-    pub journal_min_speed: f64,
-    pub model_file: String,
-    /// Torque drive: rotor speed at the start [rad/s].
-    #[serde(default)]
-    pub initial_rotor_speed: f64,
-    /// A communication step needing more internal steps is refused.
-    pub max_internal_steps: i32,
-    /// 0 full order, else the reduced integrator with this many modes.
-    #[serde(default)]
-    pub reduced_modes: i32,
-}
-
-/// Per-communication-step statistics over the internal steps.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct Stats {
-    pub force_sq_sum: Vec<f64>,
-    pub force_max: Vec<f64>,
-    pub samples: usize,
-    pub r_max: Vec<f64>,
-}
-
-/// The dynamic part that a saved FMU state must restore.
-#[derive(Clone)]
-pub struct Plant {
-    pub sim: Simulator,
-    /// The shaft-torque outputs as functionals of the state.
-    pub torques: Vec<crate::assembly::TorqueProbe>,
-    pub stats: Stats,
-    /// Inputs the simulator's operating point was built for.
-    pub built_for: (f64, f64),
-}
-
-#[derive(Clone)]
-pub struct Snapshot {
-    pub mode: Mode,
-    pub time: f64,
-    pub inputs: (f64, f64),
-    pub params: Params,
-    pub plant: Option<Plant>,
-    pub first_step_pending: bool,
-}
-
-pub struct Instance {
+pub struct Instance<S: Slave> {
     pub name: String,
-    /// Shared so a lookup can hold a variable while the instance changes.
-    pub table: Arc<VariableTable>,
-    /// Speed drive: inputs = (input_speed, input_torque); torque drive:
-    /// (rotor_torque, generator_torque).
-    pub drive: Drive,
-    /// No fmi2DoStep yet since fmi2ExitInitializationMode: inputs set in
-    /// between recompute the start (SPEC §11.3).
-    first_step_pending: bool,
-    base_model: Model,
-    pub mode: Mode,
-    pub params: Params,
-    pub inputs: (f64, f64),
+    pub state: FmiState,
     pub start_time: f64,
+    /// The communication time [s]: the last completed step's end.
     pub time: f64,
-    pub plant: Option<Plant>,
-    logging_on: bool,
-    categories: Vec<String>,
-    log_sink: LogSink,
-    holding_journal: bool,
-    /// Strings handed out by the last fmi2GetString of this instance.
+    pub log: Log,
+    pub slave: S,
+    /// Strings handed out by the last fmi2GetString (valid until the next).
     pub string_buffer: Vec<std::ffi::CString>,
-    deferred_logs: Option<std::sync::Mutex<Vec<(Status, &'static str, String)>>>,
-    /// Validity warnings reported and still holding (reported once each).
-    active_warnings: Vec<String>,
-    /// The FMU's resources folder (relative `model_file` paths resolve here).
-    pub resource_dir: Option<std::path::PathBuf>,
-    /// Parameters set by the importer: with a `model_file`, the others take
-    /// the file's values, not the packaged model's start values.
-    set_by_user: Vec<Role>,
 }
 
-fn category_for(status: Status) -> &'static str {
-    match status {
-        Status::Ok | Status::Discard => "logEvents",
-        Status::Warning => "logStatusWarning",
-        Status::Error => "logStatusError",
-        Status::Fatal => "logStatusFatal",
+/// What fmi2GetFMUstate saves.
+pub struct Snapshot<S: Slave> {
+    state: FmiState,
+    time: f64,
+    slave: S::Saved,
+}
+
+impl<S: Slave> Clone for Snapshot<S> {
+    fn clone(&self) -> Self {
+        Snapshot { state: self.state, time: self.time, slave: self.slave.clone() }
     }
 }
 
-fn default_params(model: &Model, table: &VariableTable) -> Params {
-    let real = |role: Role, fallback: f64| -> f64 {
-        table.variables.iter().find(|v| v.role == role).map_or(fallback, |v| if let VarStart::Real(x) = v.start { x } else { fallback })
-    };
-    Params {
-        bearing_model: 1,
-        mesh_stiffness_model: 1,
-        newmark_step: real(Role::NewmarkStep, 1e-5),
-        unbalances: model.unbalances.iter().map(|u| u.magnitude_kg_m).collect(),
-        gravity: model.gravity_m_s2,
-        support_stiffness: model.torsional_supports.iter().map(|t| t.stiffness_n_m_rad).collect(),
-        support_damping: model.torsional_supports.iter().map(|t| t.damping_n_m_s_rad).collect(),
-        start_at_equilibrium: true,
-        journal_min_speed: real(Role::JournalMinSpeed, 10.0),
-        model_file: String::new(),
-        initial_rotor_speed: model.rated_input_speed_rad_s.unwrap_or(100.0),
-        max_internal_steps: DEFAULT_MAX_INTERNAL_STEPS,
-        reduced_modes: 0,
-    }
+/// The serialised FMU state: the generic part and the slave's, one JSON
+/// object behind a checksum line.
+#[derive(Serialize, Deserialize)]
+struct Frame<T> {
+    guid: String,
+    fmi_state: FmiState,
+    time: f64,
+    #[serde(flatten)]
+    slave: T,
 }
 
-/// x² + y² of `node`'s lateral displacement [m²]: the bearing orbit radius
-/// squared (no overflow risk at bearing displacements, and cheaper than
-/// hypot, which costs as much as a reduced step's load).
-fn radius_squared(q: &[f64], node: usize) -> f64 {
-    let (x, y) = (q[dof_index(node, dof::X)], q[dof_index(node, dof::Y)]);
-    x * x + y * y
+/// UUID v5 (SHA-1) of the serialised state, its integrity check.
+fn checksum(json: &[u8]) -> String {
+    uuid::Uuid::new_v5(&uuid::Uuid::from_bytes(*b"drivetrain-state"), json).to_string()
 }
 
-/// Default bound on the internal steps of one communication step: 1e6
-/// (10 s of simulated time at 1e-5 s, a few seconds of wall time).
-pub const DEFAULT_MAX_INTERNAL_STEPS: i32 = 1_000_000;
-
-/// The two inputs' start values, from the variable table (the one place
-/// they are declared): (speed or rotor torque, torque or generator torque).
-fn default_inputs(table: &VariableTable) -> (f64, f64) {
-    let start = |roles: [Role; 2]| {
-        table.variables.iter().find(|v| roles.contains(&v.role)).map_or(0.0, |v| if let VarStart::Real(x) = v.start { x } else { 0.0 })
-    };
-    (start([Role::InputSpeed, Role::RotorTorque]), start([Role::InputTorque, Role::GeneratorTorqueInput]))
-}
-
-impl Instance {
-    pub fn new(name: &str, model: Model, drive: Drive, logging_on: bool, log_sink: LogSink) -> Instance {
-        let table = Arc::new(VariableTable::for_model(&model, drive));
-        let params = default_params(&model, &table);
-        let inputs = default_inputs(&table);
+impl<S: Slave> Instance<S> {
+    pub fn new(name: &str, slave: S, log: Log) -> Instance<S> {
         Instance {
             name: name.to_string(),
-            params,
-            table,
-            drive,
-            first_step_pending: false,
-            base_model: model,
-            mode: Mode::Instantiated,
-            inputs,
+            state: FmiState::Instantiated,
             start_time: 0.0,
             time: 0.0,
-            plant: None,
-            logging_on,
-            categories: Vec::new(),
-            log_sink,
-            holding_journal: false,
+            log,
+            slave,
             string_buffer: Vec::new(),
-            deferred_logs: None,
-            active_warnings: Vec::new(),
-            resource_dir: None,
-            set_by_user: Vec::new(),
-        }
-    }
-
-    pub fn log(&self, status: Status, msg: &str) {
-        let cat = category_for(status);
-        let enabled =
-            status >= Status::Error || (self.logging_on && (self.categories.is_empty() || self.categories.iter().any(|c| c == cat)));
-        if enabled {
-            if let Some(q) = &self.deferred_logs {
-                // On a worker thread: the importer's logger is called from
-                // its own thread, after the worker ends (see abi::on_worker).
-                q.lock().unwrap_or_else(|e| e.into_inner()).push((status, cat, msg.to_string()));
-            } else {
-                (self.log_sink)(status, cat, msg);
-            }
-        }
-    }
-
-    /// While `Some`, log messages queue here instead of reaching the logger.
-    pub fn defer_logs(&mut self, on: bool) {
-        self.deferred_logs = if on { Some(std::sync::Mutex::new(Vec::new())) } else { None };
-    }
-
-    /// Emits the queued messages on the calling thread.
-    pub fn flush_logs(&mut self) {
-        if let Some(q) = self.deferred_logs.take() {
-            for (status, cat, msg) in q.into_inner().unwrap_or_else(|e| e.into_inner()) {
-                (self.log_sink)(status, cat, &msg);
-            }
-        }
-    }
-
-    /// True when `logCalls` messages are delivered.
-    pub fn logs_calls(&self) -> bool {
-        self.logging_on && (self.categories.is_empty() || self.categories.iter().any(|c| c == "logCalls"))
-    }
-
-    pub fn log_call(&self, msg: &str) {
-        if self.logs_calls() {
-            (self.log_sink)(Status::Ok, "logCalls", msg);
         }
     }
 
     /// Logs `msg` as an error and returns fmi2Error; the state is unchanged.
     pub fn error(&self, msg: &str) -> Status {
-        self.log(Status::Error, msg);
-        Status::Error
+        self.log.error(msg)
     }
 
     /// Refuses a call outside the states it is allowed in.
-    pub fn check(&self, func: &str, allowed: &[Mode]) -> Result<(), Status> {
-        if allowed.contains(&self.mode) {
+    pub fn check(&self, func: &str, allowed: &[FmiState]) -> Result<(), Status> {
+        if allowed.contains(&self.state) {
             Ok(())
         } else {
-            Err(self.error(&format!("{func}: not allowed in state {:?} (allowed: {allowed:?})", self.mode)))
+            Err(self.error(&format!("{func}: not allowed in state {:?} (allowed: {allowed:?})", self.state)))
         }
     }
 
     pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> Status {
-        for c in categories {
-            if !LOG_CATEGORIES.iter().any(|(n, _)| n == c) {
-                return self.error(&format!("fmi2SetDebugLogging: unknown log category {c:?}"));
-            }
+        match self.log.set_debug_logging(on, categories) {
+            Ok(()) => Status::Ok,
+            Err(e) => self.error(&format!("fmi2SetDebugLogging: {e}")),
         }
-        self.logging_on = on;
-        self.categories = categories.to_vec();
+    }
+
+    pub fn setup_experiment(&mut self, start_time: f64) -> Status {
+        if let Err(s) = self.check("fmi2SetupExperiment", &[FmiState::Instantiated]) {
+            return s;
+        }
+        if !start_time.is_finite() {
+            return self.error(&format!("fmi2SetupExperiment: startTime = {start_time} must be finite"));
+        }
+        self.start_time = start_time;
+        self.time = start_time;
         Status::Ok
     }
 
-    pub fn reset(&mut self) {
-        let table = self.table.clone();
-        self.params = default_params(&self.base_model, &table);
-        self.mode = Mode::Instantiated;
-        self.inputs = default_inputs(&table);
-        self.first_step_pending = false;
-        self.start_time = 0.0;
-        self.time = 0.0;
-        self.plant = None;
-        self.holding_journal = false;
-        self.set_by_user.clear();
-        self.active_warnings.clear();
-    }
-
-    /// Where `model_file` points: a path or `file:` URI; relative paths
-    /// resolve against the FMU's resources folder (not the process's
-    /// working directory).
-    fn model_file_path(&self) -> std::path::PathBuf {
-        let p = std::path::PathBuf::from(super::abi::file_uri_path(&self.params.model_file));
-        match &self.resource_dir {
-            Some(dir) if p.is_relative() => dir.join(p),
-            _ => p,
-        }
-    }
-
-    /// The model the parameters describe. With a `model_file`, the file's
-    /// unbalances, gravity, torsional supports and Newmark step hold unless
-    /// the importer set the matching parameter (which then wins).
-    fn configured_model(&self) -> Result<Model, String> {
-        let from_file = !self.params.model_file.is_empty();
-        let mut m = if !from_file {
-            self.base_model.clone()
-        } else {
-            let path = self.model_file_path();
-            let text =
-                std::fs::read_to_string(&path).map_err(|e| format!("model_file {:?} ({}): {e}", self.params.model_file, path.display()))?;
-            let m = Model::from_json(&text).map_err(|e| format!("model_file {:?}: {e}", self.params.model_file))?;
-            let sig = |m: &Model| {
-                let mut b: Vec<usize> = m.bearings.iter().map(|b| b.node).collect();
-                let mut g: Vec<usize> = m.gears.iter().map(|g| g.node).collect();
-                let mut me: Vec<(usize, usize)> = m.meshes.iter().map(|x| (x.driver_node, x.driven_node)).collect();
-                let u: Vec<usize> = m.unbalances.iter().map(|u| u.node).collect();
-                let t: Vec<usize> = m.torsional_supports.iter().map(|t| t.node).collect();
-                b.sort();
-                g.sort();
-                me.sort();
-                (b, g, me, u, t)
-            };
-            if sig(&m) != sig(&self.base_model) {
-                return Err(format!(
-                    "model_file {:?} does not have the packaged bearing, gear, mesh, unbalance and support nodes {:?}",
-                    self.params.model_file,
-                    sig(&self.base_model)
-                ));
-            }
-            m
-        };
-        let take = |role: Role| !from_file || self.set_by_user.contains(&role);
-        for (i, (u, &v)) in m.unbalances.iter_mut().zip(&self.params.unbalances).enumerate() {
-            if take(Role::Unbalance(i)) {
-                u.magnitude_kg_m = v;
-            }
-        }
-        if take(Role::Gravity) {
-            m.gravity_m_s2 = self.params.gravity;
-        }
-        for (i, t) in m.torsional_supports.iter_mut().enumerate() {
-            if take(Role::SupportStiffness(i)) {
-                t.stiffness_n_m_rad = self.params.support_stiffness[i];
-            }
-            if take(Role::SupportDamping(i)) {
-                t.damping_n_m_s_rad = self.params.support_damping[i];
-            }
-        }
-        if take(Role::NewmarkStep) {
-            m.newmark_step_s = Some(self.params.newmark_step);
-        }
-        m.for_drive(self.drive).map_err(|e| format!("{} drive: {e}", self.drive.name()))
-    }
-
-    /// The operating point of the current inputs; in the torque drive at
-    /// the plant's reference speed (at the start: `initial_rotor_speed`).
-    fn operating_point(&self) -> OperatingPoint {
-        let kind = if self.params.bearing_model == 2 { BearingKind::Journal } else { BearingKind::Roller };
-        let (speed, torque, gen) = match self.drive {
-            Drive::Speed => (self.inputs.0, self.inputs.1, 0.0),
-            Drive::Torque => {
-                let w = self.plant.as_ref().map_or(self.params.initial_rotor_speed, |p| p.sim.operating_point().speed_rad_s);
-                (w, self.inputs.0, self.inputs.1)
-            }
-        };
-        OperatingPoint {
-            journal_min_speed_rad_s: self.params.journal_min_speed,
-            generator_torque_n_m: gen,
-            ..OperatingPoint::new(speed, torque, kind)
-        }
-    }
-
-    /// Builds the plant from the parameters and current inputs.
-    pub fn build_plant(&mut self) -> Result<(), String> {
-        let model = self.configured_model()?;
-        let asm = Arc::new(Assembly::new(&model).map_err(|e| e.to_string())?);
-        let mesh = if self.params.mesh_stiffness_model == 2 { MeshModel::Mean } else { MeshModel::Cai };
-        let start = if self.params.start_at_equilibrium { Start::Steady } else { Start::Rest };
-        let n_mesh = asm.meshes.len();
-        let n_b = asm.bearings.len();
-        if self.drive == Drive::Speed && asm.torsion_is_free() {
-            return Err(format!(
-                "speed drive: no torsional support has stiffness ({} = 0 N.m/rad), so nothing reacts the input torque and the twist would grow without bound; give it a stiffness > 0, or use the torque drive ({})",
-                if asm.model.torsional_supports.len() == 1 { "generator_stiffness" } else { "every torsional_support_n*_stiffness" },
-                crate::fmi::variables::model_identifier(Drive::Torque)
-            ));
-        }
-        self.plant = None;
-        let dt = asm.model.newmark_step_s.unwrap_or(self.params.newmark_step);
-        let mut sim = Simulator::with_drive(asm, self.operating_point(), dt, mesh, start, self.drive)?;
-        if self.params.reduced_modes > 0 {
-            let asm = sim.assembly().clone();
-            let n = asm.n_dof;
-            if self.params.reduced_modes as usize >= n {
-                return Err(format!(
-                    "reduced_modes = {}: the model has {n} DOFs; use fewer modes, or 0 for the full order",
-                    self.params.reduced_modes
-                ));
-            }
-            // The per-step statistics read the bearing displacements (the
-            // mesh deflection comes from the reduced state itself).
-            let watched: Vec<usize> = asm.bearings.iter().flat_map(|b| [dof_index(b.node, dof::X), dof_index(b.node, dof::Y)]).collect();
-            let info = sim
-                .reduce(Truncation::Modes(self.params.reduced_modes as usize), &watched)
-                .map_err(|e| format!("reduced_modes = {}: {e}", self.params.reduced_modes))?;
-            self.log(
-                Status::Ok,
-                &format!(
-                    "reduced order: {} modes (cut-off {:.1} Hz) + {} static vectors = {} DOFs of {n}; basis at {} rad/s, {} N.m",
-                    info.modes,
-                    info.highest_mode_hz,
-                    info.augmented,
-                    info.modes + info.augmented,
-                    sim.operating_point().speed_rad_s,
-                    sim.operating_point().torque_n_m
-                ),
-            );
-        }
-        self.plant = Some(Plant {
-            torques: sim.assembly().torque_probes(),
-            sim,
-            stats: Stats { force_sq_sum: vec![0.0; n_mesh], force_max: vec![f64::NEG_INFINITY; n_mesh], samples: 0, r_max: vec![0.0; n_b] },
-            built_for: self.inputs,
-        });
-        self.note_journal_hold();
-        self.reset_stats_to_current();
-        Ok(())
-    }
-
-    fn note_journal_hold(&mut self) {
-        if self.params.bearing_model != 2 {
-            return;
-        }
-        let Some(p) = &self.plant else { return };
-        let asm = p.sim.assembly();
-        let w = p.sim.operating_point().speed_rad_s;
-        let slow = asm.bearings.iter().any(|b| (asm.topology.eta_of_node(b.node) * w).abs() < self.params.journal_min_speed);
-        if slow && !self.holding_journal {
-            self.log(
-                Status::Warning,
-                &format!(
-                    "input shaft speed {w} rad/s: a journal bearing turns slower than journal_min_speed = {} rad/s; its coefficients are held at that speed",
-                    self.params.journal_min_speed
-                ),
-            );
-        }
-        self.holding_journal = slow;
-    }
-
-    /// Statistics outputs before any step: the current values.
-    fn reset_stats_to_current(&mut self) {
-        let Some(p) = &mut self.plant else { return };
-        let forces: Vec<f64> = (0..p.sim.assembly().meshes.len()).map(|i| p.sim.mesh_stiffness_of(i) * p.sim.mesh_deflection(i)).collect();
-        p.stats.samples = 1;
-        p.stats.force_sq_sum = forces.iter().map(|f| f * f).collect();
-        p.stats.force_max = forces;
-        let asm = p.sim.assembly().clone();
-        p.stats.r_max = asm.bearings.iter().map(|b| radius_squared(&p.sim.state.q, b.node).sqrt()).collect();
-    }
-
     pub fn enter_initialization_mode(&mut self) -> Status {
-        if let Err(s) = self.check("fmi2EnterInitializationMode", &[Mode::Instantiated]) {
+        if let Err(s) = self.check("fmi2EnterInitializationMode", &[FmiState::Instantiated]) {
             return s;
         }
-        self.mode = Mode::InitializationMode;
+        self.state = FmiState::InitializationMode;
         self.time = self.start_time;
         Status::Ok
     }
 
     pub fn exit_initialization_mode(&mut self) -> Status {
-        if let Err(s) = self.check("fmi2ExitInitializationMode", &[Mode::InitializationMode]) {
+        if let Err(s) = self.check("fmi2ExitInitializationMode", &[FmiState::InitializationMode]) {
             return s;
         }
-        if let Err(e) = self.build_plant() {
+        let ctx = Ctx { state: self.state, log: &self.log };
+        if let Err(e) = self.slave.exit_initialization(&ctx) {
             return self.error(&format!("fmi2ExitInitializationMode: {e}"));
         }
-        self.mode = Mode::StepComplete;
-        self.first_step_pending = true;
+        self.state = FmiState::StepComplete;
         Status::Ok
     }
 
+    pub fn terminate(&mut self) -> Status {
+        if let Err(s) = self.check("fmi2Terminate", &[FmiState::StepComplete, FmiState::StepFailed]) {
+            return s;
+        }
+        self.state = FmiState::Terminated;
+        Status::Ok
+    }
+
+    pub fn reset(&mut self) {
+        self.slave.reset();
+        self.state = FmiState::Instantiated;
+        self.start_time = 0.0;
+        self.time = 0.0;
+    }
+
     pub fn do_step(&mut self, t: f64, h: f64) -> Status {
-        if let Err(s) = self.check("fmi2DoStep", &[Mode::StepComplete]) {
+        if let Err(s) = self.check("fmi2DoStep", &[FmiState::StepComplete]) {
             return s;
         }
         if !(h.is_finite() && h > 0.0) {
@@ -489,537 +156,85 @@ impl Instance {
         if !t.is_finite() || (t - self.time).abs() > 1e-9 * t.abs().max(1.0) {
             return self.error(&format!("fmi2DoStep: currentCommunicationPoint = {t} s differs from the FMU time {} s", self.time));
         }
-        let inputs = self.inputs;
-        let op = self.operating_point();
-        let Some(plant) = &self.plant else { return self.error("fmi2DoStep: no plant (internal state lost)") };
-        // Bounded work per call, checked before anything changes.
-        let (dt, internal) = (plant.sim.dt(), (h + plant.sim.carry) / plant.sim.dt());
-        if internal > self.params.max_internal_steps as f64 {
-            return self.error(&format!(
-                "fmi2DoStep: communicationStepSize = {h} s needs {internal:.0} internal steps of {dt} s, more than max_internal_steps = {} (raise it, or take shorter steps)",
-                self.params.max_internal_steps
-            ));
-        }
-        let plant = self.plant.as_mut().expect("checked above");
-        let first = std::mem::take(&mut self.first_step_pending);
-        if plant.built_for != inputs {
-            // Masters that connect inputs only after fmi2ExitInitializationMode
-            // (SPEC §11.3) get the start equilibrium of those inputs, not a torque step.
-            let restart = first && self.params.start_at_equilibrium;
-            let result = plant.sim.set_operating_point(op).and_then(|_| if restart { plant.sim.start(Start::Steady) } else { Ok(()) });
-            if let Err(e) = result {
-                self.mode = Mode::Error;
-                return self.error(&format!("fmi2DoStep at t = {t} s: new inputs {} and {}: {e}", inputs.0, inputs.1));
+        let ctx = Ctx { state: self.state, log: &self.log };
+        match self.slave.do_step(t, h, &ctx) {
+            Ok(status) => {
+                self.time = t + h;
+                status
             }
-            plant.built_for = inputs;
-            let msg = if restart {
-                format!(
-                    "t = {t} s: inputs {} and {} set after fmi2ExitInitializationMode: start equilibrium recomputed",
-                    inputs.0, inputs.1
-                )
-            } else {
-                format!("t = {t} s: new inputs {} and {}: operating point updated", inputs.0, inputs.1)
-            };
-            self.log(Status::Ok, &msg);
-            if restart {
-                self.reset_stats_to_current();
-            }
-            self.note_journal_hold();
-        }
-        let plant = self.plant.as_mut().expect("checked above");
-
-        let asm = plant.sim.assembly().clone();
-        let n_mesh = asm.meshes.len();
-        let mut st = Stats {
-            force_sq_sum: vec![0.0; n_mesh],
-            force_max: vec![f64::NEG_INFINITY; n_mesh],
-            samples: 0,
-            r_max: vec![0.0; asm.bearings.len()],
-        };
-        let record = |sim: &Simulator| {
-            for (i, &ki) in sim.last_mesh_stiffness().iter().enumerate() {
-                let f = ki * sim.mesh_deflection(i);
-                st.force_sq_sum[i] += f * f;
-                st.force_max[i] = st.force_max[i].max(f);
-            }
-            st.samples += 1;
-            for (j, b) in asm.bearings.iter().enumerate() {
-                // Squares compared, one square root per new maximum.
-                let r2 = radius_squared(&sim.state.q, b.node);
-                if r2 > st.r_max[j] * st.r_max[j] {
-                    st.r_max[j] = r2.sqrt();
-                }
-            }
-        };
-        if let Err(e) = plant.sim.advance(h, record) {
-            self.mode = Mode::Error;
-            return self.error(&format!("fmi2DoStep at t = {t} s, step {h} s: {e}"));
-        }
-        if st.samples > 0 {
-            plant.stats = st;
-        }
-        // Every output must be a number: a finite state can still overflow
-        // a statistic (force² of a 1e300 N.m torque).
-        let plant = self.plant.as_ref().expect("checked above");
-        for v in self.table.variables.iter().filter(|v| v.causality == Causality::Output) {
-            let x = output(plant, v.role);
-            if !x.is_finite() {
-                self.mode = Mode::Error;
-                return self.error(&format!("fmi2DoStep at t = {t} s: output {} = {x} (inputs {} and {})", v.name, inputs.0, inputs.1));
+            Err(StepError::Refused(e)) => self.error(&e),
+            Err(StepError::Failed(e)) => {
+                self.state = FmiState::Error;
+                self.error(&e)
             }
         }
-        let warnings = validity_warnings(plant);
-        self.time = t + h;
-        if self.drive == Drive::Torque {
-            self.note_journal_hold();
-        }
-        // Each condition is reported (fmi2Warning) when it starts, not at every step.
-        let keys: Vec<String> = warnings.iter().map(|(k, _)| k.clone()).collect();
-        let new: Vec<&(String, String)> = warnings.iter().filter(|(k, _)| !self.active_warnings.contains(k)).collect();
-        for (_, w) in &new {
-            self.log(Status::Warning, &format!("t = {} s: {w}", self.time));
-        }
-        let status = if new.is_empty() { Status::Ok } else { Status::Warning };
-        self.active_warnings = keys;
-        status
     }
 
-    /// Value of a Real variable.
-    pub fn get_real(&mut self, vr: u32) -> Result<f64, String> {
-        let table = Arc::clone(&self.table);
-        let v = table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
-        if v.type_name() != "Real" {
-            return Err(format!("value reference {vr} ({}) is not a Real", v.name));
+    /// Reads every value reference into `out` (or none, on the first refusal).
+    pub fn get<T>(&mut self, func: &str, vrs: &[u32], out: &mut [T], get: impl Fn(&mut S, u32, &Ctx) -> Result<T, String>) -> Status {
+        if let Err(s) = self.check(func, GET_STATES) {
+            return s;
         }
-        let p = &self.params;
-        let value = match v.role {
-            Role::InputSpeed | Role::RotorTorque => self.inputs.0,
-            Role::InputTorque | Role::GeneratorTorqueInput => self.inputs.1,
-            Role::InitialRotorSpeed => p.initial_rotor_speed,
-            Role::NewmarkStep => p.newmark_step,
-            Role::Unbalance(i) => p.unbalances[i],
-            Role::Gravity => p.gravity,
-            Role::SupportStiffness(i) => p.support_stiffness[i],
-            Role::SupportDamping(i) => p.support_damping[i],
-            Role::JournalMinSpeed => p.journal_min_speed,
-            _ => {
-                if self.plant.is_none() {
-                    // Outputs asked for in initialization mode: build at the current settings.
-                    self.build_plant()?;
-                }
-                let plant = self.plant.as_ref().expect("built");
-                output(plant, v.role)
+        let ctx = Ctx { state: self.state, log: &self.log };
+        for (r, o) in vrs.iter().zip(out.iter_mut()) {
+            match get(&mut self.slave, *r, &ctx) {
+                Ok(v) => *o = v,
+                Err(e) => return self.error(&format!("{func}: {e}")),
             }
-        };
-        if !value.is_finite() {
-            // Never hand out NaN or inf with fmi2OK (e.g. in the Error state
-            // after a step that overflowed, or at absurd inputs).
-            return Err(format!(
-                "{} = {value} is not a finite number (state {:?}; inputs {} and {})",
-                v.name, self.mode, self.inputs.0, self.inputs.1
-            ));
         }
-        Ok(value)
+        Status::Ok
     }
 
-    pub fn set_real(&mut self, vr: u32, value: f64) -> Result<(), String> {
-        let table = Arc::clone(&self.table);
-        let v = table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
-        if v.type_name() != "Real" {
-            return Err(format!("value reference {vr} ({}) is not a Real", v.name));
+    /// Sets every value, all or nothing: a refused value leaves the
+    /// settings as they were before the call.
+    pub fn set<T: Copy>(
+        &mut self,
+        func: &str,
+        vrs: &[u32],
+        values: &[T],
+        set: impl Fn(&mut S, u32, T, &Ctx) -> Result<(), String>,
+    ) -> Status {
+        if let Err(s) = self.check(func, SET_STATES) {
+            return s;
         }
-        if !value.is_finite() {
-            return Err(format!("{} = {value}: must be a finite number", v.name));
-        }
-        self.check_settable(&v.name, v.causality)?;
-        let p = &mut self.params;
-        let non_negative = |x: f64| if x >= 0.0 { Ok(x) } else { Err(format!("{} = {x}: must be >= 0", v.name)) };
-        match v.role {
-            Role::InputSpeed | Role::RotorTorque => self.inputs.0 = value,
-            Role::InputTorque | Role::GeneratorTorqueInput => self.inputs.1 = value,
-            Role::InitialRotorSpeed => {
-                let limit = 10.0 * self.base_model.rated_input_speed_rad_s.unwrap_or(100.0);
-                if value.abs() > limit {
-                    return Err(format!("{} = {value}: beyond 10 x the rated speed ({limit} rad/s)", v.name));
-                }
-                p.initial_rotor_speed = value
+        let before = self.slave.settings();
+        let ctx = Ctx { state: self.state, log: &self.log };
+        for (r, v) in vrs.iter().zip(values) {
+            if let Err(e) = set(&mut self.slave, *r, *v, &ctx) {
+                self.slave.restore_settings(before);
+                return self.error(&format!("{func}: {e}"));
             }
-            Role::NewmarkStep => {
-                let (lo, hi) = NEWMARK_STEP_RANGE;
-                if !(value >= lo && value <= hi) {
-                    return Err(format!("{} = {value} s: must lie in [{lo}, {hi}] s", v.name));
-                }
-                p.newmark_step = value
-            }
-            Role::Unbalance(i) => p.unbalances[i] = non_negative(value)?,
-            Role::Gravity => p.gravity = non_negative(value)?,
-            Role::SupportStiffness(i) => p.support_stiffness[i] = non_negative(value)?,
-            Role::SupportDamping(i) => p.support_damping[i] = non_negative(value)?,
-            Role::JournalMinSpeed => p.journal_min_speed = non_negative(value)?,
-            _ => return Err(format!("{} is an output and cannot be set", v.name)),
         }
-        if v.causality == Causality::Parameter && !self.set_by_user.contains(&v.role) {
-            self.set_by_user.push(v.role);
-        }
-        if self.mode != Mode::StepComplete {
-            // Settings changed before the run: any provisional plant is stale.
-            self.plant = None;
-        }
-        Ok(())
+        Status::Ok
     }
 
-    fn check_settable(&self, name: &str, c: Causality) -> Result<(), String> {
-        match (c, self.mode) {
-            (Causality::Output, _) => Err(format!("{name} is an output and cannot be set")),
-            (Causality::Parameter, Mode::Instantiated | Mode::InitializationMode) => Ok(()),
-            (Causality::Parameter, m) => {
-                Err(format!("{name} is a fixed parameter: settable only before fmi2ExitInitializationMode (state {m:?})"))
-            }
-            (Causality::Input, Mode::Instantiated | Mode::InitializationMode | Mode::StepComplete) => Ok(()),
-            (Causality::Input, m) => Err(format!("{name}: inputs cannot be set in state {m:?}")),
+    /// Like [`Instance::get`] for strings: they stay valid in the instance
+    /// until its next fmi2GetString.
+    pub fn get_strings(&mut self, vrs: &[u32]) -> Result<&[std::ffi::CString], Status> {
+        let mut held = vec![std::ffi::CString::default(); vrs.len()];
+        let s = self.get("fmi2GetString", vrs, &mut held, |slave, vr, ctx| {
+            slave.get_string(vr, ctx).map(|s| std::ffi::CString::new(s.replace('\0', "")).unwrap_or_default())
+        });
+        if s != Status::Ok {
+            return Err(s);
         }
+        self.string_buffer = held;
+        Ok(&self.string_buffer)
     }
 
-    pub fn get_integer(&self, vr: u32) -> Result<i32, String> {
-        let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
-        match v.role {
-            Role::BearingModel => Ok(self.params.bearing_model),
-            Role::MeshStiffnessModel => Ok(self.params.mesh_stiffness_model),
-            Role::MaxInternalSteps => Ok(self.params.max_internal_steps),
-            Role::ReducedModes => Ok(self.params.reduced_modes),
-            _ => Err(format!("value reference {vr} ({}) is not an Integer", v.name)),
-        }
+    pub fn snapshot(&self) -> Snapshot<S> {
+        Snapshot { state: self.state, time: self.time, slave: self.slave.save() }
     }
 
-    pub fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), String> {
-        let table = Arc::clone(&self.table);
-        let v = table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
-        if !matches!(v.role, Role::BearingModel | Role::MeshStiffnessModel | Role::MaxInternalSteps | Role::ReducedModes) {
-            return Err(format!("value reference {vr} ({}) is not an Integer", v.name));
-        }
-        self.check_settable(&v.name, v.causality)?;
-        let (lo, hi) = v.int_range();
-        if !(lo..=hi).contains(&value) {
-            return Err(format!("{} = {value}: must lie in [{lo}, {hi}]", v.name));
-        }
-        match v.role {
-            Role::MaxInternalSteps => self.params.max_internal_steps = value,
-            Role::ReducedModes => self.params.reduced_modes = value,
-            Role::BearingModel => self.params.bearing_model = value,
-            _ => self.params.mesh_stiffness_model = value,
-        }
-        self.plant = None;
-        Ok(())
-    }
-
-    pub fn get_boolean(&self, vr: u32) -> Result<bool, String> {
-        let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
-        match v.role {
-            Role::StartAtEquilibrium => Ok(self.params.start_at_equilibrium),
-            _ => Err(format!("value reference {vr} ({}) is not a Boolean", v.name)),
-        }
-    }
-
-    pub fn set_boolean(&mut self, vr: u32, value: bool) -> Result<(), String> {
-        let table = Arc::clone(&self.table);
-        let v = table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
-        if v.role != Role::StartAtEquilibrium {
-            return Err(format!("value reference {vr} ({}) is not a Boolean", v.name));
-        }
-        self.check_settable(&v.name, v.causality)?;
-        self.params.start_at_equilibrium = value;
-        self.plant = None;
-        Ok(())
-    }
-
-    pub fn get_string(&self, vr: u32) -> Result<String, String> {
-        let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
-        match v.role {
-            Role::ModelFile => Ok(self.params.model_file.clone()),
-            _ => Err(format!("value reference {vr} ({}) is not a String", v.name)),
-        }
-    }
-
-    pub fn set_string(&mut self, vr: u32, value: &str) -> Result<(), String> {
-        let table = Arc::clone(&self.table);
-        let v = table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
-        if v.role != Role::ModelFile {
-            return Err(format!("value reference {vr} ({}) is not a String", v.name));
-        }
-        self.check_settable(&v.name, v.causality)?;
-        self.params.model_file = value.to_string();
-        self.plant = None;
-        Ok(())
-    }
-
-    /// Parameters and inputs: all a setter changes (besides dropping a
-    /// provisional plant, which is rebuilt on demand).
-    pub fn settings(&self) -> (Params, (f64, f64)) {
-        (self.params.clone(), self.inputs)
-    }
-
-    pub fn restore_settings(&mut self, s: (Params, (f64, f64))) {
-        self.params = s.0;
-        self.inputs = s.1;
-    }
-
-    pub fn snapshot(&self) -> Snapshot {
-        Snapshot {
-            mode: self.mode,
-            time: self.time,
-            inputs: self.inputs,
-            params: self.params.clone(),
-            plant: self.plant.clone(),
-            first_step_pending: self.first_step_pending,
-        }
-    }
-
-    pub fn restore(&mut self, s: &Snapshot) {
-        self.mode = s.mode;
+    pub fn restore(&mut self, s: &Snapshot<S>) {
+        self.state = s.state;
         self.time = s.time;
-        self.inputs = s.inputs;
-        self.params = s.params.clone();
-        self.plant = s.plant.clone();
-        self.first_step_pending = s.first_step_pending;
+        self.slave.restore(&s.slave);
     }
-}
 
-/// Where the linear model stops being trustworthy: a mesh deflection over
-/// 2 % of the normal module (tooth contact is no longer a small
-/// perturbation: 10 kN·m on the default model gives 0.44 mm, 17 %), a
-/// journal film's static eccentricity over 0.9 (the refusal is at 0.95).
-fn validity_warnings(p: &Plant) -> Vec<(String, String)> {
-    let sim = &p.sim;
-    let asm = sim.assembly();
-    let mut w = Vec::new();
-    for (i, m) in asm.meshes.iter().enumerate() {
-        let d = sim.mesh_deflection(i);
-        let mn = m.geometry.normal_module;
-        if d.abs() > 0.02 * mn {
-            w.push((format!("mesh {i}"), format!(
-                "mesh {}-{}: deflection {d:.3e} m is {:.1} % of the normal module {mn} m (over 2 %): the linear mesh model is outside its range",
-                m.driver_node,
-                m.driven_node,
-                100.0 * d.abs() / mn
-            )));
-        }
-    }
-    if sim.operating_point().bearings == BearingKind::Journal {
-        for (site, (_, _, e0)) in asm.bearings.iter().zip(sim.bearing_terms()) {
-            if let Some(j) = site.journal {
-                let e = e0.norm() / j.radial_clearance_m;
-                if e > 0.9 {
-                    w.push((
-                        format!("journal {}", site.node),
-                        format!("journal bearing at node {}: static eccentricity ratio {e:.3} is over 0.9 (refused at 0.95)", site.node),
-                    ));
-                }
-            }
-        }
-    }
-    w
-}
-
-/// An output's value from the plant.
-fn output(p: &Plant, role: Role) -> f64 {
-    let sim = &p.sim;
-    let asm = sim.assembly();
-    let q = |node: usize, d: usize| sim.state.q[dof_index(node, d)];
-    match role {
-        Role::Bearing(i, k) => {
-            let node = asm.bearings[i].node;
-            match k {
-                0 => q(node, dof::X),
-                1 => q(node, dof::Y),
-                2 => sim.bearing_force(i).0,
-                3 => sim.bearing_force(i).1,
-                _ => p.stats.r_max[i],
-            }
-        }
-        Role::Gear(node, k) => q(node, [dof::X, dof::Y, dof::TZ][k as usize]),
-        Role::Mesh(i, k) => match k {
-            0 => sim.mesh_deflection(i),
-            1 => sim.mesh_stiffness_of(i) * sim.mesh_deflection(i),
-            2 => sim.mesh_stiffness_of(i),
-            3 => (p.stats.force_sq_sum[i] / p.stats.samples.max(1) as f64).sqrt(),
-            _ => p.stats.force_max[i],
-        },
-        Role::OutputSpeed => {
-            let node = asm.model.generator_node_or_support().expect("the table has output_speed only with a generator node");
-            asm.topology.eta_of_node(node) * sim.operating_point().speed_rad_s + sim.state.v[dof_index(node, dof::TZ)]
-        }
-        Role::InputShaftTorque | Role::GeneratorShaftTorque | Role::GeneratorTorqueOutput => {
-            let name = match role {
-                Role::InputShaftTorque => "input_shaft_torque",
-                Role::GeneratorShaftTorque => "generator_shaft_torque",
-                _ => "generator_torque",
-            };
-            p.torques.iter().find(|t| t.name == name).map_or(f64::NAN, |t| t.value(&sim.state.q, &sim.state.v))
-        }
-        Role::RotorSpeed => sim.node_speed(asm.model.input_node),
-        Role::RotorAzimuth => sim.input_angle(),
-        Role::GeneratorSpeed => {
-            let node = asm.model.generator_node_or_support().expect("the torque drive has a generator node");
-            sim.node_speed(node)
-        }
-        Role::TrainSpeed => sim.train_speed(),
-        _ => f64::NAN,
-    }
-}
-
-/// UUID v5 (SHA-1) of the serialised state, its integrity check.
-fn checksum(json: &[u8]) -> String {
-    uuid::Uuid::new_v5(&uuid::Uuid::from_bytes(*b"drivetrain-state"), json).to_string()
-}
-
-impl Instance {
-    /// Everything in a saved state that this instance's model and the
-    /// setters would refuse, refused here too (a checksum catches damage,
-    /// this catches states written by hand or by another build).
-    fn check_serial(&self, s: &SerialState) -> Result<(), String> {
-        let finite = |name: &str, v: f64| if v.is_finite() { Ok(()) } else { Err(format!("{name} = {v} is not finite")) };
-        let len = |name: &str, got: usize, want: usize| {
-            if got == want {
-                Ok(())
-            } else {
-                Err(format!("{name} has {got} entries, the model needs {want}"))
-            }
-        };
-        finite("time", s.time)?;
-        finite("inputs.0", s.inputs.0)?;
-        finite("inputs.1", s.inputs.1)?;
-        let p = &s.params;
-        check_params(p, &self.base_model)?;
-        if let Some(sp) = &s.plant {
-            let m = &self.base_model;
-            let n_dof = 5 * m.validate().map_err(|e| e.to_string())?.n_nodes;
-            for (name, v) in [("state.q", &sp.state.q), ("state.v", &sp.state.v), ("state.a", &sp.state.a)] {
-                len(name, v.len(), n_dof)?;
-                if let Some(x) = v.iter().find(|x| !x.is_finite()) {
-                    return Err(format!("{name} holds {x}"));
-                }
-            }
-            for (name, v) in [("state.t", sp.state.t), ("phase", sp.phase), ("reference_speed", sp.reference_speed), ("carry", sp.carry)] {
-                finite(name, v)?;
-            }
-            if !(sp.carry >= 0.0 && sp.carry < crate::analysis::time_response::MIN_STEP_FRACTION * p.newmark_step) {
-                return Err(format!("carry = {} s is outside [0, 1e-3 x newmark_step)", sp.carry));
-            }
-            finite("built_for.0", sp.built_for.0)?;
-            finite("built_for.1", sp.built_for.1)?;
-            len("bearings.terms", sp.bearings.terms.len(), m.bearings.len())?;
-            if sp.bearings.terms.iter().flatten().any(|x| !x.is_finite()) {
-                return Err("bearing terms hold a non-finite value".into());
-            }
-            len("stats.force_sq_sum", sp.stats.force_sq_sum.len(), m.meshes.len())?;
-            len("stats.force_max", sp.stats.force_max.len(), m.meshes.len())?;
-            len("stats.r_max", sp.stats.r_max.len(), m.bearings.len())?;
-            if sp.stats.force_sq_sum.iter().chain(&sp.stats.r_max).any(|x| !(x.is_finite() && *x >= 0.0)) {
-                return Err("step statistics must be finite and >= 0".into());
-            }
-            if sp.stats.force_max.iter().any(|x| !x.is_finite() && *x != f64::NEG_INFINITY) {
-                return Err("stats.force_max holds a non-finite value".into());
-            }
-        }
-        Ok(())
-    }
-}
-
-/// The parameter ranges the setters enforce, for states restored whole.
-fn check_params(p: &Params, model: &Model) -> Result<(), String> {
-    let range = |name: &str, v: f64, lo: f64, hi: f64| {
-        if v.is_finite() && v >= lo && v <= hi {
-            Ok(())
-        } else {
-            Err(format!("{name} = {v} is outside [{lo}, {hi}]"))
-        }
-    };
-    if !(1..=2).contains(&p.bearing_model) {
-        return Err(format!("bearing_model = {} must be 1 or 2", p.bearing_model));
-    }
-    if !(1..=2).contains(&p.mesh_stiffness_model) {
-        return Err(format!("mesh_stiffness_model = {} must be 1 or 2", p.mesh_stiffness_model));
-    }
-    range("newmark_step", p.newmark_step, NEWMARK_STEP_RANGE.0, NEWMARK_STEP_RANGE.1)?;
-    range("gravity", p.gravity, 0.0, f64::MAX)?;
-    range("journal_min_speed", p.journal_min_speed, 0.0, f64::MAX)?;
-    range("initial_rotor_speed", p.initial_rotor_speed, -f64::MAX, f64::MAX)?;
-    if p.unbalances.len() != model.unbalances.len()
-        || p.support_stiffness.len() != model.torsional_supports.len()
-        || p.support_damping.len() != model.torsional_supports.len()
-    {
-        return Err("parameter vectors do not match the model's unbalances and supports".into());
-    }
-    for (name, v) in p
-        .unbalances
-        .iter()
-        .map(|v| ("unbalance", *v))
-        .chain(p.support_stiffness.iter().map(|v| ("support stiffness", *v)))
-        .chain(p.support_damping.iter().map(|v| ("support damping", *v)))
-    {
-        range(name, v, 0.0, f64::MAX)?;
-    }
-    if p.max_internal_steps < 1 {
-        return Err(format!("max_internal_steps = {} must be >= 1", p.max_internal_steps));
-    }
-    if p.reduced_modes < 0 {
-        return Err(format!("reduced_modes = {} must be >= 0", p.reduced_modes));
-    }
-    Ok(())
-}
-
-/// The Newmark steps the FMU accepts [s]: below 1e-7 s a 1 s communication
-/// step would take 1e7 internal steps; above 1e-3 s no mesh is resolved.
-pub const NEWMARK_STEP_RANGE: (f64, f64) = (1e-7, 1e-3);
-
-/// The serialisable part of a snapshot: enough to rebuild the plant in a
-/// fresh instance (of the same FMU) and continue bit for bit.
-#[derive(Serialize, Deserialize)]
-pub struct SerialState {
-    pub guid: String,
-    pub mode: Mode,
-    #[serde(default)]
-    pub first_step_pending: bool,
-    pub time: f64,
-    pub inputs: (f64, f64),
-    pub params: Params,
-    pub plant: Option<SerialPlant>,
-}
-
-#[derive(Serialize, Deserialize)]
-pub struct SerialPlant {
-    pub state: crate::analysis::newmark::State,
-    pub phase: f64,
-    /// Input-shaft speed of the operating point (torque drive: Ω_ref) [rad/s].
-    pub reference_speed: f64,
-    /// The operating point's bearing terms, restored as saved.
-    pub bearings: crate::analysis::time_response::BearingRecord,
-    /// Time carried into the next step [s].
-    pub carry: f64,
-    pub built_for: (f64, f64),
-    pub stats: Stats,
-}
-
-impl Instance {
-    pub fn serialize(&self, s: &Snapshot) -> Vec<u8> {
-        let ser = SerialState {
-            guid: self.table.guid(),
-            mode: s.mode,
-            first_step_pending: s.first_step_pending,
-            time: s.time,
-            inputs: s.inputs,
-            params: s.params.clone(),
-            plant: s.plant.as_ref().map(|p| SerialPlant {
-                state: p.sim.state.clone(),
-                phase: p.sim.phase,
-                reference_speed: p.sim.operating_point().speed_rad_s,
-                bearings: p.sim.bearing_record(),
-                carry: p.sim.carry,
-                built_for: p.built_for,
-                stats: p.stats.clone(),
-            }),
-        };
-        let json = serde_json::to_vec(&ser).expect("state serialises");
+    pub fn serialize(&self, s: &Snapshot<S>) -> Vec<u8> {
+        let frame = Frame { guid: self.slave.guid(), fmi_state: s.state, time: s.time, slave: self.slave.serialize_saved(&s.slave) };
+        let json = serde_json::to_vec(&frame).expect("state serialises");
         // A checksum line first: any flipped bit is refused, not integrated.
         let mut out = checksum(&json).into_bytes();
         out.push(b'\n');
@@ -1027,50 +242,25 @@ impl Instance {
         out
     }
 
-    pub fn deserialize(&mut self, bytes: &[u8]) -> Result<Snapshot, String> {
+    pub fn deserialize(&mut self, bytes: &[u8]) -> Result<Snapshot<S>, String> {
         let corrupt = |why: String| format!("serialized FMU state is corrupt: {why}");
         let nl = bytes.iter().position(|&b| b == b'\n').ok_or_else(|| corrupt("no checksum line".into()))?;
         let (sum, json) = (&bytes[..nl], &bytes[nl + 1..]);
         if sum != checksum(json).as_bytes() {
             return Err(corrupt(format!("checksum mismatch ({} bytes)", bytes.len())));
         }
-        let ser: SerialState = serde_json::from_slice(json).map_err(|e| corrupt(e.to_string()))?;
-        if ser.guid != self.table.guid() {
-            return Err(format!("serialized FMU state belongs to another FMU (GUID {})", ser.guid));
+        // The GUID first, so a state of another FMU is named as such.
+        let value: serde_json::Value = serde_json::from_slice(json).map_err(|e| corrupt(e.to_string()))?;
+        let guid = value.get("guid").and_then(serde_json::Value::as_str).unwrap_or("");
+        if guid != self.slave.guid() {
+            return Err(format!("serialized FMU state belongs to another FMU (GUID {guid:?})"));
         }
-        self.check_serial(&ser).map_err(corrupt)?;
-        let plant = match ser.plant {
-            None => None,
-            Some(sp) => {
-                // Rebuild the operating point's system, then overwrite the state.
-                let saved = (self.params.clone(), self.inputs, self.plant.take());
-                self.params = ser.params.clone();
-                self.inputs = sp.built_for;
-                let built = self.build_plant().and_then(|_| {
-                    let p = self.plant.as_mut().expect("built");
-                    let op = p.sim.operating_point();
-                    p.sim.restore_operating_point(crate::assembly::OperatingPoint { speed_rad_s: sp.reference_speed, ..op }, &sp.bearings)
-                });
-                let mut plant = self.plant.take();
-                self.params = saved.0;
-                self.inputs = saved.1;
-                self.plant = saved.2;
-                built?;
-                let p = plant.as_mut().expect("built");
-                p.sim.phase = sp.phase;
-                p.sim.set_state(sp.state)?;
-                p.sim.carry = sp.carry;
-                p.stats = sp.stats;
-                plant
-            }
-        };
-        Ok(Snapshot {
-            mode: ser.mode,
-            time: ser.time,
-            inputs: ser.inputs,
-            params: ser.params,
-            plant,
-            first_step_pending: ser.first_step_pending,
-        })
+        let frame: Frame<S::Serial> = serde_json::from_value(value).map_err(|e| corrupt(e.to_string()))?;
+        if !frame.time.is_finite() {
+            return Err(corrupt(format!("time = {} is not finite", frame.time)));
+        }
+        let ctx = Ctx { state: frame.fmi_state, log: &self.log };
+        let slave = self.slave.deserialize_saved(frame.slave, &ctx).map_err(corrupt)?;
+        Ok(Snapshot { state: frame.fmi_state, time: frame.time, slave })
     }
 }

@@ -1,10 +1,16 @@
 //! The FMI 2.0 Co-Simulation layer: thin and generic. `abi` is the C ABI,
-//! `instance` the state machine and the value-reference adapter, `variables`
-//! the one variable table, `xml` the modelDescription.xml generated from it,
-//! `package` the .fmu archive. The physics stays in the library.
+//! `instance` the generic instance (state machine, communication time,
+//! FMU-state frame), `logging` its logger, `slave` the contract with the
+//! model behind it, `drivetrain` that model: the adapter from value
+//! references to the library's simulator. `variables` is the one variable
+//! table, `xml` the modelDescription.xml generated from it, `package` the
+//! .fmu archive. The physics stays in the library.
 
 pub mod abi;
+pub mod drivetrain;
 pub mod instance;
+pub mod logging;
 pub mod package;
+pub mod slave;
 pub mod variables;
 pub mod xml;

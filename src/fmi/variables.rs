@@ -23,7 +23,7 @@ impl Causality {
 }
 
 #[derive(Debug, Clone, PartialEq)]
-pub enum Start {
+pub enum StartValue {
     Real(f64),
     Integer(i32),
     Boolean(bool),
@@ -86,7 +86,7 @@ pub struct Variable {
     pub causality: Causality,
     /// SI unit of a Real, as declared in UnitDefinitions.
     pub unit: Option<&'static str>,
-    pub start: Start,
+    pub start: StartValue,
     pub role: Role,
 }
 
@@ -124,16 +124,16 @@ impl Variable {
     }
     pub fn type_name(&self) -> &'static str {
         match self.start {
-            Start::Real(_) => "Real",
-            Start::Integer(_) => "Integer",
-            Start::Boolean(_) => "Boolean",
-            Start::String(_) => "String",
+            StartValue::Real(_) => "Real",
+            StartValue::Integer(_) => "Integer",
+            StartValue::Boolean(_) => "Boolean",
+            StartValue::String(_) => "String",
         }
     }
     pub fn variability(&self) -> &'static str {
         match (self.causality, &self.start) {
             (Causality::Parameter, _) => "fixed",
-            (_, Start::Real(_)) => "continuous",
+            (_, StartValue::Real(_)) => "continuous",
             _ => "discrete",
         }
     }
@@ -169,10 +169,11 @@ impl VariableTable {
     /// unbalances and torsional supports decide the variables).
     pub fn for_model(model: &Model, drive: Drive) -> VariableTable {
         let mut v: Vec<Variable> = Vec::new();
-        let mut push = |name: String, description: String, causality: Causality, unit: Option<&'static str>, start: Start, role: Role| {
-            let vr = v.len() as u32;
-            v.push(Variable { vr, name, description, causality, unit, start, role });
-        };
+        let mut push =
+            |name: String, description: String, causality: Causality, unit: Option<&'static str>, start: StartValue, role: Role| {
+                let vr = v.len() as u32;
+                v.push(Variable { vr, name, description, causality, unit, start, role });
+            };
         use Causality::*;
         let gen = model.generator_node_or_support();
         match drive {
@@ -182,7 +183,7 @@ impl VariableTable {
                     "Input shaft speed (held over a communication step)".into(),
                     Input,
                     Some("rad/s"),
-                    Start::Real(100.0),
+                    StartValue::Real(100.0),
                     Role::InputSpeed,
                 );
                 push(
@@ -190,7 +191,7 @@ impl VariableTable {
                     "Input torque on the input node, reacted by the generator support".into(),
                     Input,
                     Some("N.m"),
-                    Start::Real(0.0),
+                    StartValue::Real(0.0),
                     Role::InputTorque,
                 );
             }
@@ -203,7 +204,7 @@ impl VariableTable {
                     ),
                     Input,
                     Some("N.m"),
-                    Start::Real(0.0),
+                    StartValue::Real(0.0),
                     Role::RotorTorque,
                 );
                 push(
@@ -214,7 +215,7 @@ impl VariableTable {
                     ),
                     Input,
                     Some("N.m"),
-                    Start::Real(0.0),
+                    StartValue::Real(0.0),
                     Role::GeneratorTorqueInput,
                 );
             }
@@ -224,7 +225,7 @@ impl VariableTable {
             "Bearing model for all bearings: 1 roller (linear), 2 short journal".into(),
             Parameter,
             None,
-            Start::Integer(1),
+            StartValue::Integer(1),
             Role::BearingModel,
         );
         push(
@@ -232,7 +233,7 @@ impl VariableTable {
             "Mesh stiffness: 1 Cai time-varying, 2 constant mean".into(),
             Parameter,
             None,
-            Start::Integer(1),
+            StartValue::Integer(1),
             Role::MeshStiffnessModel,
         );
         push(
@@ -240,7 +241,7 @@ impl VariableTable {
             "Internal Newmark average-acceleration step".into(),
             Parameter,
             Some("s"),
-            Start::Real(model.newmark_step_s.unwrap_or(1e-5)),
+            StartValue::Real(model.newmark_step_s.unwrap_or(1e-5)),
             Role::NewmarkStep,
         );
         for (i, u) in model.unbalances.iter().enumerate() {
@@ -249,7 +250,7 @@ impl VariableTable {
                 format!("Unbalance m*e of the body on node {}", u.node),
                 Parameter,
                 Some("kg.m"),
-                Start::Real(u.magnitude_kg_m),
+                StartValue::Real(u.magnitude_kg_m),
                 Role::Unbalance(i),
             );
         }
@@ -258,7 +259,7 @@ impl VariableTable {
             "Gravitational acceleration along -Y".into(),
             Parameter,
             Some("m/s2"),
-            Start::Real(model.gravity_m_s2),
+            StartValue::Real(model.gravity_m_s2),
             Role::Gravity,
         );
         let single = model.torsional_supports.len() == 1;
@@ -273,7 +274,7 @@ impl VariableTable {
                 format!("Torsional stiffness to ground at node {}", t.node),
                 Parameter,
                 Some("N.m/rad"),
-                Start::Real(t.stiffness_n_m_rad),
+                StartValue::Real(t.stiffness_n_m_rad),
                 Role::SupportStiffness(i),
             );
             push(
@@ -281,7 +282,7 @@ impl VariableTable {
                 format!("Torsional damping to ground at node {}", t.node),
                 Parameter,
                 Some("N.m.s/rad"),
-                Start::Real(t.damping_n_m_s_rad),
+                StartValue::Real(t.damping_n_m_s_rad),
                 Role::SupportDamping(i),
             );
         }
@@ -291,7 +292,7 @@ impl VariableTable {
                 "Rotor (input shaft) speed at the start".into(),
                 Parameter,
                 Some("rad/s"),
-                Start::Real(model.rated_input_speed_rad_s.unwrap_or(100.0)),
+                StartValue::Real(model.rated_input_speed_rad_s.unwrap_or(100.0)),
                 Role::InitialRotorSpeed,
             );
         }
@@ -300,7 +301,7 @@ impl VariableTable {
             "Start from the static equilibrium plus the steady unbalance response (false: from rest)".into(),
             Parameter,
             None,
-            Start::Boolean(true),
+            StartValue::Boolean(true),
             Role::StartAtEquilibrium,
         );
         push(
@@ -308,7 +309,7 @@ impl VariableTable {
             "Below this shaft speed journal coefficients are held at it".into(),
             Parameter,
             Some("rad/s"),
-            Start::Real(10.0),
+            StartValue::Real(10.0),
             Role::JournalMinSpeed,
         );
         push(
@@ -316,7 +317,7 @@ impl VariableTable {
             "Most internal Newmark steps one communication step may take; a longer step is refused with fmi2Error (bounds the work of one call)".into(),
             Parameter,
             None,
-            Start::Integer(1_000_000),
+            StartValue::Integer(1_000_000),
             Role::MaxInternalSteps,
         );
         if drive == Drive::Speed {
@@ -325,7 +326,7 @@ impl VariableTable {
                 "Integrator: 0 full order (default); N > 0 the modal-reduced integrator with the lowest N modes plus static vectors, basis built at the start's operating point (one mesh at most; its cut-off is logged under logEvents). Mesh-force fluctuations need the full order".into(),
                 Parameter,
                 None,
-                Start::Integer(0),
+                StartValue::Integer(0),
                 Role::ReducedModes,
             );
         }
@@ -334,7 +335,7 @@ impl VariableTable {
             "Model JSON file; empty = the packaged resource".into(),
             Parameter,
             None,
-            Start::String(String::new()),
+            StartValue::String(String::new()),
             Role::ModelFile,
         );
         for (i, b) in model.bearings.iter().enumerate() {
@@ -349,7 +350,7 @@ impl VariableTable {
             .into_iter()
             .enumerate()
             {
-                push(format!("bearing_n{n}.{s}"), d.into(), Output, Some(unit), Start::Real(0.0), Role::Bearing(i, k as u8));
+                push(format!("bearing_n{n}.{s}"), d.into(), Output, Some(unit), StartValue::Real(0.0), Role::Bearing(i, k as u8));
             }
         }
         let mut gear_nodes: Vec<usize> = model.gears.iter().map(|g| g.node).collect();
@@ -363,7 +364,7 @@ impl VariableTable {
             .into_iter()
             .enumerate()
             {
-                push(format!("gear_n{n}.{s}"), d.into(), Output, Some(unit), Start::Real(0.0), Role::Gear(n, k as u8));
+                push(format!("gear_n{n}.{s}"), d.into(), Output, Some(unit), StartValue::Real(0.0), Role::Gear(n, k as u8));
             }
         }
         let many = model.meshes.len() > 1;
@@ -379,7 +380,7 @@ impl VariableTable {
             .into_iter()
             .enumerate()
             {
-                push(format!("{base}.{s}"), d.into(), Output, Some(unit), Start::Real(0.0), Role::Mesh(i, k as u8));
+                push(format!("{base}.{s}"), d.into(), Output, Some(unit), StartValue::Real(0.0), Role::Mesh(i, k as u8));
             }
         }
         if let Some(g) = gen {
@@ -390,7 +391,7 @@ impl VariableTable {
                 ),
                 Output,
                 Some("rad/s"),
-                Start::Real(0.0),
+                StartValue::Real(0.0),
                 Role::OutputSpeed,
             );
         }
@@ -402,7 +403,7 @@ impl VariableTable {
             ),
             Output,
             Some("N.m"),
-            Start::Real(0.0),
+            StartValue::Real(0.0),
             Role::InputShaftTorque,
         );
         if let Some(g) = gen {
@@ -413,7 +414,7 @@ impl VariableTable {
                 ),
                 Output,
                 Some("N.m"),
-                Start::Real(0.0),
+                StartValue::Real(0.0),
                 Role::GeneratorShaftTorque,
             );
         }
@@ -425,7 +426,7 @@ impl VariableTable {
                         "Reaction torque of the generator support, positive opposing the generator shaft's rotation".into(),
                         Output,
                         Some("N.m"),
-                        Start::Real(0.0),
+                        StartValue::Real(0.0),
                         Role::GeneratorTorqueOutput,
                     );
                 }
@@ -447,7 +448,7 @@ impl VariableTable {
                         Role::TrainSpeed,
                     ),
                 ] {
-                    push(name.into(), d.into(), Output, Some(unit), Start::Real(0.0), role);
+                    push(name.into(), d.into(), Output, Some(unit), StartValue::Real(0.0), role);
                 }
             }
         }
@@ -456,6 +457,12 @@ impl VariableTable {
 
     pub fn get(&self, vr: u32) -> Option<&Variable> {
         self.variables.get(vr as usize)
+    }
+
+    /// The start value of the first variable with one of `roles` (the
+    /// table is where start values are declared; the instance reads them here).
+    pub fn start_of(&self, roles: &[Role]) -> Option<&StartValue> {
+        self.variables.iter().find(|v| roles.contains(&v.role)).map(|v| &v.start)
     }
 
     /// A stable fingerprint of the interface: every variable's reference,

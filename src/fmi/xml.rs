@@ -1,6 +1,6 @@
 //! modelDescription.xml, generated from the variable table with quick-xml.
 
-use super::variables::{model_identifier, Causality, Start, VariableTable, DISPLAY_UNITS, UNITS};
+use super::variables::{model_identifier, Causality, StartValue, VariableTable, DISPLAY_UNITS, UNITS};
 use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
 use quick_xml::Writer;
 
@@ -123,14 +123,14 @@ pub fn model_description(table: &VariableTable, model_name: &str) -> String {
         }
         if v.causality != Causality::Output {
             let s = match &v.start {
-                Start::Real(x) => fmt_real(*x),
-                Start::Integer(i) => i.to_string(),
-                Start::Boolean(b) => b.to_string(),
-                Start::String(s) => s.clone(),
+                StartValue::Real(x) => fmt_real(*x),
+                StartValue::Integer(i) => i.to_string(),
+                StartValue::Boolean(b) => b.to_string(),
+                StartValue::String(s) => s.clone(),
             };
             t.push_attribute(("start", s.as_str()));
         }
-        if let (Start::Integer(_), Causality::Parameter) = (&v.start, v.causality) {
+        if let (StartValue::Integer(_), Causality::Parameter) = (&v.start, v.causality) {
             let (min, max) = v.int_range();
             t.push_attribute(("min", min.to_string().as_str()));
             t.push_attribute(("max", max.to_string().as_str()));

@@ -14,7 +14,7 @@ use drivetrain::analysis::campbell::Campbell;
 use drivetrain::analysis::modal::ModalOptions;
 use drivetrain::analysis::reduced::{ReductionError, DEFAULT_TRUNCATION};
 use drivetrain::analysis::spectrum::{Peak, Window};
-use drivetrain::analysis::time_response::{MeshModel, Probe, SimOptions, Start};
+use drivetrain::analysis::time_response::{InitialCondition, MeshModel, Probe, SimOptions};
 use drivetrain::assembly::{Assembly, OperatingPoint};
 use drivetrain::elements::bearing::BearingKind;
 use std::fmt::Write as _;
@@ -103,9 +103,9 @@ pub fn run(c: &Common, a: &PaperArgs) -> Result<String, String> {
     let out = |name: &str| a.out.join(name);
     let probes: Vec<Probe> = NODES.iter().flat_map(|&n| [0, 1].map(|d| Probe { node: n, dof: d })).collect();
     let start = match a.start {
-        super::simulate::StartArg::Rest => Start::Rest,
-        super::simulate::StartArg::Static => Start::Static,
-        super::simulate::StartArg::Steady => Start::Steady,
+        super::simulate::StartArg::Rest => InitialCondition::Rest,
+        super::simulate::StartArg::Static => InitialCondition::Static,
+        super::simulate::StartArg::Steady => InitialCondition::Steady,
     };
     let mut runs = Vec::new();
     for kind in [BearingKind::Roller, BearingKind::Journal] {

@@ -5,7 +5,7 @@ use super::{load, operating_point, speed_arg};
 use crate::plot::{self, Chart, Series};
 use crate::Common;
 use drivetrain::analysis::reduced::{Truncation, DEFAULT_TRUNCATION};
-use drivetrain::analysis::time_response::{MeshModel, Probe, SimOptions, Start, TimeResponse};
+use drivetrain::analysis::time_response::{InitialCondition, MeshModel, Probe, SimOptions, TimeResponse};
 use drivetrain::elements::dof;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -99,9 +99,9 @@ pub fn options(c: &Common, a: &SimulateArgs) -> Result<SimOptions, String> {
         dt: a.dt,
         keep_last: a.keep_last.unwrap_or(a.t_end),
         start: match a.start {
-            StartArg::Rest => Start::Rest,
-            StartArg::Static => Start::Static,
-            StartArg::Steady => Start::Steady,
+            StartArg::Rest => InitialCondition::Rest,
+            StartArg::Static => InitialCondition::Static,
+            StartArg::Steady => InitialCondition::Steady,
         },
         mesh: match a.mesh {
             MeshArg::Cai => MeshModel::Cai,

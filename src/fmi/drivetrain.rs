@@ -1,0 +1,963 @@
+//! The drivetrain behind the FMI layer: the adapter from value references
+//! to the library's [`Simulator`] (the [`Slave`] the generic instance
+//! calls). Parameters, inputs, the plant and its per-step statistics live
+//! here; every number comes from the library.
+
+use super::instance::FmiState;
+use super::logging::{Log, Status};
+use super::slave::{Ctx, Slave, StepError};
+use super::variables::{model_identifier, Causality, Role, StartValue, VariableTable};
+use crate::analysis::reduced::Truncation;
+use crate::analysis::time_response::{InitialCondition, MeshModel, Simulator};
+use crate::assembly::{dof_index, Assembly, OperatingPoint};
+use crate::elements::bearing::BearingKind;
+use crate::elements::dof;
+use crate::model::{Drive, Model};
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// Parameter values (settable until fmi2ExitInitializationMode).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Params {
+    pub bearing_model: i32,
+    pub mesh_stiffness_model: i32,
+    pub newmark_step: f64,
+    pub unbalances: Vec<f64>,
+    pub gravity: f64,
+    pub support_stiffness: Vec<f64>,
+    pub support_damping: Vec<f64>,
+    pub start_at_equilibrium: bool,
+    pub journal_min_speed: f64,
+    pub model_file: String,
+    /// Torque drive: rotor speed at the start [rad/s].
+    #[serde(default)]
+    pub initial_rotor_speed: f64,
+    /// A communication step needing more internal steps is refused.
+    pub max_internal_steps: i32,
+    /// 0 full order, else the reduced integrator with this many modes.
+    #[serde(default)]
+    pub reduced_modes: i32,
+}
+
+/// Per-communication-step statistics over the internal steps.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Stats {
+    pub force_sq_sum: Vec<f64>,
+    pub force_max: Vec<f64>,
+    pub samples: usize,
+    pub r_max: Vec<f64>,
+}
+
+impl Stats {
+    /// No samples yet, sized for `n_mesh` meshes and `n_bearing` bearings.
+    fn empty(n_mesh: usize, n_bearing: usize) -> Stats {
+        Stats { force_sq_sum: vec![0.0; n_mesh], force_max: vec![f64::NEG_INFINITY; n_mesh], samples: 0, r_max: vec![0.0; n_bearing] }
+    }
+
+    /// Adds the simulator's current mesh forces (at the mesh stiffnesses
+    /// `k(i)`) and bearing orbit radii.
+    fn record(&mut self, sim: &Simulator, k: impl Fn(usize) -> f64, bearing_nodes: impl Iterator<Item = usize>) {
+        for i in 0..self.force_sq_sum.len() {
+            let f = k(i) * sim.mesh_deflection(i);
+            self.force_sq_sum[i] += f * f;
+            self.force_max[i] = self.force_max[i].max(f);
+        }
+        self.samples += 1;
+        for (j, node) in bearing_nodes.enumerate() {
+            // Squares compared, one square root per new maximum.
+            let r2 = radius_squared(&sim.state.q, node);
+            if r2 > self.r_max[j] * self.r_max[j] {
+                self.r_max[j] = r2.sqrt();
+            }
+        }
+    }
+}
+
+/// The dynamic part that a saved FMU state must restore.
+#[derive(Clone)]
+pub struct Plant {
+    pub sim: Simulator,
+    /// The shaft-torque outputs as functionals of the state.
+    pub torques: Vec<crate::assembly::TorqueProbe>,
+    pub stats: Stats,
+    /// Inputs the simulator's operating point was built for.
+    pub built_for: (f64, f64),
+}
+
+/// What an FMU state holds of the drivetrain.
+#[derive(Clone)]
+pub struct Saved {
+    inputs: (f64, f64),
+    params: Params,
+    plant: Option<Plant>,
+    first_step_pending: bool,
+}
+
+pub struct Drivetrain {
+    table: Arc<VariableTable>,
+    /// Speed drive: inputs = (input_speed, input_torque); torque drive:
+    /// (rotor_torque, generator_torque).
+    drive: Drive,
+    base_model: Model,
+    /// The FMU's resources folder (relative `model_file` paths resolve here).
+    resource_dir: Option<PathBuf>,
+    params: Params,
+    inputs: (f64, f64),
+    plant: Option<Plant>,
+    /// No fmi2DoStep yet since fmi2ExitInitializationMode: inputs set in
+    /// between recompute the start (SPEC §11.3).
+    first_step_pending: bool,
+    holding_journal: bool,
+    /// Validity warnings reported and still holding (reported once each).
+    active_warnings: Vec<String>,
+    /// Parameters set by the importer: with a `model_file`, the others take
+    /// the file's values, not the packaged model's start values.
+    set_by_user: Vec<Role>,
+}
+
+/// Parameter start values, all from the variable table (the one place they
+/// are declared); the vectors from the model, whose values the table holds too.
+fn default_params(model: &Model, table: &VariableTable) -> Params {
+    let real = |role: Role| match table.start_of(&[role]) {
+        Some(StartValue::Real(x)) => *x,
+        other => unreachable!("{role:?} has a Real start in the table, not {other:?}"),
+    };
+    let int = |role: Role| match table.start_of(&[role]) {
+        Some(StartValue::Integer(x)) => *x,
+        other => unreachable!("{role:?} has an Integer start in the table, not {other:?}"),
+    };
+    let boolean = |role: Role| match table.start_of(&[role]) {
+        Some(StartValue::Boolean(x)) => *x,
+        other => unreachable!("{role:?} has a Boolean start in the table, not {other:?}"),
+    };
+    let initial_rotor_speed = match table.start_of(&[Role::InitialRotorSpeed]) {
+        Some(StartValue::Real(x)) => *x,
+        // The speed drive has no such parameter; the value is unused there.
+        _ => model.rated_input_speed_rad_s.unwrap_or(100.0),
+    };
+    Params {
+        bearing_model: int(Role::BearingModel),
+        mesh_stiffness_model: int(Role::MeshStiffnessModel),
+        newmark_step: real(Role::NewmarkStep),
+        unbalances: model.unbalances.iter().map(|u| u.magnitude_kg_m).collect(),
+        gravity: real(Role::Gravity),
+        support_stiffness: model.torsional_supports.iter().map(|t| t.stiffness_n_m_rad).collect(),
+        support_damping: model.torsional_supports.iter().map(|t| t.damping_n_m_s_rad).collect(),
+        start_at_equilibrium: boolean(Role::StartAtEquilibrium),
+        journal_min_speed: real(Role::JournalMinSpeed),
+        model_file: String::new(),
+        initial_rotor_speed,
+        max_internal_steps: int(Role::MaxInternalSteps),
+        reduced_modes: table.start_of(&[Role::ReducedModes]).map_or(0, |s| if let StartValue::Integer(x) = s { *x } else { 0 }),
+    }
+}
+
+/// The two inputs' start values, from the variable table:
+/// (speed or rotor torque, torque or generator torque).
+fn default_inputs(table: &VariableTable) -> (f64, f64) {
+    let start = |roles: &[Role]| match table.start_of(roles) {
+        Some(StartValue::Real(x)) => *x,
+        _ => 0.0,
+    };
+    (start(&[Role::InputSpeed, Role::RotorTorque]), start(&[Role::InputTorque, Role::GeneratorTorqueInput]))
+}
+
+/// x² + y² of `node`'s lateral displacement [m²]: the bearing orbit radius
+/// squared (no overflow risk at bearing displacements, and cheaper than
+/// hypot, which costs as much as a reduced step's load).
+fn radius_squared(q: &[f64], node: usize) -> f64 {
+    let (x, y) = (q[dof_index(node, dof::X)], q[dof_index(node, dof::Y)]);
+    x * x + y * y
+}
+
+/// Default bound on the internal steps of one communication step: 1e6
+/// (10 s of simulated time at 1e-5 s, a few seconds of wall time).
+pub const DEFAULT_MAX_INTERNAL_STEPS: i32 = 1_000_000;
+
+/// Reads the packaged model from `resources/model.json` under the resource
+/// URI; the embedded default when there is none.
+fn packaged_model(resource_location: Option<&str>) -> Result<(Model, Option<PathBuf>), String> {
+    let Some(uri) = resource_location.filter(|u| !u.is_empty()) else { return Ok((Model::paper_default(), None)) };
+    let dir = PathBuf::from(file_uri_path(uri));
+    let file = dir.join("model.json");
+    // A packaged FMU always has its model: never fall back silently to another.
+    let text = std::fs::read_to_string(&file).map_err(|e| format!("{} (from resource location {uri:?}): {e}", file.display()))?;
+    let model = Model::from_json(&text).map_err(|e| format!("{}: {e}", file.display()))?;
+    Ok((model, Some(dir)))
+}
+
+/// The path a `file:` URI names (RFC 8089: file:///p, file://localhost/p and
+/// file:/p all name /p; percent-escapes decoded); anything else unchanged.
+pub(crate) fn file_uri_path(uri: &str) -> String {
+    let path = if let Some(rest) = uri.strip_prefix("file://") {
+        rest.strip_prefix("localhost").unwrap_or(rest)
+    } else if let Some(rest) = uri.strip_prefix("file:") {
+        rest
+    } else {
+        return uri.to_string();
+    };
+    percent_decode(path)
+}
+
+fn percent_decode(s: &str) -> String {
+    let b = s.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%' && i + 2 < b.len() {
+            if let Some(v) = std::str::from_utf8(&b[i + 1..i + 3]).ok().and_then(|h| u8::from_str_radix(h, 16).ok()) {
+                out.push(v);
+                i += 3;
+                continue;
+            }
+        }
+        out.push(b[i]);
+        i += 1;
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}
+
+impl Drivetrain {
+    pub fn new(model: Model, drive: Drive, resource_dir: Option<PathBuf>) -> Drivetrain {
+        let table = Arc::new(VariableTable::for_model(&model, drive));
+        Drivetrain {
+            params: default_params(&model, &table),
+            inputs: default_inputs(&table),
+            table,
+            drive,
+            base_model: model,
+            resource_dir,
+            plant: None,
+            first_step_pending: false,
+            holding_journal: false,
+            active_warnings: Vec::new(),
+            set_by_user: Vec::new(),
+        }
+    }
+
+    /// Where `model_file` points: a path or `file:` URI; relative paths
+    /// resolve against the FMU's resources folder (not the process's
+    /// working directory).
+    fn model_file_path(&self) -> std::path::PathBuf {
+        let p = std::path::PathBuf::from(file_uri_path(&self.params.model_file));
+        match &self.resource_dir {
+            Some(dir) if p.is_relative() => dir.join(p),
+            _ => p,
+        }
+    }
+
+    /// The model the parameters describe. With a `model_file`, the file's
+    /// unbalances, gravity, torsional supports and Newmark step hold unless
+    /// the importer set the matching parameter (which then wins).
+    fn configured_model(&self) -> Result<Model, String> {
+        let from_file = !self.params.model_file.is_empty();
+        let mut m = if !from_file {
+            self.base_model.clone()
+        } else {
+            let path = self.model_file_path();
+            let text =
+                std::fs::read_to_string(&path).map_err(|e| format!("model_file {:?} ({}): {e}", self.params.model_file, path.display()))?;
+            let m = Model::from_json(&text).map_err(|e| format!("model_file {:?}: {e}", self.params.model_file))?;
+            let sig = |m: &Model| {
+                let mut b: Vec<usize> = m.bearings.iter().map(|b| b.node).collect();
+                let mut g: Vec<usize> = m.gears.iter().map(|g| g.node).collect();
+                let mut me: Vec<(usize, usize)> = m.meshes.iter().map(|x| (x.driver_node, x.driven_node)).collect();
+                let u: Vec<usize> = m.unbalances.iter().map(|u| u.node).collect();
+                let t: Vec<usize> = m.torsional_supports.iter().map(|t| t.node).collect();
+                b.sort();
+                g.sort();
+                me.sort();
+                (b, g, me, u, t)
+            };
+            if sig(&m) != sig(&self.base_model) {
+                return Err(format!(
+                    "model_file {:?} does not have the packaged bearing, gear, mesh, unbalance and support nodes {:?}",
+                    self.params.model_file,
+                    sig(&self.base_model)
+                ));
+            }
+            m
+        };
+        let take = |role: Role| !from_file || self.set_by_user.contains(&role);
+        for (i, (u, &v)) in m.unbalances.iter_mut().zip(&self.params.unbalances).enumerate() {
+            if take(Role::Unbalance(i)) {
+                u.magnitude_kg_m = v;
+            }
+        }
+        if take(Role::Gravity) {
+            m.gravity_m_s2 = self.params.gravity;
+        }
+        for (i, t) in m.torsional_supports.iter_mut().enumerate() {
+            if take(Role::SupportStiffness(i)) {
+                t.stiffness_n_m_rad = self.params.support_stiffness[i];
+            }
+            if take(Role::SupportDamping(i)) {
+                t.damping_n_m_s_rad = self.params.support_damping[i];
+            }
+        }
+        if take(Role::NewmarkStep) {
+            m.newmark_step_s = Some(self.params.newmark_step);
+        }
+        m.for_drive(self.drive).map_err(|e| format!("{} drive: {e}", self.drive.name()))
+    }
+
+    /// The operating point of the current inputs; in the torque drive at
+    /// the plant's reference speed (at the start: `initial_rotor_speed`).
+    fn operating_point(&self) -> OperatingPoint {
+        let kind = if self.params.bearing_model == 2 { BearingKind::Journal } else { BearingKind::Roller };
+        let (speed, torque, gen) = match self.drive {
+            Drive::Speed => (self.inputs.0, self.inputs.1, 0.0),
+            Drive::Torque => {
+                let w = self.plant.as_ref().map_or(self.params.initial_rotor_speed, |p| p.sim.operating_point().speed_rad_s);
+                (w, self.inputs.0, self.inputs.1)
+            }
+        };
+        OperatingPoint {
+            journal_min_speed_rad_s: self.params.journal_min_speed,
+            generator_torque_n_m: gen,
+            ..OperatingPoint::new(speed, torque, kind)
+        }
+    }
+
+    /// Builds the plant from the parameters and current inputs.
+    fn build_plant(&mut self, log: &Log) -> Result<(), String> {
+        let model = self.configured_model()?;
+        let asm = Arc::new(Assembly::new(&model).map_err(|e| e.to_string())?);
+        let mesh = if self.params.mesh_stiffness_model == 2 { MeshModel::Mean } else { MeshModel::Cai };
+        let start = if self.params.start_at_equilibrium { InitialCondition::Steady } else { InitialCondition::Rest };
+        let n_mesh = asm.meshes.len();
+        let n_b = asm.bearings.len();
+        if self.drive == Drive::Speed && asm.torsion_is_free() {
+            return Err(format!(
+                "speed drive: no torsional support has stiffness ({} = 0 N.m/rad), so nothing reacts the input torque and the twist would grow without bound; give it a stiffness > 0, or use the torque drive ({})",
+                if asm.model.torsional_supports.len() == 1 { "generator_stiffness" } else { "every torsional_support_n*_stiffness" },
+                model_identifier(Drive::Torque)
+            ));
+        }
+        self.plant = None;
+        let dt = asm.model.newmark_step_s.unwrap_or(self.params.newmark_step);
+        let mut sim = Simulator::with_drive(asm, self.operating_point(), dt, mesh, start, self.drive)?;
+        if self.params.reduced_modes > 0 {
+            let asm = sim.assembly().clone();
+            let n = asm.n_dof;
+            if self.params.reduced_modes as usize >= n {
+                return Err(format!(
+                    "reduced_modes = {}: the model has {n} DOFs; use fewer modes, or 0 for the full order",
+                    self.params.reduced_modes
+                ));
+            }
+            // The per-step statistics read the bearing displacements (the
+            // mesh deflection comes from the reduced state itself).
+            let watched: Vec<usize> = asm.bearings.iter().flat_map(|b| [dof_index(b.node, dof::X), dof_index(b.node, dof::Y)]).collect();
+            let info = sim
+                .reduce(Truncation::Modes(self.params.reduced_modes as usize), &watched)
+                .map_err(|e| format!("reduced_modes = {}: {e}", self.params.reduced_modes))?;
+            log.log(
+                Status::Ok,
+                &format!(
+                    "reduced order: {} modes (cut-off {:.1} Hz) + {} static vectors = {} DOFs of {n}; basis at {} rad/s, {} N.m",
+                    info.modes,
+                    info.highest_mode_hz,
+                    info.augmented,
+                    info.modes + info.augmented,
+                    sim.operating_point().speed_rad_s,
+                    sim.operating_point().torque_n_m
+                ),
+            );
+        }
+        self.plant = Some(Plant { torques: sim.assembly().torque_probes(), sim, stats: Stats::empty(n_mesh, n_b), built_for: self.inputs });
+        self.note_journal_hold(log);
+        self.reset_stats_to_current();
+        Ok(())
+    }
+
+    fn note_journal_hold(&mut self, log: &Log) {
+        if self.params.bearing_model != 2 {
+            return;
+        }
+        let Some(p) = &self.plant else { return };
+        let asm = p.sim.assembly();
+        let w = p.sim.operating_point().speed_rad_s;
+        let slow = asm.bearings.iter().any(|b| (asm.topology.eta_of_node(b.node) * w).abs() < self.params.journal_min_speed);
+        if slow && !self.holding_journal {
+            log.log(
+                Status::Warning,
+                &format!(
+                    "input shaft speed {w} rad/s: a journal bearing turns slower than journal_min_speed = {} rad/s; its coefficients are held at that speed",
+                    self.params.journal_min_speed
+                ),
+            );
+        }
+        self.holding_journal = slow;
+    }
+
+    /// Statistics outputs before any step: the current values, as one sample.
+    fn reset_stats_to_current(&mut self) {
+        let Some(p) = &mut self.plant else { return };
+        let asm = p.sim.assembly();
+        let mut st = Stats::empty(asm.meshes.len(), asm.bearings.len());
+        st.record(&p.sim, |i| p.sim.mesh_stiffness_of(i), asm.bearings.iter().map(|b| b.node));
+        p.stats = st;
+    }
+    fn check_settable(&self, name: &str, c: Causality, state: FmiState) -> Result<(), String> {
+        match (c, state) {
+            (Causality::Output, _) => Err(format!("{name} is an output and cannot be set")),
+            (Causality::Parameter, FmiState::Instantiated | FmiState::InitializationMode) => Ok(()),
+            (Causality::Parameter, s) => {
+                Err(format!("{name} is a fixed parameter: settable only before fmi2ExitInitializationMode (state {s:?})"))
+            }
+            (Causality::Input, FmiState::Instantiated | FmiState::InitializationMode | FmiState::StepComplete) => Ok(()),
+            (Causality::Input, s) => Err(format!("{name}: inputs cannot be set in state {s:?}")),
+        }
+    }
+
+    /// The variable behind `vr` if it has the FMI type `ty`.
+    fn variable(&self, vr: u32, ty: &str) -> Result<Arc<VariableTable>, String> {
+        let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
+        if v.type_name() != ty {
+            return Err(format!("value reference {vr} ({}) is not a{} {ty}", v.name, if ty == "Integer" { "n" } else { "" }));
+        }
+        Ok(Arc::clone(&self.table))
+    }
+}
+
+impl Slave for Drivetrain {
+    type Saved = Saved;
+    type Serial = SerialState;
+    type Settings = (Params, (f64, f64));
+
+    fn instantiate(resource_location: Option<&str>, guid: Option<&str>) -> Result<Drivetrain, String> {
+        let (model, resource_dir) = packaged_model(resource_location).map_err(|e| format!("cannot read the packaged model: {e}"))?;
+        model.validate().map_err(|e| format!("packaged model: {e}"))?;
+        // One binary serves both drives: the GUID the importer read from
+        // modelDescription.xml says which interface it was packaged with.
+        let tables: Vec<(Drive, String)> =
+            [Drive::Speed, Drive::Torque].into_iter().map(|d| (d, VariableTable::for_model(&model, d).guid())).collect();
+        let Some(&(drive, _)) = tables.iter().find(|(_, g)| guid == Some(g.as_str())) else {
+            return Err(format!(
+                "GUID {guid:?} matches neither this FMU's speed drive ({}, {}) nor its torque drive ({}, {})",
+                model_identifier(Drive::Speed),
+                tables[0].1,
+                model_identifier(Drive::Torque),
+                tables[1].1
+            ));
+        };
+        model.for_drive(drive).map_err(|e| format!("packaged model, {} drive: {e}", drive.name()))?;
+        Ok(Drivetrain::new(model, drive, resource_dir))
+    }
+
+    fn guid(&self) -> String {
+        self.table.guid()
+    }
+
+    fn reset(&mut self) {
+        let table = self.table.clone();
+        self.params = default_params(&self.base_model, &table);
+        self.inputs = default_inputs(&table);
+        self.first_step_pending = false;
+        self.plant = None;
+        self.holding_journal = false;
+        self.set_by_user.clear();
+        self.active_warnings.clear();
+    }
+
+    fn exit_initialization(&mut self, ctx: &Ctx) -> Result<(), String> {
+        self.build_plant(ctx.log)?;
+        self.first_step_pending = true;
+        Ok(())
+    }
+
+    fn do_step(&mut self, t: f64, h: f64, ctx: &Ctx) -> Result<Status, StepError> {
+        let log = ctx.log;
+        let inputs = self.inputs;
+        let op = self.operating_point();
+        let Some(plant) = &mut self.plant else { return Err(StepError::Refused("fmi2DoStep: no plant (internal state lost)".into())) };
+        // Bounded work per call, checked before anything changes.
+        let (dt, internal) = (plant.sim.dt(), (h + plant.sim.carry) / plant.sim.dt());
+        if internal > self.params.max_internal_steps as f64 {
+            return Err(StepError::Refused(format!(
+                "fmi2DoStep: communicationStepSize = {h} s needs {internal:.0} internal steps of {dt} s, more than max_internal_steps = {} (raise it, or take shorter steps)",
+                self.params.max_internal_steps
+            )));
+        }
+        let first = std::mem::take(&mut self.first_step_pending);
+        if plant.built_for != inputs {
+            // Masters that connect inputs only after fmi2ExitInitializationMode
+            // (SPEC §11.3) get the start equilibrium of those inputs, not a torque step.
+            let restart = first && self.params.start_at_equilibrium;
+            let result =
+                plant.sim.set_operating_point(op).and_then(|_| if restart { plant.sim.start(InitialCondition::Steady) } else { Ok(()) });
+            if let Err(e) = result {
+                return Err(StepError::Failed(format!("fmi2DoStep at t = {t} s: new inputs {} and {}: {e}", inputs.0, inputs.1)));
+            }
+            plant.built_for = inputs;
+            let msg = if restart {
+                format!(
+                    "t = {t} s: inputs {} and {} set after fmi2ExitInitializationMode: start equilibrium recomputed",
+                    inputs.0, inputs.1
+                )
+            } else {
+                format!("t = {t} s: new inputs {} and {}: operating point updated", inputs.0, inputs.1)
+            };
+            log.log(Status::Ok, &msg);
+            if restart {
+                self.reset_stats_to_current();
+            }
+            self.note_journal_hold(log);
+        }
+        let plant = self.plant.as_mut().expect("checked above");
+        let asm = plant.sim.assembly().clone();
+        let mut st = Stats::empty(asm.meshes.len(), asm.bearings.len());
+        let record = |sim: &Simulator| st.record(sim, |i| sim.last_mesh_stiffness()[i], asm.bearings.iter().map(|b| b.node));
+        if let Err(e) = plant.sim.advance(h, record) {
+            return Err(StepError::Failed(format!("fmi2DoStep at t = {t} s, step {h} s: {e}")));
+        }
+        if st.samples > 0 {
+            plant.stats = st;
+        }
+        // Every output must be a number: a finite state can still overflow
+        // a statistic (force² of a 1e300 N.m torque).
+        let plant = self.plant.as_ref().expect("checked above");
+        for v in self.table.variables.iter().filter(|v| v.causality == Causality::Output) {
+            let x = output(plant, v.role);
+            if !x.is_finite() {
+                return Err(StepError::Failed(format!(
+                    "fmi2DoStep at t = {t} s: output {} = {x} (inputs {} and {})",
+                    v.name, inputs.0, inputs.1
+                )));
+            }
+        }
+        let warnings = validity_warnings(plant);
+        if self.drive == Drive::Torque {
+            self.note_journal_hold(log);
+        }
+        // Each condition is reported (fmi2Warning) when it starts, not at every step.
+        let keys: Vec<String> = warnings.iter().map(|(k, _)| k.clone()).collect();
+        let new: Vec<&(String, String)> = warnings.iter().filter(|(k, _)| !self.active_warnings.contains(k)).collect();
+        for (_, w) in &new {
+            log.log(Status::Warning, &format!("t = {} s: {w}", t + h));
+        }
+        let status = if new.is_empty() { Status::Ok } else { Status::Warning };
+        self.active_warnings = keys;
+        Ok(status)
+    }
+
+    fn getters_build(&self) -> bool {
+        self.plant.is_none()
+    }
+
+    fn get_real(&mut self, vr: u32, ctx: &Ctx) -> Result<f64, String> {
+        let table = self.variable(vr, "Real")?;
+        let v = table.get(vr).expect("checked");
+        let p = &self.params;
+        let value = match v.role {
+            Role::InputSpeed | Role::RotorTorque => self.inputs.0,
+            Role::InputTorque | Role::GeneratorTorqueInput => self.inputs.1,
+            Role::InitialRotorSpeed => p.initial_rotor_speed,
+            Role::NewmarkStep => p.newmark_step,
+            Role::Unbalance(i) => p.unbalances[i],
+            Role::Gravity => p.gravity,
+            Role::SupportStiffness(i) => p.support_stiffness[i],
+            Role::SupportDamping(i) => p.support_damping[i],
+            Role::JournalMinSpeed => p.journal_min_speed,
+            _ => {
+                if self.plant.is_none() {
+                    // Outputs asked for in initialization mode: build at the current settings.
+                    self.build_plant(ctx.log)?;
+                }
+                output(self.plant.as_ref().expect("built"), v.role)
+            }
+        };
+        if !value.is_finite() {
+            // Never hand out NaN or inf with fmi2OK (e.g. in the Error state
+            // after a step that overflowed, or at absurd inputs).
+            return Err(format!(
+                "{} = {value} is not a finite number (state {:?}; inputs {} and {})",
+                v.name, ctx.state, self.inputs.0, self.inputs.1
+            ));
+        }
+        Ok(value)
+    }
+
+    fn set_real(&mut self, vr: u32, value: f64, ctx: &Ctx) -> Result<(), String> {
+        let table = self.variable(vr, "Real")?;
+        let v = table.get(vr).expect("checked");
+        if !value.is_finite() {
+            return Err(format!("{} = {value}: must be a finite number", v.name));
+        }
+        self.check_settable(&v.name, v.causality, ctx.state)?;
+        let p = &mut self.params;
+        let non_negative = |x: f64| if x >= 0.0 { Ok(x) } else { Err(format!("{} = {x}: must be >= 0", v.name)) };
+        match v.role {
+            Role::InputSpeed | Role::RotorTorque => self.inputs.0 = value,
+            Role::InputTorque | Role::GeneratorTorqueInput => self.inputs.1 = value,
+            Role::InitialRotorSpeed => {
+                let limit = 10.0 * self.base_model.rated_input_speed_rad_s.unwrap_or(100.0);
+                if value.abs() > limit {
+                    return Err(format!("{} = {value}: beyond 10 x the rated speed ({limit} rad/s)", v.name));
+                }
+                p.initial_rotor_speed = value
+            }
+            Role::NewmarkStep => {
+                let (lo, hi) = NEWMARK_STEP_RANGE;
+                if !(value >= lo && value <= hi) {
+                    return Err(format!("{} = {value} s: must lie in [{lo}, {hi}] s", v.name));
+                }
+                p.newmark_step = value
+            }
+            Role::Unbalance(i) => p.unbalances[i] = non_negative(value)?,
+            Role::Gravity => p.gravity = non_negative(value)?,
+            Role::SupportStiffness(i) => p.support_stiffness[i] = non_negative(value)?,
+            Role::SupportDamping(i) => p.support_damping[i] = non_negative(value)?,
+            Role::JournalMinSpeed => p.journal_min_speed = non_negative(value)?,
+            _ => return Err(format!("{} is an output and cannot be set", v.name)),
+        }
+        if v.causality == Causality::Parameter && !self.set_by_user.contains(&v.role) {
+            self.set_by_user.push(v.role);
+        }
+        if ctx.state != FmiState::StepComplete {
+            // Settings changed before the run: any provisional plant is stale.
+            self.plant = None;
+        }
+        Ok(())
+    }
+
+    fn get_integer(&mut self, vr: u32, _ctx: &Ctx) -> Result<i32, String> {
+        let table = self.variable(vr, "Integer")?;
+        match table.get(vr).expect("checked").role {
+            Role::BearingModel => Ok(self.params.bearing_model),
+            Role::MeshStiffnessModel => Ok(self.params.mesh_stiffness_model),
+            Role::MaxInternalSteps => Ok(self.params.max_internal_steps),
+            Role::ReducedModes => Ok(self.params.reduced_modes),
+            r => unreachable!("Integer variable without a getter: {r:?}"),
+        }
+    }
+
+    fn set_integer(&mut self, vr: u32, value: i32, ctx: &Ctx) -> Result<(), String> {
+        let table = self.variable(vr, "Integer")?;
+        let v = table.get(vr).expect("checked");
+        self.check_settable(&v.name, v.causality, ctx.state)?;
+        let (lo, hi) = v.int_range();
+        if !(lo..=hi).contains(&value) {
+            return Err(format!("{} = {value}: must lie in [{lo}, {hi}]", v.name));
+        }
+        match v.role {
+            Role::MaxInternalSteps => self.params.max_internal_steps = value,
+            Role::ReducedModes => self.params.reduced_modes = value,
+            Role::BearingModel => self.params.bearing_model = value,
+            Role::MeshStiffnessModel => self.params.mesh_stiffness_model = value,
+            r => unreachable!("Integer variable without a setter: {r:?}"),
+        }
+        self.plant = None;
+        Ok(())
+    }
+
+    fn get_boolean(&mut self, vr: u32, _ctx: &Ctx) -> Result<bool, String> {
+        let table = self.variable(vr, "Boolean")?;
+        match table.get(vr).expect("checked").role {
+            Role::StartAtEquilibrium => Ok(self.params.start_at_equilibrium),
+            r => unreachable!("Boolean variable without a getter: {r:?}"),
+        }
+    }
+
+    fn set_boolean(&mut self, vr: u32, value: bool, ctx: &Ctx) -> Result<(), String> {
+        let table = self.variable(vr, "Boolean")?;
+        let v = table.get(vr).expect("checked");
+        self.check_settable(&v.name, v.causality, ctx.state)?;
+        self.params.start_at_equilibrium = value;
+        self.plant = None;
+        Ok(())
+    }
+
+    fn get_string(&mut self, vr: u32, _ctx: &Ctx) -> Result<String, String> {
+        self.variable(vr, "String")?;
+        Ok(self.params.model_file.clone())
+    }
+
+    fn set_string(&mut self, vr: u32, value: &str, ctx: &Ctx) -> Result<(), String> {
+        let table = self.variable(vr, "String")?;
+        let v = table.get(vr).expect("checked");
+        self.check_settable(&v.name, v.causality, ctx.state)?;
+        self.params.model_file = value.to_string();
+        self.plant = None;
+        Ok(())
+    }
+
+    /// Parameters and inputs: all a setter changes (besides dropping a
+    /// provisional plant, which is rebuilt on demand).
+    fn settings(&self) -> (Params, (f64, f64)) {
+        (self.params.clone(), self.inputs)
+    }
+
+    fn restore_settings(&mut self, s: (Params, (f64, f64))) {
+        self.params = s.0;
+        self.inputs = s.1;
+    }
+
+    fn save(&self) -> Saved {
+        Saved { inputs: self.inputs, params: self.params.clone(), plant: self.plant.clone(), first_step_pending: self.first_step_pending }
+    }
+
+    fn restore(&mut self, s: &Saved) {
+        self.inputs = s.inputs;
+        self.params = s.params.clone();
+        self.plant = s.plant.clone();
+        self.first_step_pending = s.first_step_pending;
+    }
+
+    fn serialize_saved(&self, s: &Saved) -> SerialState {
+        SerialState {
+            first_step_pending: s.first_step_pending,
+            inputs: s.inputs,
+            params: s.params.clone(),
+            plant: s.plant.as_ref().map(|p| SerialPlant {
+                state: p.sim.state.clone(),
+                phase: p.sim.phase,
+                reference_speed: p.sim.operating_point().speed_rad_s,
+                bearings: p.sim.bearing_record(),
+                carry: p.sim.carry,
+                built_for: p.built_for,
+                stats: p.stats.clone(),
+            }),
+        }
+    }
+
+    fn deserialize_saved(&mut self, ser: SerialState, ctx: &Ctx) -> Result<Saved, String> {
+        self.check_serial(&ser)?;
+        let plant = match ser.plant {
+            None => None,
+            Some(sp) => {
+                // Rebuild the operating point's system, then overwrite the state.
+                let saved = (self.params.clone(), self.inputs, self.plant.take());
+                self.params = ser.params.clone();
+                self.inputs = sp.built_for;
+                let built = self.build_plant(ctx.log).and_then(|_| {
+                    let p = self.plant.as_mut().expect("built");
+                    let op = p.sim.operating_point();
+                    p.sim.restore_operating_point(OperatingPoint { speed_rad_s: sp.reference_speed, ..op }, &sp.bearings)
+                });
+                let mut plant = self.plant.take();
+                self.params = saved.0;
+                self.inputs = saved.1;
+                self.plant = saved.2;
+                built?;
+                let p = plant.as_mut().expect("built");
+                p.sim.phase = sp.phase;
+                p.sim.set_state(sp.state)?;
+                p.sim.carry = sp.carry;
+                p.stats = sp.stats;
+                plant
+            }
+        };
+        Ok(Saved { inputs: ser.inputs, params: ser.params, plant, first_step_pending: ser.first_step_pending })
+    }
+}
+
+/// Where the linear model stops being trustworthy: a mesh deflection over
+/// 2 % of the normal module (tooth contact is no longer a small
+/// perturbation: 10 kN·m on the default model gives 0.44 mm, 17 %), a
+/// journal film's static eccentricity over 0.9 (the refusal is at 0.95).
+fn validity_warnings(p: &Plant) -> Vec<(String, String)> {
+    let sim = &p.sim;
+    let asm = sim.assembly();
+    let mut w = Vec::new();
+    for (i, m) in asm.meshes.iter().enumerate() {
+        let d = sim.mesh_deflection(i);
+        let mn = m.geometry.normal_module;
+        if d.abs() > 0.02 * mn {
+            w.push((format!("mesh {i}"), format!(
+                "mesh {}-{}: deflection {d:.3e} m is {:.1} % of the normal module {mn} m (over 2 %): the linear mesh model is outside its range",
+                m.driver_node,
+                m.driven_node,
+                100.0 * d.abs() / mn
+            )));
+        }
+    }
+    if sim.operating_point().bearings == BearingKind::Journal {
+        for (site, (_, _, e0)) in asm.bearings.iter().zip(sim.bearing_terms()) {
+            if let Some(j) = site.journal {
+                let e = e0.norm() / j.radial_clearance_m;
+                if e > 0.9 {
+                    w.push((
+                        format!("journal {}", site.node),
+                        format!("journal bearing at node {}: static eccentricity ratio {e:.3} is over 0.9 (refused at 0.95)", site.node),
+                    ));
+                }
+            }
+        }
+    }
+    w
+}
+
+/// An output's value from the plant.
+fn output(p: &Plant, role: Role) -> f64 {
+    let sim = &p.sim;
+    let asm = sim.assembly();
+    let q = |node: usize, d: usize| sim.state.q[dof_index(node, d)];
+    match role {
+        Role::Bearing(i, k) => {
+            let node = asm.bearings[i].node;
+            match k {
+                0 => q(node, dof::X),
+                1 => q(node, dof::Y),
+                2 => sim.bearing_force(i).0,
+                3 => sim.bearing_force(i).1,
+                _ => p.stats.r_max[i],
+            }
+        }
+        Role::Gear(node, k) => q(node, [dof::X, dof::Y, dof::TZ][k as usize]),
+        Role::Mesh(i, k) => match k {
+            0 => sim.mesh_deflection(i),
+            1 => sim.mesh_stiffness_of(i) * sim.mesh_deflection(i),
+            2 => sim.mesh_stiffness_of(i),
+            3 => (p.stats.force_sq_sum[i] / p.stats.samples.max(1) as f64).sqrt(),
+            _ => p.stats.force_max[i],
+        },
+        Role::OutputSpeed => {
+            let node = asm.model.generator_node_or_support().expect("the table has output_speed only with a generator node");
+            asm.topology.eta_of_node(node) * sim.operating_point().speed_rad_s + sim.state.v[dof_index(node, dof::TZ)]
+        }
+        Role::InputShaftTorque | Role::GeneratorShaftTorque | Role::GeneratorTorqueOutput => {
+            let name = match role {
+                Role::InputShaftTorque => "input_shaft_torque",
+                Role::GeneratorShaftTorque => "generator_shaft_torque",
+                _ => "generator_torque",
+            };
+            p.torques.iter().find(|t| t.name == name).map_or(f64::NAN, |t| t.value(&sim.state.q, &sim.state.v))
+        }
+        Role::RotorSpeed => sim.node_speed(asm.model.input_node),
+        Role::RotorAzimuth => sim.input_angle(),
+        Role::GeneratorSpeed => {
+            let node = asm.model.generator_node_or_support().expect("the torque drive has a generator node");
+            sim.node_speed(node)
+        }
+        Role::TrainSpeed => sim.train_speed(),
+        _ => f64::NAN,
+    }
+}
+
+impl Drivetrain {
+    /// Everything in a saved state that this instance's model and the
+    /// setters would refuse, refused here too (a checksum catches damage,
+    /// this catches states written by hand or by another build).
+    fn check_serial(&self, s: &SerialState) -> Result<(), String> {
+        let finite = |name: &str, v: f64| if v.is_finite() { Ok(()) } else { Err(format!("{name} = {v} is not finite")) };
+        let len = |name: &str, got: usize, want: usize| {
+            if got == want {
+                Ok(())
+            } else {
+                Err(format!("{name} has {got} entries, the model needs {want}"))
+            }
+        };
+        finite("inputs.0", s.inputs.0)?;
+        finite("inputs.1", s.inputs.1)?;
+        let p = &s.params;
+        check_params(p, &self.base_model)?;
+        if let Some(sp) = &s.plant {
+            let m = &self.base_model;
+            let n_dof = 5 * m.validate().map_err(|e| e.to_string())?.n_nodes;
+            for (name, v) in [("state.q", &sp.state.q), ("state.v", &sp.state.v), ("state.a", &sp.state.a)] {
+                len(name, v.len(), n_dof)?;
+                if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+                    return Err(format!("{name} holds {x}"));
+                }
+            }
+            for (name, v) in [("state.t", sp.state.t), ("phase", sp.phase), ("reference_speed", sp.reference_speed), ("carry", sp.carry)] {
+                finite(name, v)?;
+            }
+            if !(sp.carry >= 0.0 && sp.carry < crate::analysis::time_response::MIN_STEP_FRACTION * p.newmark_step) {
+                return Err(format!("carry = {} s is outside [0, 1e-3 x newmark_step)", sp.carry));
+            }
+            finite("built_for.0", sp.built_for.0)?;
+            finite("built_for.1", sp.built_for.1)?;
+            len("bearings.terms", sp.bearings.terms.len(), m.bearings.len())?;
+            if sp.bearings.terms.iter().flatten().any(|x| !x.is_finite()) {
+                return Err("bearing terms hold a non-finite value".into());
+            }
+            len("stats.force_sq_sum", sp.stats.force_sq_sum.len(), m.meshes.len())?;
+            len("stats.force_max", sp.stats.force_max.len(), m.meshes.len())?;
+            len("stats.r_max", sp.stats.r_max.len(), m.bearings.len())?;
+            if sp.stats.force_sq_sum.iter().chain(&sp.stats.r_max).any(|x| !(x.is_finite() && *x >= 0.0)) {
+                return Err("step statistics must be finite and >= 0".into());
+            }
+            if sp.stats.force_max.iter().any(|x| !x.is_finite() && *x != f64::NEG_INFINITY) {
+                return Err("stats.force_max holds a non-finite value".into());
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The parameter ranges the setters enforce, for states restored whole.
+fn check_params(p: &Params, model: &Model) -> Result<(), String> {
+    let range = |name: &str, v: f64, lo: f64, hi: f64| {
+        if v.is_finite() && v >= lo && v <= hi {
+            Ok(())
+        } else {
+            Err(format!("{name} = {v} is outside [{lo}, {hi}]"))
+        }
+    };
+    if !(1..=2).contains(&p.bearing_model) {
+        return Err(format!("bearing_model = {} must be 1 or 2", p.bearing_model));
+    }
+    if !(1..=2).contains(&p.mesh_stiffness_model) {
+        return Err(format!("mesh_stiffness_model = {} must be 1 or 2", p.mesh_stiffness_model));
+    }
+    range("newmark_step", p.newmark_step, NEWMARK_STEP_RANGE.0, NEWMARK_STEP_RANGE.1)?;
+    range("gravity", p.gravity, 0.0, f64::MAX)?;
+    range("journal_min_speed", p.journal_min_speed, 0.0, f64::MAX)?;
+    range("initial_rotor_speed", p.initial_rotor_speed, -f64::MAX, f64::MAX)?;
+    if p.unbalances.len() != model.unbalances.len()
+        || p.support_stiffness.len() != model.torsional_supports.len()
+        || p.support_damping.len() != model.torsional_supports.len()
+    {
+        return Err("parameter vectors do not match the model's unbalances and supports".into());
+    }
+    for (name, v) in p
+        .unbalances
+        .iter()
+        .map(|v| ("unbalance", *v))
+        .chain(p.support_stiffness.iter().map(|v| ("support stiffness", *v)))
+        .chain(p.support_damping.iter().map(|v| ("support damping", *v)))
+    {
+        range(name, v, 0.0, f64::MAX)?;
+    }
+    if p.max_internal_steps < 1 {
+        return Err(format!("max_internal_steps = {} must be >= 1", p.max_internal_steps));
+    }
+    if p.reduced_modes < 0 {
+        return Err(format!("reduced_modes = {} must be >= 0", p.reduced_modes));
+    }
+    Ok(())
+}
+
+/// The Newmark steps the FMU accepts [s]: below 1e-7 s a 1 s communication
+/// step would take 1e7 internal steps; above 1e-3 s no mesh is resolved.
+pub const NEWMARK_STEP_RANGE: (f64, f64) = (1e-7, 1e-3);
+
+/// The drivetrain's part of a serialised FMU state (the generic frame adds
+/// the GUID, FMI state and time): enough to rebuild the plant in a fresh
+/// instance of the same FMU and continue bit for bit.
+#[derive(Serialize, Deserialize)]
+pub struct SerialState {
+    #[serde(default)]
+    pub first_step_pending: bool,
+    pub inputs: (f64, f64),
+    pub params: Params,
+    pub plant: Option<SerialPlant>,
+}
+
+#[derive(Serialize, Deserialize)]
+pub struct SerialPlant {
+    pub state: crate::analysis::newmark::State,
+    pub phase: f64,
+    /// Input-shaft speed of the operating point (torque drive: Ω_ref) [rad/s].
+    pub reference_speed: f64,
+    /// The operating point's bearing terms, restored as saved.
+    pub bearings: crate::analysis::time_response::BearingRecord,
+    /// Time carried into the next step [s].
+    pub carry: f64,
+    pub built_for: (f64, f64),
+    pub stats: Stats,
+}

@@ -1,0 +1,70 @@
+//! The contract between the generic FMI instance and the model behind it
+//! (the Reference-FMUs' `model.h`): value references in and out, the
+//! initialisation, one communication step, and what an FMU state holds.
+//! The generic side owns the state machine, the communication time, the
+//! logger and the FMU-state frame; an implementation owns everything a
+//! value reference names.
+
+use super::instance::FmiState;
+use super::logging::{Log, Status};
+use serde::{de::DeserializeOwned, Serialize};
+
+/// What a slave sees of its instance during a call.
+pub struct Ctx<'a> {
+    /// The FMI state the call was made in (setters refuse by causality and state).
+    pub state: FmiState,
+    pub log: &'a Log,
+}
+
+/// Why a communication step did not complete.
+#[derive(Debug)]
+pub enum StepError {
+    /// Refused before anything changed: the instance stays usable.
+    Refused(String),
+    /// Failed part-way: the instance goes to the Error state.
+    Failed(String),
+}
+
+pub trait Slave: Sized {
+    /// The dynamic part an FMU state restores (in memory).
+    type Saved: Clone;
+    /// Its serialisable form (fmi2SerializeFMUstate), flattened into the
+    /// generic frame's JSON object.
+    type Serial: Serialize + DeserializeOwned;
+    /// Everything the setters change, for all-or-nothing set calls.
+    type Settings;
+
+    /// A new slave from fmi2Instantiate's resource location and GUID.
+    fn instantiate(resource_location: Option<&str>, guid: Option<&str>) -> Result<Self, String>;
+    /// The GUID of the interface this slave serves (checked on deserialize).
+    fn guid(&self) -> String;
+    /// Back to the values after [`Slave::instantiate`] (fmi2Reset).
+    fn reset(&mut self);
+    /// fmi2ExitInitializationMode: build what the steps need.
+    fn exit_initialization(&mut self, ctx: &Ctx) -> Result<(), String>;
+    /// One communication step from `t` (already checked against the
+    /// instance time) of `h` > 0 (finite). Ok: fmi2OK or fmi2Warning.
+    fn do_step(&mut self, t: f64, h: f64, ctx: &Ctx) -> Result<Status, StepError>;
+    /// True when a getter would first have to build the numerics (the
+    /// generic layer then runs it on a worker thread).
+    fn getters_build(&self) -> bool;
+
+    fn get_real(&mut self, vr: u32, ctx: &Ctx) -> Result<f64, String>;
+    fn set_real(&mut self, vr: u32, value: f64, ctx: &Ctx) -> Result<(), String>;
+    fn get_integer(&mut self, vr: u32, ctx: &Ctx) -> Result<i32, String>;
+    fn set_integer(&mut self, vr: u32, value: i32, ctx: &Ctx) -> Result<(), String>;
+    fn get_boolean(&mut self, vr: u32, ctx: &Ctx) -> Result<bool, String>;
+    fn set_boolean(&mut self, vr: u32, value: bool, ctx: &Ctx) -> Result<(), String>;
+    fn get_string(&mut self, vr: u32, ctx: &Ctx) -> Result<String, String>;
+    fn set_string(&mut self, vr: u32, value: &str, ctx: &Ctx) -> Result<(), String>;
+
+    fn settings(&self) -> Self::Settings;
+    fn restore_settings(&mut self, s: Self::Settings);
+
+    fn save(&self) -> Self::Saved;
+    fn restore(&mut self, s: &Self::Saved);
+    fn serialize_saved(&self, s: &Self::Saved) -> Self::Serial;
+    /// Checks a deserialised state as the setters would and rebuilds what
+    /// it needs; the slave itself is left as it was.
+    fn deserialize_saved(&mut self, s: Self::Serial, ctx: &Ctx) -> Result<Self::Saved, String>;
+}
