@@ -144,6 +144,45 @@ impl MeshCoupling {
     }
 }
 
+/// The mesh deflection δ = hᵀq over the mesh's 10 global DOFs (the one
+/// place it is written: statics, the Newmark update and every output).
+pub fn mesh_dot(h: &[f64; 10], dofs: &[usize; 10], q: &[f64]) -> f64 {
+    (0..10).map(|k| h[k] * q[dofs[k]]).sum()
+}
+
+/// One unbalance as a load (SPEC §7): at input-shaft speed Ω and angle φ,
+/// F = U (ηΩ)² (cos θ, sin θ) with θ = φ_u + ηφ on the x and y DOFs of its
+/// node, η the speed ratio of its shaft.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UnbalanceLoad {
+    pub node: usize,
+    pub x: usize,
+    pub y: usize,
+    pub magnitude_kg_m: f64,
+    pub phase_rad: f64,
+    pub eta: f64,
+}
+
+impl UnbalanceLoad {
+    /// |F| at the unbalance's own shaft speed `ws` [N].
+    pub fn amplitude_at_shaft_speed(&self, ws: f64) -> f64 {
+        self.magnitude_kg_m * ws * ws
+    }
+    /// |F| at input-shaft speed `omega` [N].
+    pub fn amplitude(&self, omega: f64) -> f64 {
+        self.amplitude_at_shaft_speed(self.eta * omega)
+    }
+    /// θ at input-shaft angle `phi` [rad].
+    pub fn angle(&self, phi: f64) -> f64 {
+        self.phase_rad + self.eta * phi
+    }
+    /// (F_x, F_y) at input-shaft speed `omega` and angle `phi` [N].
+    pub fn force(&self, omega: f64, phi: f64) -> (f64, f64) {
+        let (a, th) = (self.amplitude(omega), self.angle(phi));
+        (a * th.cos(), a * th.sin())
+    }
+}
+
 /// The assembled model.
 pub struct Assembly {
     pub model: Model,
@@ -410,6 +449,22 @@ impl Assembly {
     /// static load and operating-point change needs it).
     pub fn gravity_force(&self) -> Vec<f64> {
         self.gravity.clone()
+    }
+
+    /// The model's unbalances as loads, in model order.
+    pub fn unbalance_loads(&self) -> Vec<UnbalanceLoad> {
+        self.model
+            .unbalances
+            .iter()
+            .map(|u| UnbalanceLoad {
+                node: u.node,
+                x: dof_index(u.node, dof::X),
+                y: dof_index(u.node, dof::Y),
+                magnitude_kg_m: u.magnitude_kg_m,
+                phase_rad: u.phase_rad,
+                eta: self.topology.eta_of_node(u.node),
+            })
+            .collect()
     }
 
     /// Total mass [kg]: `e_xᵀ M e_x`, the mass a rigid x translation moves.

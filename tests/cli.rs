@@ -77,8 +77,19 @@ fn modal_json_and_rpm_agree() {
     let b = ok_json(&["modal", "--speed", &format!("{}", 100.0 * 60.0 / (2.0 * std::f64::consts::PI)), "--rpm", "--format", "json"]);
     let modes = a["modes"].as_array().unwrap();
     assert_eq!(modes.len(), 30);
+    // The CLI prints the library's modes (tests/modal_default.rs checks
+    // those against the dense oracle and ROSS): the JSON equals a direct
+    // call, every mode to 1e-12; the lowest is SPEC §7's 37.3 Hz torsional
+    // mode (stated to 0.1 Hz, so ±0.05).
+    let asm = drivetrain::assembly::Assembly::new(&drivetrain::model::Model::paper_default()).unwrap();
+    let lib = asm.modal(100.0, &drivetrain::analysis::modal::ModalOptions::default()).unwrap();
+    assert_eq!(lib.modes.len(), modes.len());
+    for (m, l) in modes.iter().zip(&lib.modes) {
+        let f = m["damped_frequency_hz"].as_f64().unwrap();
+        assert!((f - l.damped_frequency_hz).abs() <= 1e-12 * l.damped_frequency_hz, "CLI {f} Hz vs library {} Hz", l.damped_frequency_hz);
+    }
     let f1 = modes[0]["damped_frequency_hz"].as_f64().unwrap();
-    assert!((f1 - 37.32).abs() < 0.01, "{f1}");
+    assert!((f1 - 37.3).abs() < 0.05, "{f1}");
     assert_eq!(modes[0]["whirl"], "torsional");
     let g1 = b["modes"][0]["damped_frequency_hz"].as_f64().unwrap();
     assert!((f1 - g1).abs() < 1e-9 * f1);

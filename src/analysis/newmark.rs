@@ -55,9 +55,7 @@ pub struct State {
     pub a: Vec<f64>,
 }
 
-fn dot10(h: &[f64; 10], dofs: &[usize; 10], x: &[f64]) -> f64 {
-    (0..10).map(|k| h[k] * x[dofs[k]]).sum()
-}
+use crate::assembly::mesh_dot;
 
 impl LinearSystem {
     pub fn n(&self) -> usize {
@@ -89,7 +87,7 @@ impl LinearSystem {
         let mut hw = vec![0.0; r * r];
         for i in 0..r {
             for j in 0..r {
-                hw[i * r + j] = dot10(&self.meshes[i].h, &self.meshes[i].dofs, &w[j]);
+                hw[i * r + j] = mesh_dot(&self.meshes[i].h, &self.meshes[i].dofs, &w[j]);
             }
         }
         Ok(StepFactors { dt, a0, a1, lu, md_rows: DiagonalPair::from_bands(&self.m, &self.d), w, hw })
@@ -104,7 +102,7 @@ impl LinearSystem {
         self.k0.mul_add(q, &mut kq);
         self.d.mul_add(v, &mut kq);
         for (mt, &km) in self.meshes.iter().zip(k) {
-            let s = km * dot10(&mt.h, &mt.dofs, q) + mt.damping * dot10(&mt.h, &mt.dofs, v);
+            let s = km * mesh_dot(&mt.h, &mt.dofs, q) + mt.damping * mesh_dot(&mt.h, &mt.dofs, v);
             for j in 0..10 {
                 kq[mt.dofs[j]] += s * mt.h[j];
             }
@@ -128,7 +126,7 @@ impl LinearSystem {
         fac.md_rows.mul_add2(u1, u2, rhs, work);
         for mt in &self.meshes {
             if mt.damping != 0.0 {
-                let c = mt.damping * dot10(&mt.h, &mt.dofs, u2);
+                let c = mt.damping * mesh_dot(&mt.h, &mt.dofs, u2);
                 for j in 0..10 {
                     rhs[mt.dofs[j]] += c * mt.h[j];
                 }
@@ -141,14 +139,14 @@ impl LinearSystem {
         if r == 1 {
             let mt = &self.meshes[0];
             let sc = k[0] + a1 * mt.damping;
-            let hy = dot10(&mt.h, &mt.dofs, rhs);
+            let hy = mesh_dot(&mt.h, &mt.dofs, rhs);
             let coef = sc * hy / (1.0 + sc * fac.hw[0]);
             sub_scaled(coef, &fac.w[0], rhs);
         } else if r > 1 {
             let lu = scratch_lu(z_lu, r);
             for i in 0..r {
                 let sc = k[i] + a1 * self.meshes[i].damping;
-                lu.x[(i, 0)] = sc * dot10(&self.meshes[i].h, &self.meshes[i].dofs, rhs);
+                lu.x[(i, 0)] = sc * mesh_dot(&self.meshes[i].h, &self.meshes[i].dofs, rhs);
                 for j in 0..r {
                     lu.a[(i, j)] = (if i == j { 1.0 } else { 0.0 }) + sc * fac.hw[i * r + j];
                 }

@@ -11,7 +11,7 @@
 
 use super::newmark::{LinearSystem, State};
 use super::time_response::{Probe, SimOptions, Simulator, TimeResponse};
-use crate::assembly::{dof_index, Assembly, OperatingPoint};
+use crate::assembly::{dof_index, Assembly, OperatingPoint, UnbalanceLoad};
 use crate::elements::dof;
 use faer::linalg::solvers::{DenseSolveCore, Solve};
 use faer::{Mat, Side};
@@ -377,8 +377,8 @@ pub struct ReducedCore {
     /// Projected mesh vector and its damping (one mesh at most).
     mesh: Option<(Vec<f64>, f64)>,
     f_const_r: Vec<f64>,
-    /// Unbalance force directions projected: (Φᵀe_x, Φᵀe_y, U, phase, η).
-    unb: Vec<(Vec<f64>, Vec<f64>, f64, f64, f64)>,
+    /// Each unbalance with its force directions projected: (Φᵀe_x, Φᵀe_y, load).
+    unb: Vec<(Vec<f64>, Vec<f64>, UnbalanceLoad)>,
     /// Current direction (cos, sin) of each unbalance, advanced by a fixed
     /// rotation per nominal step and resynchronised from the exact phase
     /// every 1024 steps and after any other step.
@@ -412,12 +412,11 @@ impl ReducedCore {
         let (n, r) = (basis.basis.nrows(), basis.basis.ncols());
         let phi: Vec<f64> = (0..n).flat_map(|i| (0..r).map(move |j| (i, j))).map(|(i, j)| basis.basis[(i, j)]).collect();
         let unb = asm
-            .model
-            .unbalances
-            .iter()
+            .unbalance_loads()
+            .into_iter()
             .map(|u| {
-                let row = |d: usize| phi[dof_index(u.node, d) * r..(dof_index(u.node, d) + 1) * r].to_vec();
-                (row(dof::X), row(dof::Y), u.magnitude_kg_m, u.phase_rad, asm.topology.eta_of_node(u.node))
+                let row = |i: usize| phi[i * r..(i + 1) * r].to_vec();
+                (row(u.x), row(u.y), u)
             })
             .collect::<Vec<_>>();
         let empty = Padded::new(&[], 0);
@@ -615,15 +614,16 @@ impl ReducedCore {
     /// The load f_r at the current unbalance directions.
     fn load(&self, omega: f64, f: &mut [f64]) {
         f.copy_from_slice(&self.f_const_r);
-        for ((rx, ry, u, _, eta), d) in self.unb.iter().zip(&self.dir) {
-            let a = u * (eta * omega).powi(2);
+        for ((rx, ry, u), d) in self.unb.iter().zip(&self.dir) {
+            let a = u.amplitude(omega);
             add_two_scaled(f, (a * d.0, rx), (a * d.1, ry));
         }
     }
 
     fn sync(&mut self, phase: f64) {
-        for (d, (_, _, _, ph, eta)) in self.dir.iter_mut().zip(&self.unb) {
-            *d = ((ph + eta * phase).cos(), (ph + eta * phase).sin());
+        for (d, (_, _, u)) in self.dir.iter_mut().zip(&self.unb) {
+            let th = u.angle(phase);
+            *d = (th.cos(), th.sin());
         }
         self.since_sync = 0;
     }
@@ -635,7 +635,7 @@ impl ReducedCore {
         let nominal = dt == self.nominal.dt;
         if nominal && self.since_sync < 1023 {
             if self.rot_for != (omega, dt) {
-                self.rot = self.unb.iter().map(|(_, _, _, _, eta)| ((eta * omega * dt).cos(), (eta * omega * dt).sin())).collect();
+                self.rot = self.unb.iter().map(|(_, _, u)| ((u.eta * omega * dt).cos(), (u.eta * omega * dt).sin())).collect();
                 self.rot_for = (omega, dt);
             }
             for (d, &(c, s)) in self.dir.iter_mut().zip(&self.rot) {

@@ -220,7 +220,7 @@ impl Assembly {
             .iter()
             .map(|m| {
                 let (dofs, h) = (m.dofs(), m.h10_for_torque(op.torque_n_m));
-                let delta: f64 = (0..10).map(|k| h[k] * q[dofs[k]]).sum();
+                let delta = crate::assembly::mesh_dot(&h, &dofs, &q);
                 StaticMesh {
                     driver_node: m.driver_node,
                     driven_node: m.driven_node,

@@ -9,7 +9,7 @@
 
 use super::newmark::{LinearSystem, MeshTerm, Scratch, State, StepFactors};
 use super::reduced::{ReducedCore, ReducedModel, Truncation};
-use crate::assembly::{dof_index, Assembly, OperatingPoint};
+use crate::assembly::{dof_index, mesh_dot, Assembly, OperatingPoint, UnbalanceLoad};
 use crate::elements::bearing::{BearingCoefficients, BearingKind};
 use crate::elements::dof;
 use crate::model::Drive;
@@ -80,7 +80,7 @@ pub struct Simulator {
     /// Gravity, torques and (journal) the films' static terms f₀ + K e₀.
     f_const: Vec<f64>,
     /// (x DOF, y DOF, U [kg·m], phase [rad], η of its shaft).
-    unbalances: Vec<(usize, usize, f64, f64, f64)>,
+    unbalances: Vec<UnbalanceLoad>,
     pub state: State,
     /// Input-shaft rotation angle φ = ∫Ω dt [rad] (torque drive: the
     /// accumulated rigid angle ∫Ω_ref dt + Σφ_rb).
@@ -223,14 +223,7 @@ impl Simulator {
         let (sys, f_const) = asm.linear_system_with(&op, &bs.terms);
         let factors = sys.factorise(dt)?;
         let n = asm.n_dof;
-        let unbalances = asm
-            .model
-            .unbalances
-            .iter()
-            .map(|u| {
-                (dof_index(u.node, dof::X), dof_index(u.node, dof::Y), u.magnitude_kg_m, u.phase_rad, asm.topology.eta_of_node(u.node))
-            })
-            .collect();
+        let unbalances = asm.unbalance_loads();
         let r = sys.meshes.len();
         let mut sim = Simulator {
             bearing_terms: bs.terms,
@@ -364,12 +357,10 @@ impl Simulator {
         }
         self.f.copy_from_slice(&self.f_const);
         let w = self.op.speed_rad_s;
-        for &(ix, iy, u, ph, eta) in &self.unbalances {
-            let ws = eta * w;
-            let th = ph + eta * phi;
-            let a = u * ws * ws;
-            self.f[ix] += a * th.cos();
-            self.f[iy] += a * th.sin();
+        for u in &self.unbalances {
+            let (fx, fy) = u.force(w, phi);
+            self.f[u.x] += fx;
+            self.f[u.y] += fy;
         }
     }
 
@@ -680,7 +671,7 @@ impl Simulator {
             return d;
         }
         let m = &self.sys.meshes[i];
-        (0..10).map(|k| m.h[k] * self.state.q[m.dofs[k]]).sum()
+        mesh_dot(&m.h, &m.dofs, &self.state.q)
     }
 }
 
@@ -761,7 +752,7 @@ impl Assembly {
                     col.push(sim.state.q[i]);
                 }
                 if let Some((dofs, h)) = &mesh {
-                    let delta: f64 = (0..10).map(|k| h[k] * sim.state.q[dofs[k]]).sum();
+                    let delta = mesh_dot(h, dofs, &sim.state.q);
                     mesh_force.push(sim.k[0] * delta);
                 }
                 for ((_, col), p) in torques.iter_mut().zip(&probes) {

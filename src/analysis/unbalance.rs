@@ -30,12 +30,12 @@ impl Assembly {
     /// Complex amplitudes F̂ of shaft `s`'s unbalance forces: F = Re(F̂ e^{iΩ_s t}).
     pub fn unbalance_amplitudes(&self, s: usize, omega_s: f64) -> Vec<c64> {
         let mut f = vec![c64::new(0.0, 0.0); self.n_dof];
-        for u in self.model.unbalances.iter().filter(|u| self.topology.shaft_of(u.node) == s) {
-            let a = u.magnitude_kg_m * omega_s * omega_s;
+        for u in self.unbalance_loads().iter().filter(|u| self.topology.shaft_of(u.node) == s) {
+            let a = u.amplitude_at_shaft_speed(omega_s);
             let e = c64::new(u.phase_rad.cos(), u.phase_rad.sin());
-            f[dof_index(u.node, dof::X)] += e * a;
+            f[u.x] += e * a;
             // sin θ = Re(−i e^{iθ})
-            f[dof_index(u.node, dof::Y)] += e * c64::new(0.0, -a);
+            f[u.y] += e * c64::new(0.0, -a);
         }
         f
     }
