@@ -286,3 +286,78 @@ fn degenerate_arguments_exit_2_with_a_message() {
         assert!(err.contains("error:") && !err.contains("panicked"), "{args:?}: stderr {err:?}");
     }
 }
+
+// Issue 11 items 3–6: a closed pipe ends the output quietly; a default is a
+// physical quantity whatever unit the user types; negative values parse
+// without `=`; misuse is named, not silently accepted.
+#[test]
+fn closed_pipe_exits_quietly() {
+    use std::io::Read;
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_drivetrain"))
+        .args(["campbell", "--speeds", "0:1000:21", "--format", "csv"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Read one byte, then close our end, as `| head -c 1` does.
+    let mut first = [0u8; 1];
+    child.stdout.take().unwrap().read_exact(&mut first).unwrap();
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "exit {:?}: {err}", out.status);
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn defaults_keep_their_physical_value_with_rpm() {
+    let a = ok_json(&["campbell", "--speeds", "0:1000:3", "--format", "json"]);
+    let b = ok_json(&["--rpm", "campbell", "--format", "json"]);
+    let w = b["speeds_rad_s"].as_array().unwrap();
+    assert_eq!((w.len(), w[w.len() - 1].as_f64().unwrap()), (101, 1000.0), "campbell --rpm default sweep is 0..1000 rad/s");
+    assert_eq!(a["speeds_rad_s"][2].as_f64().unwrap(), 1000.0);
+    for cmd in ["static", "mesh-stiffness"] {
+        let v = ok_json(&["--rpm", cmd, "--format", "json"]);
+        assert_eq!(v["speed_rad_s"].as_f64().unwrap(), 100.0, "{cmd} --rpm default speed");
+    }
+    // A typed value is read in rpm.
+    let v = ok_json(&["--rpm", "static", "--speed", "60", "--format", "json"]);
+    assert!((v["speed_rad_s"].as_f64().unwrap() - 2.0 * std::f64::consts::PI).abs() < 1e-12);
+}
+
+#[test]
+fn negative_values_parse_without_equals() {
+    let csv = tmp("negdt.csv");
+    let out = run(&["simulate", "--speed", "100", "--dt", "-1e-5", "--out", csv.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(err.contains("--dt") && err.contains("must be finite and > 0"), "{err}");
+    let v = ok_json(&["modal", "--speed", "-1e2", "--modes", "2", "--format", "json"]);
+    assert_eq!(v["speed_rad_s"].as_f64().unwrap(), -100.0);
+    let out = run(&["bearing", "--bearings", "journal", "--speed", "100", "--load", "-5"]);
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("unexpected argument"), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+#[test]
+fn misuse_is_named() {
+    let csv = tmp("misuse.csv");
+    let out = run(&["simulate", "--speed", "100", "--dt", "1e-4", "--t-end", "0.005", "--keep-last", "1", "--out", csv.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    // 1/(795.8 Hz · 1e-4 s) = 12.6 steps per mesh period.
+    assert!(err.contains("12.6 steps per period of the mesh 23-34"), "{err}");
+    assert!(err.contains("--keep-last 1 s exceeds --t-end 0.005 s"), "{err}");
+    // Default output nodes: the model's disk, gear and bearing nodes.
+    let header = std::fs::read_to_string(&csv).unwrap().lines().next().unwrap().to_string();
+    for n in [1, 3, 23, 27, 30, 34, 54, 56] {
+        assert!(header.contains(&format!("node{n}_x_m")), "{header}");
+    }
+    let png = tmp("noplot.png");
+    for cmd in [vec!["static"], vec!["model"]] {
+        let mut args = cmd.clone();
+        args.extend(["--plot", png.to_str().unwrap()]);
+        let out = run(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains("draws no figure"));
+    }
+}

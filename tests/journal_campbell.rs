@@ -89,3 +89,55 @@ fn coefficients_follow_speed_and_torque() {
         assert!((a[i].k - c[i].k).norm() > 1e-3 * a[i].k.norm(), "bearing {i} did not change with torque");
     }
 }
+
+// Issue 11 item 2: the onset is the root of the followed mode's log
+// decrement, not an interpolation between grid points. Before, a 10 rad/s
+// grid gave 295.12 rad/s and a 1 rad/s grid 294.774; now a coarse and a
+// fine grid agree to 1e-9 (the root-finder stops at 1e-10 of the speed),
+// and at the onset the mode's log decrement is zero to the same order.
+#[test]
+fn onset_does_not_depend_on_the_grid() {
+    let asm = Assembly::new(&Model::paper_default()).unwrap();
+    let base = OperatingPoint::new(0.0, 0.0, BearingKind::Journal);
+    let opts = ModalOptions::default();
+    let coarse = asm.campbell_at(&base, &linspace(0.0, 1000.0, 101), &opts).unwrap().instability_onset.unwrap();
+    let fine = asm.campbell_at(&base, &linspace(250.0, 350.0, 101), &opts).unwrap().instability_onset.unwrap();
+    println!("coarse {coarse:?}\nfine {fine:?}");
+    assert!(!coarse.unstable_from_first_point && !fine.unstable_from_first_point);
+    assert!((coarse.speed_rad_s - fine.speed_rad_s).abs() < 1e-9 * fine.speed_rad_s);
+    // Just below and above the onset: the mode at its frequency is stable, then not.
+    let mode_near = |w: f64| {
+        let r = asm.modal_at(&OperatingPoint { speed_rad_s: w, ..base }, &opts).unwrap();
+        r.modes
+            .into_iter()
+            .min_by(|a, b| (a.damped_frequency_hz - fine.frequency_hz).abs().total_cmp(&(b.damped_frequency_hz - fine.frequency_hz).abs()))
+            .unwrap()
+    };
+    let (below, above) = (mode_near(fine.speed_rad_s * (1.0 - 1e-6)), mode_near(fine.speed_rad_s * (1.0 + 1e-6)));
+    assert!(below.log_decrement > 0.0 && above.log_decrement < 0.0, "{} {}", below.log_decrement, above.log_decrement);
+}
+
+// Critical speeds are solved for: the crossings of a 101-point and a
+// 201-point sweep agree to 1e-9, and the torsional mode's crossing with
+// the output shaft's 1x line is where the mode's damped frequency equals
+// 2.5Ω/2π.
+#[test]
+fn critical_speeds_do_not_depend_on_the_grid() {
+    let asm = Assembly::new(&Model::paper_default()).unwrap();
+    let opts = ModalOptions::default();
+    let a = asm.campbell(&linspace(0.0, 1000.0, 101), &opts).unwrap().critical_speeds;
+    let b = asm.campbell(&linspace(0.0, 1000.0, 201), &opts).unwrap().critical_speeds;
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x.line, y.line);
+        assert!((x.speed_rad_s - y.speed_rad_s).abs() < 1e-9 * x.speed_rad_s.max(1.0), "{} {} vs {}", x.line, x.speed_rad_s, y.speed_rad_s);
+    }
+    let c =
+        a.iter().find(|c| c.line.contains("output") && (90.0..100.0).contains(&c.speed_rad_s)).expect("torsional crossing of 1x output");
+    let m = asm.modal(c.speed_rad_s, &opts).unwrap().modes.remove(0);
+    assert!(
+        (m.damped_frequency_hz - 2.5 * c.speed_rad_s / (2.0 * PI)).abs() < 1e-8 * m.damped_frequency_hz,
+        "{c:?} {}",
+        m.damped_frequency_hz
+    );
+}

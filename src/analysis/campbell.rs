@@ -62,8 +62,9 @@ pub struct SkippedSpeed {
     pub reason: String,
 }
 
-/// The lowest speed at which a tracked mode's log decrement turns negative,
-/// interpolated between the last stable and the first unstable sweep point.
+/// The lowest speed at which a tracked mode's log decrement turns negative:
+/// bracketed by the last stable and the first unstable sweep point, then
+/// the root of the followed mode's log decrement.
 #[derive(Debug, Clone, Serialize)]
 pub struct InstabilityOnset {
     pub speed_rad_s: f64,
@@ -127,6 +128,8 @@ impl Assembly {
         let mut skipped = Vec::new();
         // Last shape of each track still alive at the previous speed.
         let mut alive: Vec<(usize, Vec<c64>)> = Vec::new();
+        // Every point's shape, per track (to follow a mode between points).
+        let mut shapes: Vec<Vec<Vec<c64>>> = Vec::new();
         for (k, &w) in speeds.iter().enumerate() {
             let op = OperatingPoint { speed_rad_s: w, ..*base };
             if let Err(reason) = self.bearing_coefficients(&op) {
@@ -159,6 +162,7 @@ impl Assembly {
                     Some(tv) => tv,
                     None => {
                         tracks.push(Track { id: tracks.len() + 1, points: Vec::new() });
+                        shapes.push(Vec::new());
                         (tracks.len() - 1, 1.0)
                     }
                 };
@@ -174,6 +178,7 @@ impl Assembly {
                     mac: value,
                     unstable: md.log_decrement < 0.0,
                 });
+                shapes[t].push(md.shape.clone());
                 next_alive.push((t, md.shape));
             }
             alive = next_alive;
@@ -183,8 +188,17 @@ impl Assembly {
             return Err(format!("no speed of the sweep could be analysed{why}"));
         }
         let lines = self.reference_lines();
-        let critical_speeds = critical_speeds(&tracks, &lines);
-        let instability_onset = instability_onset(&tracks);
+        // The mode of track t near point i, followed to speed w by MAC
+        // (None when no mode there resembles it).
+        let follow = |t: usize, i: usize, w: f64| -> Option<Mode> {
+            let op = OperatingPoint { speed_rad_s: w, ..*base };
+            let modes = self.modal_at(&op, opts).ok()?.modes;
+            let near = &shapes[t][i];
+            let best = modes.into_iter().map(|m| (mac(near, &m.shape), m)).max_by(|a, b| a.0.total_cmp(&b.0))?;
+            (best.0 >= MAC_THRESHOLD).then_some(best.1)
+        };
+        let critical_speeds = critical_speeds(&tracks, &lines, &follow);
+        let instability_onset = instability_onset(&tracks, &follow);
         Ok(Campbell {
             speeds_rad_s: speeds.to_vec(),
             torque_n_m: base.torque_n_m,
@@ -198,21 +212,61 @@ impl Assembly {
     }
 }
 
-fn instability_onset(tracks: &[Track]) -> Option<InstabilityOnset> {
+/// A track's mode followed to a speed: (index of the track, index of the
+/// nearest sweep point, speed) → the mode there.
+type Follow<'a> = dyn Fn(usize, usize, f64) -> Option<Mode> + 'a;
+
+/// The root of `g` between `a` and `b` (g(a), g(b) of opposite signs) by
+/// the Illinois variant of regula falsi, to 1e-10 of the speed; `None` if
+/// `g` cannot be evaluated somewhere on the way (the caller keeps its
+/// interpolated estimate).
+fn refine_root(mut a: f64, mut ga: f64, mut b: f64, mut gb: f64, g: &dyn Fn(f64) -> Option<f64>) -> Option<f64> {
+    let mut side = 0;
+    for _ in 0..60 {
+        let w = (a * gb - b * ga) / (gb - ga);
+        if (b - a).abs() <= 1e-10 * w.abs().max(1.0) {
+            return Some(w);
+        }
+        let gw = g(w)?;
+        if gw == 0.0 {
+            return Some(w);
+        }
+        if (gw > 0.0) == (gb > 0.0) {
+            b = w;
+            gb = gw;
+            if side == -1 {
+                ga *= 0.5;
+            }
+            side = -1;
+        } else {
+            a = w;
+            ga = gw;
+            if side == 1 {
+                gb *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    Some((a * gb - b * ga) / (gb - ga))
+}
+
+fn instability_onset(tracks: &[Track], follow: &Follow) -> Option<InstabilityOnset> {
     let mut best: Option<InstabilityOnset> = None;
-    for t in tracks {
+    for (ti, t) in tracks.iter().enumerate() {
         let first = &t.points[0];
         let found = if first.unstable {
             Some((first.speed_rad_s, first.damped_frequency_hz, true))
         } else {
-            t.points.windows(2).find(|p| !p[0].unstable && p[1].unstable).map(|p| {
-                let (a, b) = (&p[0], &p[1]);
-                let s = a.log_decrement / (a.log_decrement - b.log_decrement);
-                (
-                    a.speed_rad_s + s * (b.speed_rad_s - a.speed_rad_s),
-                    a.damped_frequency_hz + s * (b.damped_frequency_hz - a.damped_frequency_hz),
-                    false,
-                )
+            t.points.iter().enumerate().collect::<Vec<_>>().windows(2).find(|p| !p[0].1.unstable && p[1].1.unstable).map(|p| {
+                let ((ia, a), (_, b)) = (p[0], p[1]);
+                // Root of the log decrement of this mode between the two points.
+                let g = |w: f64| follow(ti, ia, w).map(|m| m.log_decrement);
+                let w = refine_root(a.speed_rad_s, a.log_decrement, b.speed_rad_s, b.log_decrement, &g).unwrap_or_else(|| {
+                    let s = a.log_decrement / (a.log_decrement - b.log_decrement);
+                    a.speed_rad_s + s * (b.speed_rad_s - a.speed_rad_s)
+                });
+                let f = follow(ti, ia, w).map_or(a.damped_frequency_hz, |m| m.damped_frequency_hz);
+                (w, f, false)
             })
         };
         if let Some((w, f, from_first)) = found {
@@ -230,14 +284,15 @@ fn instability_onset(tracks: &[Track]) -> Option<InstabilityOnset> {
     best
 }
 
-/// Crossings of each track's damped frequency with each reference line,
-/// linearly interpolated between consecutive sweep points.
-fn critical_speeds(tracks: &[Track], lines: &[ReferenceLine]) -> Vec<CriticalSpeed> {
+/// Crossings of each track's damped frequency with each reference line:
+/// bracketed by consecutive sweep points, then solved for (the mode
+/// followed by MAC), so the speed does not depend on the grid.
+fn critical_speeds(tracks: &[Track], lines: &[ReferenceLine], follow: &Follow) -> Vec<CriticalSpeed> {
     let mut out = Vec::new();
-    for t in tracks {
+    for (ti, t) in tracks.iter().enumerate() {
         for line in lines {
             let f_line = |w: f64| line.order * w / (2.0 * PI);
-            for pair in t.points.windows(2) {
+            for (ia, pair) in t.points.windows(2).enumerate() {
                 let (a, b) = (&pair[0], &pair[1]);
                 if b.speed_index != a.speed_index + 1 {
                     continue;
@@ -245,17 +300,21 @@ fn critical_speeds(tracks: &[Track], lines: &[ReferenceLine]) -> Vec<CriticalSpe
                 let ga = a.damped_frequency_hz - f_line(a.speed_rad_s);
                 let gb = b.damped_frequency_hz - f_line(b.speed_rad_s);
                 if ga > 0.0 && gb <= 0.0 || ga < 0.0 && gb >= 0.0 {
-                    let s = ga / (ga - gb);
-                    let w = a.speed_rad_s + s * (b.speed_rad_s - a.speed_rad_s);
-                    let near = if s < 0.5 { a } else { b };
+                    let g = |w: f64| follow(ti, ia, w).map(|m| m.damped_frequency_hz - f_line(w));
+                    let w = refine_root(a.speed_rad_s, ga, b.speed_rad_s, gb, &g).unwrap_or_else(|| {
+                        let s = ga / (ga - gb);
+                        a.speed_rad_s + s * (b.speed_rad_s - a.speed_rad_s)
+                    });
+                    let near = if (w - a.speed_rad_s).abs() < (b.speed_rad_s - w).abs() { a } else { b };
+                    let (whirl, log_decrement) = follow(ti, ia, w).map_or((near.whirl, near.log_decrement), |m| (m.whirl, m.log_decrement));
                     out.push(CriticalSpeed {
                         track: t.id,
                         line: line.name.clone(),
                         speed_rad_s: w,
                         speed_rpm: w * 60.0 / (2.0 * PI),
                         frequency_hz: f_line(w),
-                        whirl: near.whirl,
-                        log_decrement: near.log_decrement,
+                        whirl,
+                        log_decrement,
                     });
                 }
             }

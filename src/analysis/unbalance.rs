@@ -26,6 +26,48 @@ impl Harmonic {
     }
 }
 
+/// X of (K − ω²M + iωD) X = F̂ by a dense pivoted LU: the steady start of
+/// the time response and the sweep's grid points (results unchanged since
+/// they were first validated).
+fn harmonic_solve_dense(sys: &crate::assembly::DenseSystem, w: f64, f: &[c64]) -> Result<Vec<c64>, String> {
+    let n = f.len();
+    let a = Mat::<c64>::from_fn(n, n, |i, j| c64::new(sys.k[(i, j)] - w * w * sys.m[(i, j)], w * sys.d[(i, j)]));
+    let mut b = Mat::<c64>::from_fn(n, 1, |i, _| f[i]);
+    a.partial_piv_lu().solve_in_place(&mut b);
+    let x: Vec<c64> = (0..n).map(|i| b[(i, 0)]).collect();
+    if x.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
+        return Err("the dynamic stiffness is singular (undamped resonance)".into());
+    }
+    Ok(x)
+}
+
+/// The same by a sparse LU of the dynamic stiffness: a few hundred µs
+/// against several ms, for the peak refinement and half-power bandwidths,
+/// which take many solves (it agrees with the dense solve to ~1e-9 of the
+/// response next to a resonance, rounding in a matrix of condition ~1e7).
+pub fn harmonic_solve(sys: &crate::assembly::DenseSystem, w: f64, f: &[c64]) -> Result<Vec<c64>, String> {
+    let n = f.len();
+    let mut t = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            let (k, m, d) = (sys.k[(i, j)], sys.m[(i, j)], sys.d[(i, j)]);
+            if k != 0.0 || m != 0.0 || d != 0.0 {
+                t.push(faer::sparse::Triplet::new(i, j, c64::new(k - w * w * m, w * d)));
+            }
+        }
+    }
+    let singular = || "the dynamic stiffness is singular (undamped resonance)".to_string();
+    let a = faer::sparse::SparseColMat::<usize, c64>::try_new_from_triplets(n, n, &t).map_err(|e| format!("{e:?}"))?;
+    let lu = a.sp_lu().map_err(|_| singular())?;
+    let mut b = Mat::<c64>::from_fn(n, 1, |i, _| f[i]);
+    lu.solve_in_place(&mut b);
+    let x: Vec<c64> = (0..n).map(|i| b[(i, 0)]).collect();
+    if x.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
+        return Err(singular());
+    }
+    Ok(x)
+}
+
 impl Assembly {
     /// Complex amplitudes F̂ of shaft `s`'s unbalance forces: F = Re(F̂ e^{iΩ_s t}).
     pub fn unbalance_amplitudes(&self, s: usize, omega_s: f64) -> Vec<c64> {
@@ -40,12 +82,19 @@ impl Assembly {
         f
     }
 
+    /// The response X to shaft `s`'s unbalances alone at `op`.
+    pub fn shaft_response(&self, op: &OperatingPoint, s: usize) -> Result<Vec<c64>, String> {
+        let sys = self.system_at(op)?;
+        let w = self.topology.speed_ratio[s] * op.speed_rad_s;
+        harmonic_solve(&sys, w, &self.unbalance_amplitudes(s, w))
+            .map_err(|e| format!("unbalance response at {} rad/s: {e}", op.speed_rad_s))
+    }
+
     /// Steady-state unbalance response at `op`, one harmonic per shaft that
     /// carries unbalance (mean mesh stiffness; journal films linearised at
     /// `op`). At zero speed there is no response.
     pub fn unbalance_response(&self, op: &OperatingPoint) -> Result<Vec<Harmonic>, String> {
         let sys = self.system_at(op)?;
-        let n = self.n_dof;
         let mut out = Vec::new();
         for s in 0..self.model.shafts.len() {
             if !self.model.unbalances.iter().any(|u| self.topology.shaft_of(u.node) == s && u.magnitude_kg_m != 0.0) {
@@ -55,17 +104,8 @@ impl Assembly {
             if w == 0.0 {
                 continue;
             }
-            let a = Mat::<c64>::from_fn(n, n, |i, j| c64::new(sys.k[(i, j)] - w * w * sys.m[(i, j)], w * sys.d[(i, j)]));
-            let f = self.unbalance_amplitudes(s, w);
-            let mut b = Mat::<c64>::from_fn(n, 1, |i, _| f[i]);
-            a.partial_piv_lu().solve_in_place(&mut b);
-            let x: Vec<c64> = (0..n).map(|i| b[(i, 0)]).collect();
-            if x.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
-                return Err(format!(
-                    "unbalance response at {} rad/s: the dynamic stiffness is singular (undamped resonance)",
-                    op.speed_rad_s
-                ));
-            }
+            let x = harmonic_solve_dense(&sys, w, &self.unbalance_amplitudes(s, w))
+                .map_err(|e| format!("unbalance response at {} rad/s: {e}", op.speed_rad_s))?;
             out.push(Harmonic { shaft: s, omega: w, x });
         }
         Ok(out)
@@ -95,6 +135,53 @@ pub struct UnbalancePeak {
     pub frequency_hz: f64,
     /// max(|X|, |Y|) at the peak [m].
     pub amplitude_m: f64,
+    /// Input-shaft speeds where the amplitude falls to 1/√2 of the peak,
+    /// below and above it [rad/s]; absent when the sweep does not reach
+    /// that far down on a side.
+    pub half_power_rad_s: Option<(f64, f64)>,
+    /// API 684 amplification factor ω_peak / (ω₂ − ω₁) (half-power method).
+    pub amplification_factor: Option<f64>,
+}
+
+/// Relative tolerance of the refined peak speed and half-power speeds.
+const PEAK_TOL: f64 = 1e-7;
+
+/// The maximum of a unimodal `f` on [a, b] by golden-section search, to
+/// `tol·|x|`: (x, f(x)).
+fn golden_max(mut a: f64, mut b: f64, tol: f64, f: &mut dyn FnMut(f64) -> Result<f64, String>) -> Result<(f64, f64), String> {
+    let r = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut c, mut d) = (b - r * (b - a), a + r * (b - a));
+    let (mut fc, mut fd) = (f(c)?, f(d)?);
+    while (b - a).abs() > tol * c.abs().max(d.abs()).max(f64::MIN_POSITIVE) {
+        if fc > fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - r * (b - a);
+            fc = f(c)?;
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + r * (b - a);
+            fd = f(d)?;
+        }
+    }
+    Ok(if fc > fd { (c, fc) } else { (d, fd) })
+}
+
+/// The root of `g` between `lo` and `hi` (signs differ) by bisection, to `tol·|x|`.
+fn bisect(mut lo: f64, mut hi: f64, tol: f64, g: &mut dyn FnMut(f64) -> Result<f64, String>) -> Result<f64, String> {
+    let glo = g(lo)?;
+    while (hi - lo).abs() > tol * lo.abs().max(hi.abs()) {
+        let mid = 0.5 * (lo + hi);
+        if (g(mid)? > 0.0) == (glo > 0.0) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Ok(0.5 * (lo + hi))
 }
 
 #[derive(Debug, Clone, serde::Serialize)]
@@ -107,8 +194,10 @@ pub struct UnbalanceSweep {
 
 impl Assembly {
     /// The steady unbalance response at `nodes` over `speeds`, at the torque
-    /// and bearing kind of `base`; resonance peaks are the local maxima of
-    /// max(|X|, |Y|) over speed, refined by a parabola through three points.
+    /// and bearing kind of `base`. Resonance peaks: each local maximum of
+    /// max(|X|, |Y|) on the grid brackets one, which is then located by
+    /// golden-section search and its half-power points by bisection (to
+    /// 1e-7 relative), so neither depends on the grid.
     pub fn unbalance_sweep(&self, base: &OperatingPoint, speeds: &[f64], nodes: &[usize]) -> Result<UnbalanceSweep, String> {
         for &n in nodes {
             if n == 0 || n > self.topology.n_nodes {
@@ -142,30 +231,53 @@ impl Assembly {
                 }
             }
         }
-        let mut peaks = Vec::new();
+        let mut peaks: Vec<UnbalancePeak> = Vec::new();
         for &n in nodes {
             for s in 0..self.model.shafts.len() {
                 let series: Vec<&UnbalancePoint> = points.iter().filter(|p| p.node == n && p.excitation_shaft == s).collect();
                 let amp = |p: &UnbalancePoint| p.x_amplitude_m.max(p.y_amplitude_m);
+                // The response of node n to shaft s's unbalance at input speed w.
+                let mut at = |w: f64| -> Result<f64, String> {
+                    let x = self.shaft_response(&OperatingPoint { speed_rad_s: w, ..*base }, s)?;
+                    Ok(x[dof_index(n, dof::X)].norm().max(x[dof_index(n, dof::Y)].norm()))
+                };
                 for k in 1..series.len().saturating_sub(1) {
                     let (a, b, c) = (amp(series[k - 1]), amp(series[k]), amp(series[k + 1]));
-                    if b > a && b >= c {
-                        let (w0, w1, w2) = (series[k - 1].speed_rad_s, series[k].speed_rad_s, series[k + 1].speed_rad_s);
-                        // Vertex of the parabola through the three points (uniform or not).
-                        let d1 = (b - a) / (w1 - w0);
-                        let d2 = (c - b) / (w2 - w1);
-                        let curv = (d2 - d1) / (w2 - w0);
-                        let w = if curv < 0.0 { 0.5 * (w0 + w1) - d1 / (2.0 * curv) } else { w1 };
-                        let w = w.clamp(w0, w2);
-                        let eta = self.topology.speed_ratio[s].abs();
-                        peaks.push(UnbalancePeak {
-                            node: n,
-                            excitation_shaft: s,
-                            speed_rad_s: w,
-                            frequency_hz: eta * w / (2.0 * std::f64::consts::PI),
-                            amplitude_m: b,
-                        });
+                    if !(b > a && b >= c) {
+                        continue;
                     }
+                    // The grid only brackets the peak (a lightly damped one is
+                    // far narrower than the grid step): refine it, so the
+                    // result does not depend on the grid.
+                    let (w0, w2) = (series[k - 1].speed_rad_s, series[k + 1].speed_rad_s);
+                    let (w, peak) = golden_max(w0, w2, PEAK_TOL, &mut at)?;
+                    if peaks.iter().any(|p| p.node == n && p.excitation_shaft == s && (p.speed_rad_s - w).abs() <= 1e-5 * w.abs()) {
+                        continue;
+                    }
+                    // Half-power points: from the peak out to the first grid
+                    // point below A/√2 on each side, then bisection.
+                    let hp = peak / 2f64.sqrt();
+                    let side = |range: &mut dyn Iterator<Item = usize>| -> Result<Option<f64>, String> {
+                        for j in range {
+                            if amp(series[j]) < hp {
+                                return bisect(series[j].speed_rad_s, w, PEAK_TOL, &mut |x| Ok(at(x)? - hp)).map(Some);
+                            }
+                        }
+                        Ok(None)
+                    };
+                    let lo = side(&mut (0..k).rev())?;
+                    let hi = side(&mut (k + 1..series.len()))?;
+                    let half_power_rad_s = lo.zip(hi);
+                    let eta = self.topology.speed_ratio[s].abs();
+                    peaks.push(UnbalancePeak {
+                        node: n,
+                        excitation_shaft: s,
+                        speed_rad_s: w,
+                        frequency_hz: eta * w.abs() / (2.0 * std::f64::consts::PI),
+                        amplitude_m: peak,
+                        half_power_rad_s,
+                        amplification_factor: half_power_rad_s.map(|(l, h)| w.abs() / (h - l).abs()),
+                    });
                 }
             }
         }

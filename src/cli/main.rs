@@ -42,7 +42,7 @@ pub struct Common {
     bearings: commands::BearingArg,
     /// Input torque on the input node [N.m] (static load; journal coefficients; mesh flank).
     /// Default 0, except `paper`: 100.
-    #[arg(long, global = true, allow_negative_numbers = true)]
+    #[arg(long, global = true, allow_hyphen_values = true)]
     torque: Option<f64>,
     /// speed: the paper's rig, the input speed imposed and the torque reacted by the
     /// generator support (`fmu`: GearedDrivetrain); torque: the generator node's support
@@ -52,7 +52,7 @@ pub struct Common {
     drive: commands::fmu::DriveArg,
     /// Torque drive: generator torque [N.m], positive braking (default: the torque that
     /// balances --torque, T/|η_g|, so the speed holds).
-    #[arg(long, global = true, allow_negative_numbers = true)]
+    #[arg(long, global = true, allow_hyphen_values = true)]
     generator_torque: Option<f64>,
 }
 
@@ -66,10 +66,10 @@ enum Command {
     /// Natural frequencies, damping, log decrements and whirl at one speed.
     Modal {
         /// Input-shaft speed.
-        #[arg(long, allow_negative_numbers = true)]
+        #[arg(long, allow_hyphen_values = true)]
         speed: f64,
         /// Number of modes (lowest by damped frequency).
-        #[arg(long, default_value_t = 30)]
+        #[arg(long, allow_hyphen_values = true, default_value_t = 30)]
         modes: usize,
         /// Eigensolver: shift-invert Arnoldi (fast) or the dense oracle.
         #[arg(long, value_enum, default_value = "arnoldi")]
@@ -77,31 +77,32 @@ enum Command {
     },
     /// Campbell diagram over a speed range, with critical speeds.
     Campbell {
-        /// A:B:N — N speeds from A to B inclusive.
-        #[arg(long, default_value = "0:1000:101")]
-        speeds: String,
-        #[arg(long, default_value_t = 30)]
+        /// A:B:N — N speeds from A to B inclusive [default: 0:1000:101 in rad/s, whatever the unit].
+        #[arg(long)]
+        speeds: Option<String>,
+        /// Number of modes tracked (lowest by damped frequency).
+        #[arg(long, allow_hyphen_values = true, default_value_t = 30)]
         modes: usize,
     },
     /// Static equilibrium under gravity and the input torque: bearing reactions, mesh force, displacements.
     Static {
-        /// Input-shaft speed (needed by journal bearings).
-        #[arg(long, default_value_t = 100.0, allow_negative_numbers = true)]
-        speed: f64,
+        /// Input-shaft speed, needed by journal bearings [default: 100 rad/s, whatever the unit].
+        #[arg(long, allow_hyphen_values = true)]
+        speed: Option<f64>,
     },
     /// Journal bearing coefficients, eccentricity and attitude.
     Bearing {
         /// Input-shaft speed (the bearing's shaft turns at its speed ratio times this).
-        #[arg(long, allow_negative_numbers = true)]
+        #[arg(long, allow_hyphen_values = true)]
         speed: Option<f64>,
         /// A:B:N speed sweep instead of one speed.
         #[arg(long)]
         speeds: Option<String>,
         /// A load [N] along -y instead of the model's static load.
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         load: Option<f64>,
         /// Only the bearing on this node.
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         node: Option<usize>,
     },
     /// Package the FMI 2.0 Co-Simulation FMU (GearedDrivetrain.fmu).
@@ -124,22 +125,23 @@ enum Command {
     Spectrum(commands::spectrum::SpectrumArgs),
     /// Steady-state unbalance response over speed.
     Unbalance {
-        #[arg(long, default_value = "10:1000:100")]
-        speeds: String,
-        /// Nodes to report, comma separated.
-        #[arg(long, value_delimiter = ',', default_value = "1,23,34,56")]
-        nodes: Vec<usize>,
+        /// A:B:N — N speeds from A to B inclusive [default: 10:1000:100 in rad/s, whatever the unit].
+        #[arg(long)]
+        speeds: Option<String>,
+        /// Nodes to report, comma separated [default: the model's disk, gear and bearing nodes].
+        #[arg(long, value_delimiter = ',')]
+        nodes: Option<Vec<usize>>,
     },
     /// Cai time-varying mesh stiffness, contact ratios and mesh frequency.
     MeshStiffness {
-        /// Input-shaft speed (sets the time axis and mesh frequency).
-        #[arg(long, default_value_t = 100.0)]
-        speed: f64,
+        /// Input-shaft speed, sets the time axis and mesh frequency [default: 100 rad/s, whatever the unit].
+        #[arg(long, allow_hyphen_values = true)]
+        speed: Option<f64>,
         /// Which mesh, 1-based in model order.
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, allow_hyphen_values = true, default_value_t = 1)]
         mesh: usize,
         /// Samples per mesh period in the CSV and the plot.
-        #[arg(long, default_value_t = 400)]
+        #[arg(long, allow_hyphen_values = true, default_value_t = 400)]
         samples: usize,
     },
 }
@@ -149,25 +151,56 @@ fn main() -> ExitCode {
     // give, and one core is what the performance targets assume.
     faer::set_global_parallelism(faer::Par::Seq);
     let cli = Cli::parse();
+    let c = &cli.common;
+    // Commands that draw nothing refuse --plot rather than ignore it.
+    let drawless = match &cli.command {
+        Command::Model { .. } => Some("model"),
+        Command::Static { .. } => Some("static"),
+        Command::Fmu { .. } => Some("fmu"),
+        Command::Paper(_) => Some("paper (it writes its figures into --out)"),
+        _ => None,
+    };
+    if let (Some(cmd), Some(p)) = (drawless, &c.plot) {
+        eprintln!(
+            "error: --plot {}: `{cmd}` draws no figure (bearing, campbell, mesh-stiffness, modal, simulate, spectrum and unbalance do)",
+            p.display()
+        );
+        return ExitCode::from(2);
+    }
     let result = match cli.command {
         Command::Model { dump } => commands::model::run(&cli.common, dump),
         Command::Modal { speed, modes, solver } => commands::modal::run(&cli.common, speed, modes, solver),
-        Command::Campbell { speeds, modes } => commands::campbell::run(&cli.common, &speeds, modes),
-        Command::MeshStiffness { speed, mesh, samples } => commands::mesh_stiffness::run(&cli.common, speed, mesh, samples),
-        Command::Static { speed } => commands::statics::run(&cli.common, speed),
+        Command::Campbell { speeds, modes } => {
+            commands::speeds_or(c, speeds.as_deref(), commands::CAMPBELL_SWEEP).and_then(|w| commands::campbell::run(c, &w, modes))
+        }
+        Command::MeshStiffness { speed, mesh, samples } => {
+            commands::speed_or(c, "speed", speed, 100.0).and_then(|w| commands::mesh_stiffness::run(c, w, mesh, samples))
+        }
+        Command::Static { speed } => commands::speed_or(c, "speed", speed, 100.0).and_then(|w| commands::statics::run(c, w)),
         Command::Simulate(a) => commands::simulate::run(&cli.common, &a),
         Command::Paper(a) => commands::paper::run(&cli.common, &a),
         Command::Fmu { out, library, description_dir } => {
             commands::fmu::run(&cli.common, cli.common.drive.into(), out.as_ref(), library.as_ref(), description_dir.as_ref())
         }
         Command::Spectrum(a) => commands::spectrum::run(&cli.common, &a),
-        Command::Unbalance { speeds, nodes } => commands::unbalance::run(&cli.common, &speeds, &nodes),
+        Command::Unbalance { speeds, nodes } => {
+            commands::speeds_or(c, speeds.as_deref(), (10.0, 1000.0, 100)).and_then(|w| commands::unbalance::run(c, &w, nodes.as_deref()))
+        }
         Command::Bearing { speed, speeds, load, node } => commands::bearing::run(&cli.common, speed, speeds.as_deref(), load, node),
     };
     match result {
         Ok(text) => {
-            print!("{text}");
-            ExitCode::SUCCESS
+            // A reader that stops early (`| head`) closes the pipe: not an
+            // error of ours, so exit quietly instead of panicking in print!.
+            use std::io::Write;
+            let mut out = std::io::stdout().lock();
+            match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
+                Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+                    eprintln!("error: writing the output: {e}");
+                    ExitCode::from(2)
+                }
+                _ => ExitCode::SUCCESS,
+            }
         }
         Err(e) => {
             eprintln!("error: {e}");

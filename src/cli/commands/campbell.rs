@@ -1,7 +1,7 @@
 //! `drivetrain campbell`: tracked modes over a speed sweep, reference lines,
 //! critical speeds and the Campbell diagram figure.
 
-use super::{json, load, operating_point, speeds_arg, RPM_PER_RAD_S};
+use super::{json, load, operating_point, RPM_PER_RAD_S};
 use crate::output::{exact, num, Format, Table};
 use crate::plot::{self, Chart, Series};
 use crate::Common;
@@ -9,9 +9,8 @@ use drivetrain::analysis::campbell::Campbell;
 use drivetrain::analysis::modal::{ModalOptions, Whirl};
 use std::f64::consts::PI;
 
-pub fn run(c: &Common, speeds: &str, n_modes: usize) -> Result<String, String> {
+pub fn run(c: &Common, speeds: &[f64], n_modes: usize) -> Result<String, String> {
     let asm = load(c)?;
-    let speeds = speeds_arg(c, speeds)?;
     if n_modes == 0 {
         return Err("--modes = 0: ask for at least one mode".into());
     }

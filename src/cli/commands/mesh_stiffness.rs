@@ -2,15 +2,14 @@
 //! its statistics and contact ratios, and its curve over two mesh periods
 //! (the paper's Figure 6).
 
-use super::{json, load, speed_arg};
+use super::{json, load};
 use crate::output::{exact, num, sci, Format, Table};
 use crate::plot::{self, Chart, Series};
 use crate::Common;
 use serde_json::json as j;
 
-pub fn run(c: &Common, speed: f64, mesh: usize, samples: usize) -> Result<String, String> {
+pub fn run(c: &Common, w: f64, mesh: usize, samples: usize) -> Result<String, String> {
     let asm = load(c)?;
-    let w = speed_arg(c, "speed", speed)?;
     if w == 0.0 {
         return Err("--speed = 0: the mesh frequency and time axis need a nonzero speed".into());
     }

@@ -99,6 +99,17 @@ pub fn load(c: &Common) -> Result<Assembly, String> {
     })
 }
 
+/// Default output nodes of a model: its disk, gear and bearing nodes, in
+/// node order (a fixed list would not exist on a custom model).
+pub fn model_nodes(asm: &Assembly) -> Vec<usize> {
+    let m = &asm.model;
+    let mut n: Vec<usize> =
+        m.disks.iter().map(|d| d.node).chain(m.gears.iter().map(|g| g.node)).chain(m.bearings.iter().map(|b| b.node)).collect();
+    n.sort_unstable();
+    n.dedup();
+    n
+}
+
 /// A command-line speed in rad/s (converted from rpm with --rpm).
 pub fn speed_arg(c: &Common, name: &str, v: f64) -> Result<f64, String> {
     if !v.is_finite() {
@@ -106,6 +117,25 @@ pub fn speed_arg(c: &Common, name: &str, v: f64) -> Result<f64, String> {
     }
     Ok(if c.rpm { v / RPM_PER_RAD_S } else { v })
 }
+
+/// A speed option [rad/s]: the user's value (rpm with --rpm), else
+/// `default_rad_s`: a default is a physical quantity and stays the same
+/// whatever unit the user types in.
+pub fn speed_or(c: &Common, name: &str, v: Option<f64>, default_rad_s: f64) -> Result<f64, String> {
+    v.map_or(Ok(default_rad_s), |v| speed_arg(c, name, v))
+}
+
+/// A speed-sweep option: the user's `A:B:N` (rpm with --rpm), else
+/// `default_rad_s` (A, B in rad/s, N speeds).
+pub fn speeds_or(c: &Common, v: Option<&str>, default_rad_s: (f64, f64, usize)) -> Result<Vec<f64>, String> {
+    match v {
+        Some(s) => speeds_arg(c, s),
+        None => Ok(linspace(default_rad_s.0, default_rad_s.1, default_rad_s.2)),
+    }
+}
+
+/// The default Campbell sweep [rad/s]: 0 to 1000 rad/s, 101 speeds.
+pub const CAMPBELL_SWEEP: (f64, f64, usize) = (0.0, 1000.0, 101);
 
 /// `A:B:N` → N speeds in rad/s from A to B inclusive.
 pub fn speeds_arg(c: &Common, s: &str) -> Result<Vec<f64>, String> {

@@ -7,7 +7,7 @@ use super::campbell;
 use super::simulate::{progress_bar, time_charts, to_series};
 use super::spectrum::{charts as spectrum_charts, spectra, ColumnSpectrum};
 use super::timeseries::{write_csv, Series as TimeSeries};
-use super::{load, speeds_arg, RPM_PER_RAD_S};
+use super::{load, speed_or, speeds_or, RPM_PER_RAD_S};
 use crate::plot;
 use crate::Common;
 use drivetrain::analysis::campbell::Campbell;
@@ -27,15 +27,15 @@ pub struct PaperArgs {
     /// Output folder.
     #[arg(long, default_value = "paper")]
     pub out: PathBuf,
-    /// Input-shaft speed.
-    #[arg(long, default_value_t = 100.0)]
-    pub speed: f64,
-    #[arg(long, default_value_t = 20.0)]
+    /// Input-shaft speed [default: 100 rad/s, whatever the unit].
+    #[arg(long, allow_hyphen_values = true)]
+    pub speed: Option<f64>,
+    #[arg(long, allow_hyphen_values = true, default_value_t = 20.0)]
     pub t_end: f64,
     /// Stored (analysed) window at the end of the run [s].
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 10.0)]
     pub keep_last: f64,
-    #[arg(long, default_value_t = 1e-5)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 1e-5)]
     pub dt: f64,
     /// Initial state (the paper ran from rest; steady removes the start-up transient).
     #[arg(long, value_enum, default_value = "steady")]
@@ -43,9 +43,9 @@ pub struct PaperArgs {
     /// Use the modal-reduced integrator (about 10x faster).
     #[arg(long)]
     pub reduced: bool,
-    /// Campbell sweep A:B:N.
-    #[arg(long, default_value = "0:1000:101")]
-    pub speeds: String,
+    /// Campbell sweep A:B:N [default: 0:1000:101 in rad/s, whatever the unit].
+    #[arg(long)]
+    pub speeds: Option<String>,
 }
 
 const NODES: [usize; 4] = [1, 23, 34, 56];
@@ -90,6 +90,10 @@ fn identify(f: f64, f1: f64, f2: f64, fm: f64, tol: f64) -> String {
 }
 
 pub fn run(c: &Common, a: &PaperArgs) -> Result<String, String> {
+    let speed = speed_or(c, "speed", a.speed, 100.0)?;
+    // The helpers below read the resolved speed [rad/s].
+    let resolved = PaperArgs { speed: Some(speed), ..a.clone() };
+    let a = &resolved;
     let asm = Arc::new(load(c)?);
     // The paper states no load; SPEC §8 runs 100 N·m (at 0 the mesh line vanishes).
     let torque = c.torque.unwrap_or(100.0);
@@ -99,6 +103,9 @@ pub fn run(c: &Common, a: &PaperArgs) -> Result<String, String> {
         }
     }
     super::simulate::window_args(a.t_end, a.dt, Some(a.keep_last))?;
+    for w in super::simulate::misuse_warnings(&asm, speed, a.t_end, a.dt, Some(a.keep_last)) {
+        eprintln!("{w}");
+    }
     std::fs::create_dir_all(&a.out).map_err(|e| format!("cannot create {}: {e}", a.out.display()))?;
     let out = |name: &str| a.out.join(name);
     let probes: Vec<Probe> = NODES.iter().flat_map(|&n| [0, 1].map(|d| Probe { node: n, dof: d })).collect();
@@ -110,7 +117,7 @@ pub fn run(c: &Common, a: &PaperArgs) -> Result<String, String> {
     let mut runs = Vec::new();
     for kind in [BearingKind::Roller, BearingKind::Journal] {
         let opts = SimOptions {
-            op: OperatingPoint::new(a.speed, torque, kind),
+            op: OperatingPoint::new(speed, torque, kind),
             t_end: a.t_end,
             dt: a.dt,
             keep_last: a.keep_last,
@@ -180,11 +187,11 @@ pub fn run(c: &Common, a: &PaperArgs) -> Result<String, String> {
     // Figure 6 and Figure 15.
     super::mesh_stiffness::run(
         &Common { plot: Some(out("mesh_stiffness.png")), format: crate::output::Format::Json, ..c.clone() },
-        a.speed,
+        speed,
         1,
         400,
     )?;
-    let speeds = speeds_arg(c, &a.speeds)?;
+    let speeds = speeds_or(c, a.speeds.as_deref(), super::CAMPBELL_SWEEP)?;
     let mut camps = Vec::new();
     for kind in [BearingKind::Roller, BearingKind::Journal] {
         let camp = asm.campbell_at(&OperatingPoint::new(0.0, torque, kind), &speeds, &ModalOptions::default())?;
@@ -244,18 +251,19 @@ fn rms_dynamic(x: &[f64]) -> f64 {
 }
 
 fn report(asm: &Assembly, a: &PaperArgs, torque: f64, runs: &[Run], camps: &[Campbell]) -> String {
+    let speed = a.speed.expect("resolved in run");
     let eta2 = asm.topology.speed_ratio.get(1).copied().unwrap_or(1.0).abs();
-    let f1 = a.speed / (2.0 * std::f64::consts::PI);
+    let f1 = speed / (2.0 * std::f64::consts::PI);
     let f2 = eta2 * f1;
-    let fm = asm.meshes.first().map_or(0.0, |m| m.geometry.mesh_frequency_hz(a.speed));
+    let fm = asm.meshes.first().map_or(0.0, |m| m.geometry.mesh_frequency_hz(speed));
     let df = runs[0].spectra[0].spectrum.df;
     let mut s = String::new();
     let _ = writeln!(s, "# The paper's case on `{}`\n", asm.model.name);
     let _ = writeln!(
         s,
         "Input speed {} rad/s ({:.2} rpm), input torque {} N·m, Newmark average acceleration at Δt = {} s from 0 to {} s, start `{:?}`, Cai time-varying mesh stiffness; the last {} s are analysed (Hann window, resolution {:.3} Hz). Expected lines: input shaft 1x {:.3} Hz, output shaft 1x {:.3} Hz, mesh {:.3} Hz.\n",
-        a.speed,
-        a.speed * RPM_PER_RAD_S,
+        speed,
+        speed * RPM_PER_RAD_S,
         torque,
         a.dt,
         a.t_end,
@@ -336,9 +344,10 @@ fn report(asm: &Assembly, a: &PaperArgs, torque: f64, runs: &[Run], camps: &[Cam
 /// the film stiffness against the roller bearings' at the run's speed, and
 /// which case has the larger vibration at the disk nodes.
 fn comparison_sentence(asm: &Assembly, a: &PaperArgs, torque: f64, r: &Run, j: &Run) -> String {
+    let speed = a.speed.expect("resolved in run");
     let mut out = String::new();
     let direct = |kind| {
-        asm.bearing_state(&OperatingPoint::new(a.speed, torque, kind), None)
+        asm.bearing_state(&OperatingPoint::new(speed, torque, kind), None)
             .map(|bs| bs.terms.iter().flat_map(|(c, _, _)| [c.k[(0, 0)], c.k[(1, 1)]]).collect::<Vec<f64>>())
             .unwrap_or_default()
     };
@@ -355,7 +364,7 @@ fn comparison_sentence(asm: &Assembly, a: &PaperArgs, torque: f64, r: &Run, j: &
         let _ = write!(
             out,
             "At {} rad/s the journal films' direct stiffness is {} against the roller bearings' {}. ",
-            a.speed,
+            speed,
             range(&kj),
             range(&kr)
         );

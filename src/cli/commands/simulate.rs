@@ -13,20 +13,20 @@ use std::sync::Arc;
 #[derive(clap::Args, Clone)]
 pub struct SimulateArgs {
     /// Input-shaft speed.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub speed: f64,
     /// End time [s].
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 1.0)]
     pub t_end: f64,
     /// Store only the last T2 seconds (default: all).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub keep_last: Option<f64>,
     /// Newmark step [s].
-    #[arg(long, default_value_t = 1e-5)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 1e-5)]
     pub dt: f64,
-    /// Output nodes, comma separated.
-    #[arg(long, value_delimiter = ',', default_value = "1,23,34,56")]
-    pub nodes: Vec<usize>,
+    /// Output nodes, comma separated [default: the model's disk, gear and bearing nodes].
+    #[arg(long, value_delimiter = ',')]
+    pub nodes: Option<Vec<usize>>,
     /// Output DOFs, comma separated, of x,y,theta_x,theta_y,theta_z.
     #[arg(long, value_delimiter = ',', default_value = "x,y")]
     pub dofs: Vec<String>,
@@ -43,13 +43,13 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub reduced: bool,
     /// Reduced integrator keeping this many modes (implies --reduced).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub modes: Option<usize>,
     /// Reduced integrator keeping the modes up to this frequency [Hz] (implies --reduced).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub cutoff_hz: Option<f64>,
     /// Length of the full-order check run the reduced integrator reports its error against [s] (1x lines need four periods in it).
-    #[arg(long, default_value_t = 0.3)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 0.3)]
     pub check_time: f64,
 }
 
@@ -93,6 +93,10 @@ pub fn probes(nodes: &[usize], dofs: &[String]) -> Result<Vec<Probe>, String> {
 pub fn options(c: &Common, a: &SimulateArgs) -> Result<SimOptions, String> {
     let w = speed_arg(c, "speed", a.speed)?;
     window_args(a.t_end, a.dt, a.keep_last)?;
+    let nodes = match &a.nodes {
+        Some(n) => n.clone(),
+        None => super::model_nodes(&load(c)?),
+    };
     Ok(SimOptions {
         op: operating_point(c, w)?,
         t_end: a.t_end,
@@ -107,8 +111,32 @@ pub fn options(c: &Common, a: &SimulateArgs) -> Result<SimOptions, String> {
             MeshArg::Cai => MeshModel::Cai,
             MeshArg::Mean => MeshModel::Mean,
         },
-        probes: probes(&a.nodes, &a.dofs)?,
+        probes: probes(&nodes, &a.dofs)?,
     })
+}
+
+/// Runs that will not resolve what the user is probably after, said on
+/// stderr (the run goes ahead): fewer than 20 Newmark steps per mesh
+/// period (the Cai stiffness and its harmonics are not followed), a stored
+/// window longer than the run.
+pub fn misuse_warnings(asm: &drivetrain::assembly::Assembly, speed: f64, t_end: f64, dt: f64, keep_last: Option<f64>) -> Vec<String> {
+    let mut w = Vec::new();
+    for m in &asm.meshes {
+        let driver_speed = asm.topology.eta_of_node(m.driver_node) * speed;
+        let f = m.geometry.mesh_frequency_hz(driver_speed);
+        if f > 0.0 && 1.0 / (f * dt) < 20.0 {
+            w.push(format!(
+                "warning: --dt {dt} s gives {:.1} steps per period of the mesh {}-{} ({f:.1} Hz); 20 or more resolve its stiffness variation",
+                1.0 / (f * dt),
+                m.driver_node,
+                m.driven_node
+            ));
+        }
+    }
+    if let Some(k) = keep_last.filter(|&k| k > t_end) {
+        w.push(format!("warning: --keep-last {k} s exceeds --t-end {t_end} s: the whole run is stored"));
+    }
+    w
 }
 
 /// Checks `--t-end`, `--dt` and `--keep-last` before a run: each finite and
@@ -163,6 +191,9 @@ pub fn to_series(r: &TimeResponse) -> TimeSeries {
 pub fn run(c: &Common, a: &SimulateArgs) -> Result<String, String> {
     let asm = Arc::new(load(c)?);
     let opts = options(c, a)?;
+    for w in misuse_warnings(&asm, opts.op.speed_rad_s, a.t_end, a.dt, a.keep_last) {
+        eprintln!("{w}");
+    }
     let trunc = a.truncation()?;
     let pb = progress_bar(if trunc.is_some() { "simulate (reduced)" } else { "simulate" });
     let t = std::time::Instant::now();

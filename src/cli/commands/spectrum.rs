@@ -19,13 +19,13 @@ pub struct SpectrumArgs {
     #[arg(long, value_delimiter = ',')]
     pub columns: Vec<String>,
     /// Peaks listed per column.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 10)]
     pub peaks: usize,
     /// Ignore peaks below this fraction of the column's largest line.
-    #[arg(long, default_value_t = 1e-6)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 1e-6)]
     pub min_fraction: f64,
     /// Upper frequency of the plot [Hz].
-    #[arg(long, default_value_t = 1000.0)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 1000.0)]
     pub fmax: f64,
 }
 

@@ -1,13 +1,12 @@
 //! `drivetrain static`: the equilibrium under gravity and the input torque.
 
-use super::{json, load, operating_point, speed_arg};
+use super::{json, load, operating_point};
 use crate::output::{exact, num, sci, Format, Table};
 use crate::Common;
 use serde_json::json as j;
 
-pub fn run(c: &Common, speed: f64) -> Result<String, String> {
+pub fn run(c: &Common, w: f64) -> Result<String, String> {
     let asm = load(c)?;
-    let w = speed_arg(c, "speed", speed)?;
     let st = asm.statics(&operating_point(c, w)?)?;
     let csv = c.format == Format::Csv;
     let f = |v: f64| if csv { exact(v) } else { sci(v) };

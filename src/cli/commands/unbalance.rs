@@ -2,16 +2,16 @@
 //! (frequency domain, mean mesh stiffness), amplitude and phase, with a
 //! Bode-style figure.
 
-use super::{json, load, operating_point, speeds_arg, RPM_PER_RAD_S};
+use super::{json, load, operating_point, RPM_PER_RAD_S};
 use crate::output::{exact, num, sci, Format, Table};
 use crate::plot::{self, Chart, Series};
 use crate::Common;
 use drivetrain::analysis::unbalance::UnbalanceSweep;
 
-pub fn run(c: &Common, speeds: &str, nodes: &[usize]) -> Result<String, String> {
+pub fn run(c: &Common, speeds: &[f64], nodes: Option<&[usize]>) -> Result<String, String> {
     let asm = load(c)?;
-    let speeds = speeds_arg(c, speeds)?;
-    let sw = asm.unbalance_sweep(&operating_point(c, 0.0)?, &speeds, nodes)?;
+    let nodes = nodes.map_or_else(|| super::model_nodes(&asm), <[usize]>::to_vec);
+    let sw = asm.unbalance_sweep(&operating_point(c, 0.0)?, speeds, &nodes)?;
     if sw.points.is_empty() {
         return Err(match sw.skipped.first() {
             Some((w, e)) => format!("no speed could be analysed: at {w} rad/s, {e}"),
@@ -54,21 +54,35 @@ pub fn run(c: &Common, speeds: &str, nodes: &[usize]) -> Result<String, String> 
             if csv {
                 return Ok(t.to_csv());
             }
-            let mut pk = Table::new(&["node", "excitation", "speed_rad_s", "speed_rpm", "frequency_hz", "amplitude_m"]);
+            let mut pk = Table::new(&[
+                "node",
+                "excitation",
+                "speed_rad_s",
+                "speed_rpm",
+                "frequency_hz",
+                "amplitude_m",
+                "half_power_low_rad_s",
+                "half_power_high_rad_s",
+                "amplification_factor",
+            ]);
+            let opt = |v: Option<f64>, d: usize| v.map_or("-".to_string(), |v| num(v, d));
             for p in &sw.peaks {
                 pk.push(vec![
                     p.node.to_string(),
                     format!("1x {}", names[p.excitation_shaft]),
-                    num(p.speed_rad_s, 3),
-                    num(p.speed_rad_s * RPM_PER_RAD_S, 1),
-                    num(p.frequency_hz, 3),
+                    num(p.speed_rad_s, 4),
+                    num(p.speed_rad_s * RPM_PER_RAD_S, 2),
+                    num(p.frequency_hz, 4),
                     sci(p.amplitude_m),
+                    opt(p.half_power_rad_s.map(|h| h.0), 4),
+                    opt(p.half_power_rad_s.map(|h| h.1), 4),
+                    opt(p.amplification_factor, 1),
                 ]);
             }
             let mut out =
                 String::from("Steady-state unbalance response (amplitude and phase of x, y at each shaft's synchronous frequency)\n");
             out += &t.to_text();
-            out += "\nResonance peaks (local maxima over speed)\n";
+            out += "\nResonance peaks (each grid maximum refined by golden-section search; half-power points and the API 684 amplification factor)\n";
             out += &pk.to_text();
             for (w, e) in &sw.skipped {
                 out += &format!("skipped {w} rad/s: {e}\n");
