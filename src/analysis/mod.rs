@@ -1,6 +1,7 @@
 //! Analyses on an assembled model: statics, modal analysis and Campbell
 //! diagrams, unbalance response, Newmark time integration and spectra.
 
+pub mod api684;
 pub mod campbell;
 pub mod eigen;
 pub mod modal;

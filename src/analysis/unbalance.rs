@@ -143,8 +143,12 @@ pub struct UnbalancePeak {
     pub amplification_factor: Option<f64>,
 }
 
-/// Relative tolerance of the refined peak speed and half-power speeds.
-const PEAK_TOL: f64 = 1e-7;
+/// Relative tolerance of the refined peak speed: near √ε, where the
+/// amplitude stops changing at the flat top.
+const PEAK_TOL: f64 = 1e-8;
+/// Relative tolerance of the half-power speeds (a sign change, resolved to
+/// near ε): the bandwidth of a mode with ζ = 1e-5 is still resolved to 1e-6.
+const HALF_POWER_TOL: f64 = 1e-11;
 
 /// The maximum of a unimodal `f` on [a, b] by golden-section search, to
 /// `tol·|x|`: (x, f(x)).
@@ -196,8 +200,8 @@ impl Assembly {
     /// The steady unbalance response at `nodes` over `speeds`, at the torque
     /// and bearing kind of `base`. Resonance peaks: each local maximum of
     /// max(|X|, |Y|) on the grid brackets one, which is then located by
-    /// golden-section search and its half-power points by bisection (to
-    /// 1e-7 relative), so neither depends on the grid.
+    /// golden-section search (to 1e-8 of the speed) and its half-power points
+    /// by bisection (to 1e-11), so neither depends on the grid.
     pub fn unbalance_sweep(&self, base: &OperatingPoint, speeds: &[f64], nodes: &[usize]) -> Result<UnbalanceSweep, String> {
         for &n in nodes {
             if n == 0 || n > self.topology.n_nodes {
@@ -234,53 +238,93 @@ impl Assembly {
         let mut peaks: Vec<UnbalancePeak> = Vec::new();
         for &n in nodes {
             for s in 0..self.model.shafts.len() {
-                let series: Vec<&UnbalancePoint> = points.iter().filter(|p| p.node == n && p.excitation_shaft == s).collect();
-                let amp = |p: &UnbalancePoint| p.x_amplitude_m.max(p.y_amplitude_m);
-                // The response of node n to shaft s's unbalance at input speed w.
-                let mut at = |w: f64| -> Result<f64, String> {
-                    let x = self.shaft_response(&OperatingPoint { speed_rad_s: w, ..*base }, s)?;
-                    Ok(x[dof_index(n, dof::X)].norm().max(x[dof_index(n, dof::Y)].norm()))
-                };
+                let series: Vec<(f64, f64)> = points
+                    .iter()
+                    .filter(|p| p.node == n && p.excitation_shaft == s)
+                    .map(|p| (p.speed_rad_s, p.x_amplitude_m.max(p.y_amplitude_m)))
+                    .collect();
                 for k in 1..series.len().saturating_sub(1) {
-                    let (a, b, c) = (amp(series[k - 1]), amp(series[k]), amp(series[k + 1]));
+                    let (a, b, c) = (series[k - 1].1, series[k].1, series[k + 1].1);
                     if !(b > a && b >= c) {
                         continue;
                     }
-                    // The grid only brackets the peak (a lightly damped one is
-                    // far narrower than the grid step): refine it, so the
-                    // result does not depend on the grid.
-                    let (w0, w2) = (series[k - 1].speed_rad_s, series[k + 1].speed_rad_s);
-                    let (w, peak) = golden_max(w0, w2, PEAK_TOL, &mut at)?;
-                    if peaks.iter().any(|p| p.node == n && p.excitation_shaft == s && (p.speed_rad_s - w).abs() <= 1e-5 * w.abs()) {
-                        continue;
+                    let p = self.refine_peak(base, n, s, &series, k)?;
+                    if !peaks.iter().any(|q| {
+                        q.node == n && q.excitation_shaft == s && (q.speed_rad_s - p.speed_rad_s).abs() <= 1e-5 * p.speed_rad_s.abs()
+                    }) {
+                        peaks.push(p);
                     }
-                    // Half-power points: from the peak out to the first grid
-                    // point below A/√2 on each side, then bisection.
-                    let hp = peak / 2f64.sqrt();
-                    let side = |range: &mut dyn Iterator<Item = usize>| -> Result<Option<f64>, String> {
-                        for j in range {
-                            if amp(series[j]) < hp {
-                                return bisect(series[j].speed_rad_s, w, PEAK_TOL, &mut |x| Ok(at(x)? - hp)).map(Some);
-                            }
-                        }
-                        Ok(None)
-                    };
-                    let lo = side(&mut (0..k).rev())?;
-                    let hi = side(&mut (k + 1..series.len()))?;
-                    let half_power_rad_s = lo.zip(hi);
-                    let eta = self.topology.speed_ratio[s].abs();
-                    peaks.push(UnbalancePeak {
-                        node: n,
-                        excitation_shaft: s,
-                        speed_rad_s: w,
-                        frequency_hz: eta * w.abs() / (2.0 * std::f64::consts::PI),
-                        amplitude_m: peak,
-                        half_power_rad_s,
-                        amplification_factor: half_power_rad_s.map(|(l, h)| w.abs() / (h - l).abs()),
-                    });
                 }
             }
         }
         Ok(UnbalanceSweep { points, peaks, skipped })
+    }
+
+    /// The peak of node `n` under shaft `s`'s unbalance bracketed by the grid
+    /// maximum `series[k]` ((speed, amplitude) pairs): the grid only brackets
+    /// it (a lightly damped one is far narrower than the grid step), so it is
+    /// located by golden-section search, and its half-power points by
+    /// bisection from the first grid point below A/√2 on each side.
+    pub fn refine_peak(&self, base: &OperatingPoint, n: usize, s: usize, series: &[(f64, f64)], k: usize) -> Result<UnbalancePeak, String> {
+        let mut at = |w: f64| -> Result<f64, String> {
+            let x = self.shaft_response(&OperatingPoint { speed_rad_s: w, ..*base }, s)?;
+            Ok(x[dof_index(n, dof::X)].norm().max(x[dof_index(n, dof::Y)].norm()))
+        };
+        let (w, peak) = golden_max(series[k - 1].0, series[k + 1].0, PEAK_TOL, &mut at)?;
+        let hp = peak / 2f64.sqrt();
+        let side = |range: &mut dyn Iterator<Item = usize>| -> Result<Option<f64>, String> {
+            for j in range {
+                if series[j].1 < hp {
+                    return bisect(series[j].0, w, HALF_POWER_TOL, &mut |x| Ok(at(x)? - hp)).map(Some);
+                }
+            }
+            Ok(None)
+        };
+        let lo = side(&mut (0..k).rev())?;
+        let hi = side(&mut (k + 1..series.len()))?;
+        let half_power_rad_s = lo.zip(hi);
+        let eta = self.topology.speed_ratio[s].abs();
+        Ok(UnbalancePeak {
+            node: n,
+            excitation_shaft: s,
+            speed_rad_s: w,
+            frequency_hz: eta * w.abs() / (2.0 * std::f64::consts::PI),
+            amplitude_m: peak,
+            half_power_rad_s,
+            amplification_factor: half_power_rad_s.map(|(l, h)| w.abs() / (h - l).abs()),
+        })
+    }
+
+    /// The unbalance resonance of shaft `s`'s excitation nearest to speed
+    /// `w` [rad/s] within ±`span` (relative), at whichever of `nodes`
+    /// responds most: a 21-point local grid (one solve gives every node),
+    /// then [`Assembly::refine_peak`] for that node only. `None` if no grid
+    /// maximum lies inside the span.
+    pub fn unbalance_peak_near(
+        &self,
+        base: &OperatingPoint,
+        s: usize,
+        w: f64,
+        span: f64,
+        nodes: &[usize],
+    ) -> Result<Option<UnbalancePeak>, String> {
+        let speeds: Vec<f64> = (0..21).map(|i| w * (1.0 - span + 2.0 * span * i as f64 / 20.0)).collect();
+        let mut amps: Vec<Vec<f64>> = vec![Vec::new(); nodes.len()];
+        for &v in &speeds {
+            let x = self.shaft_response(&OperatingPoint { speed_rad_s: v, ..*base }, s)?;
+            for (a, &n) in amps.iter_mut().zip(nodes) {
+                a.push(x[dof_index(n, dof::X)].norm().max(x[dof_index(n, dof::Y)].norm()));
+            }
+        }
+        let Some(j) = (0..nodes.len())
+            .max_by(|&a, &b| amps[a].iter().cloned().fold(0.0, f64::max).total_cmp(&amps[b].iter().cloned().fold(0.0, f64::max)))
+        else {
+            return Ok(None);
+        };
+        let series: Vec<(f64, f64)> = speeds.iter().cloned().zip(amps[j].iter().cloned()).collect();
+        let k = (1..series.len() - 1)
+            .filter(|&k| series[k].1 > series[k - 1].1 && series[k].1 >= series[k + 1].1)
+            .min_by(|&a, &b| (series[a].0 - w).abs().total_cmp(&(series[b].0 - w).abs()));
+        k.map(|k| self.refine_peak(base, nodes[j], s, &series, k)).transpose()
     }
 }

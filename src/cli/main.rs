@@ -83,6 +83,10 @@ enum Command {
         /// Number of modes tracked (lowest by damped frequency).
         #[arg(long, allow_hyphen_values = true, default_value_t = 30)]
         modes: usize,
+        /// API 684 assessment against the operating speed range MIN:MAX (rpm with --rpm):
+        /// amplification factors, separation margins, Level I stability.
+        #[arg(long, value_name = "MIN:MAX")]
+        api684: Option<String>,
     },
     /// Static equilibrium under gravity and the input torque: bearing reactions, mesh force, displacements.
     Static {
@@ -170,9 +174,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Model { dump } => commands::model::run(&cli.common, dump),
         Command::Modal { speed, modes, solver } => commands::modal::run(&cli.common, speed, modes, solver),
-        Command::Campbell { speeds, modes } => {
-            commands::speeds_or(c, speeds.as_deref(), commands::CAMPBELL_SWEEP).and_then(|w| commands::campbell::run(c, &w, modes))
-        }
+        Command::Campbell { speeds, modes, api684 } => commands::speeds_or(c, speeds.as_deref(), commands::CAMPBELL_SWEEP)
+            .and_then(|w| commands::campbell::run(c, &w, modes, api684.as_deref())),
         Command::MeshStiffness { speed, mesh, samples } => {
             commands::speed_or(c, "speed", speed, 100.0).and_then(|w| commands::mesh_stiffness::run(c, w, mesh, samples))
         }

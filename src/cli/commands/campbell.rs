@@ -7,16 +7,24 @@ use crate::plot::{self, Chart, Series};
 use crate::Common;
 use drivetrain::analysis::campbell::Campbell;
 use drivetrain::analysis::modal::{ModalOptions, Whirl};
+use drivetrain::analysis::unbalance::UnbalanceSweep;
+use drivetrain::assembly::{Assembly, OperatingPoint};
 use std::f64::consts::PI;
 
-pub fn run(c: &Common, speeds: &[f64], n_modes: usize) -> Result<String, String> {
+pub fn run(c: &Common, speeds: &[f64], n_modes: usize, api684: Option<&str>) -> Result<String, String> {
     let asm = load(c)?;
     if n_modes == 0 {
         return Err("--modes = 0: ask for at least one mode".into());
     }
-    let camp = asm.campbell_at(&operating_point(c, 0.0)?, &speeds, &ModalOptions { n_modes, ..Default::default() })?;
+    let opts = ModalOptions { n_modes, ..Default::default() };
+    let base = operating_point(c, 0.0)?;
+    let range = api684.map(|r| range_arg(c, r)).transpose()?;
+    let camp = asm.campbell_at(&base, speeds, &opts)?;
     if let Some(path) = &c.plot {
         plot::draw(&chart(&camp, c.rpm, &asm.model.name), path)?;
+    }
+    if let Some(range) = range {
+        return assessment(c, &asm, &base, &camp, range, &opts);
     }
     match c.format {
         Format::Json => Ok(json(&camp)),
@@ -112,6 +120,101 @@ pub fn run(c: &Common, speeds: &[f64], n_modes: usize) -> Result<String, String>
             Ok(out)
         }
     }
+}
+
+/// `MIN:MAX` → the operating range [rad/s].
+fn range_arg(c: &Common, s: &str) -> Result<(f64, f64), String> {
+    let bad = || format!("--api684 = {s:?}: expected MIN:MAX, the operating speed range (0 < MIN <= MAX)");
+    let (a, b) = s.split_once(':').ok_or_else(bad)?;
+    let a: f64 = a.trim().parse().map_err(|_| bad())?;
+    let b: f64 = b.trim().parse().map_err(|_| bad())?;
+    let (a, b) = (super::speed_arg(c, "api684", a)?, super::speed_arg(c, "api684", b)?);
+    if !(a > 0.0 && a <= b) {
+        return Err(bad());
+    }
+    Ok((a, b))
+}
+
+/// The API 684 table: each 1x critical speed's unbalance peak is found on a
+/// local sweep (±5 %, 21 speeds, refined) at whichever of the model's disk,
+/// gear and bearing nodes responds most, which gives its amplification factor.
+fn assessment(
+    c: &Common,
+    asm: &Assembly,
+    base: &OperatingPoint,
+    camp: &Campbell,
+    range: (f64, f64),
+    opts: &ModalOptions,
+) -> Result<String, String> {
+    let nodes = super::model_nodes(asm);
+    let mut sweep = UnbalanceSweep { points: Vec::new(), peaks: Vec::new(), skipped: Vec::new() };
+    for cs in camp.critical_speeds.iter() {
+        let Some(shaft) = asm.model.shafts.iter().position(|s| cs.line == format!("1x {}", s.name)) else { continue };
+        if asm.model.unbalances.iter().any(|u| asm.topology.shaft_of(u.node) == shaft && u.magnitude_kg_m != 0.0) {
+            sweep.peaks.extend(asm.unbalance_peak_near(base, shaft, cs.speed_rad_s, 0.05, &nodes)?);
+        }
+    }
+    let a = asm.api684(base, camp, &sweep, range, opts)?;
+    if c.format == Format::Json {
+        return Ok(json(&a));
+    }
+    let unit = |w: f64| if c.rpm { w * RPM_PER_RAD_S } else { w };
+    let unit_name = if c.rpm { "rpm" } else { "rad/s" };
+    let speed_col = if c.rpm { "speed_rpm" } else { "speed_rad_s" };
+    let mut t = Table::new(&[
+        speed_col,
+        "frequency_hz",
+        "line",
+        "track",
+        "whirl",
+        "log_dec",
+        "amplification_factor",
+        "peak_node",
+        "position",
+        "required_margin_pct",
+        "actual_margin_pct",
+        "verdict",
+    ]);
+    let opt = |v: Option<f64>, d: usize| v.map_or("-".to_string(), |v| num(v, d));
+    for k in &a.criticals {
+        t.push(vec![
+            num(unit(k.speed_rad_s), 3),
+            num(k.frequency_hz, 3),
+            k.line.clone(),
+            k.track.to_string(),
+            k.whirl.as_str().into(),
+            format!("{:.3e}", k.log_decrement),
+            opt(k.amplification_factor, 1),
+            k.peak_node.map_or("-".into(), |n| n.to_string()),
+            format!("{:?}", k.position).to_lowercase(),
+            opt(k.required_margin_pct, 1),
+            num(k.actual_margin_pct, 1),
+            match k.pass {
+                Some(true) => "pass".into(),
+                Some(false) => "FAIL".into(),
+                None => "not excited".into(),
+            },
+        ]);
+    }
+    let s = &a.stability;
+    let mut out = format!(
+        "API 684 assessment: operating range {:.3}-{:.3} {unit_name}, {:?} bearings, torque {} N.m\n\
+         Required separation margin: 17(1 - 1/(AF - 1.5)) % (at most 16) below the range, 10 + 17(1 - 1/(AF - 1.5)) % (at most 26) above; none for AF < 2.5\n\n",
+        unit(range.0),
+        unit(range.1),
+        camp.bearings,
+        camp.torque_n_m
+    );
+    out += &t.to_text();
+    out += &format!(
+        "\nLevel I stability at the maximum continuous speed {:.3} {unit_name}: lowest log decrement {:.3e} of {} modes (threshold {}; the model adds no aerodynamic cross-coupling): {}\n",
+        unit(s.speed_rad_s),
+        s.min_log_decrement,
+        s.modes.len(),
+        s.threshold,
+        if s.pass { "pass" } else { "FAIL" }
+    );
+    Ok(out)
 }
 
 fn whirl_style(w: Whirl) -> (plotters::style::RGBColor, &'static str) {
