@@ -361,3 +361,23 @@ fn misuse_is_named() {
         assert!(String::from_utf8_lossy(&out.stderr).contains("draws no figure"));
     }
 }
+
+#[test]
+fn frf_command_reports_units_and_refuses_bad_points() {
+    let v = ok_json(&["frf", "--input", "mesh:1", "--output", "bearing:3:y", "--freqs", "100:800:3", "--format", "json"]);
+    assert_eq!(v["unit"], "N/m");
+    assert_eq!(v["points"].as_array().unwrap().len(), 3);
+    let v = ok_json(&["frf", "--input", "1:theta_z", "--output", "56:theta_z", "--freqs", "37:38:2", "--format", "json"]);
+    assert_eq!(v["unit"], "rad/N.m");
+    for (args, needle) in [
+        (vec!["frf", "--input", "1:z", "--output", "56:y"], "--input: DOF \"z\""),
+        (vec!["frf", "--input", "mesh:2", "--output", "56:y"], "meshes 1..=1"),
+        (vec!["frf", "--input", "1:x", "--output", "bearing:4:y"], "no bearing at node 4"),
+        (vec!["frf", "--input", "1:x", "--output", "56:y", "--freqs", "1:2"], "--freqs"),
+    ] {
+        let out = run(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}

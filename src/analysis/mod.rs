@@ -4,6 +4,7 @@
 pub mod api684;
 pub mod campbell;
 pub mod eigen;
+pub mod frf;
 pub mod modal;
 pub mod newmark;
 pub mod reduced;

@@ -136,6 +136,23 @@ enum Command {
         #[arg(long, value_delimiter = ',')]
         nodes: Option<Vec<usize>>,
     },
+    /// Frequency response between two points (amplitude, phase), incl. the gear-noise path.
+    Frf {
+        /// Excitation: NODE:DOF (a unit force [N] or torque [N.m]) or mesh:K (a unit
+        /// transmission error [m] of mesh K).
+        #[arg(long)]
+        input: String,
+        /// Response: NODE:DOF (displacement [m] or rotation [rad]) or bearing:NODE:x|y (the
+        /// force of the bearing at NODE on its housing [N]).
+        #[arg(long)]
+        output: String,
+        /// Input-shaft speed of the linearisation [default: 100 rad/s, whatever the unit].
+        #[arg(long, allow_hyphen_values = true)]
+        speed: Option<f64>,
+        /// A:B:N — N frequencies [Hz] from A to B inclusive.
+        #[arg(long, default_value = "1:1000:1000")]
+        freqs: String,
+    },
     /// Cai time-varying mesh stiffness, contact ratios and mesh frequency.
     MeshStiffness {
         /// Input-shaft speed, sets the time axis and mesh frequency [default: 100 rad/s, whatever the unit].
@@ -178,6 +195,9 @@ fn main() -> ExitCode {
             .and_then(|w| commands::campbell::run(c, &w, modes, api684.as_deref())),
         Command::MeshStiffness { speed, mesh, samples } => {
             commands::speed_or(c, "speed", speed, 100.0).and_then(|w| commands::mesh_stiffness::run(c, w, mesh, samples))
+        }
+        Command::Frf { input, output, speed, freqs } => {
+            commands::speed_or(c, "speed", speed, 100.0).and_then(|w| commands::frf::run(c, &input, &output, w, &freqs))
         }
         Command::Static { speed } => commands::speed_or(c, "speed", speed, 100.0).and_then(|w| commands::statics::run(c, w)),
         Command::Simulate(a) => commands::simulate::run(&cli.common, &a),

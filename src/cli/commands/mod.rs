@@ -3,6 +3,7 @@
 pub mod bearing;
 pub mod campbell;
 pub mod fmu;
+pub mod frf;
 pub mod mesh_stiffness;
 pub mod modal;
 pub mod model;
