@@ -44,9 +44,12 @@ pub struct Chart {
     pub y_range: (f64, f64),
     pub log_y: bool,
     pub series: Vec<Series>,
-    /// Where the legend goes.
-    pub legend_upper_left: bool,
+    /// Text at data coordinates (e.g. a refined peak's value).
+    pub notes: Vec<(f64, f64, String)>,
 }
+
+/// Width of the legend column beside the plot [px].
+const LEGEND_WIDTH: u32 = 300;
 
 pub const BLUE_: RGBColor = RGBColor(31, 119, 180);
 pub const RED_: RGBColor = RGBColor(214, 39, 40);
@@ -55,6 +58,51 @@ pub const GREY_: RGBColor = RGBColor(127, 127, 127);
 pub const ORANGE_: RGBColor = RGBColor(255, 127, 14);
 pub const PURPLE_: RGBColor = RGBColor(148, 103, 189);
 pub const BLACK_: RGBColor = RGBColor(0, 0, 0);
+/// The ten colours of matplotlib's tab10, for one colour per curve.
+pub const PALETTE: [RGBColor; 10] = [
+    BLUE_,
+    ORANGE_,
+    GREEN_,
+    RED_,
+    PURPLE_,
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    GREY_,
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+/// A model name for a figure title: without a trailing reference to the
+/// specification ("… (SPEC section 8)"), which means nothing on a figure.
+pub fn model_title(name: &str) -> &str {
+    match name.rfind(" (SPEC") {
+        Some(i) if name.ends_with(')') => &name[..i],
+        _ => name,
+    }
+}
+
+/// A length [m] in the unit that suits it (nm, µm, mm or m), 3 significant digits.
+pub fn length(v: f64) -> String {
+    let a = v.abs();
+    let (scale, unit) = if a < 1e-6 {
+        (1e9, "nm")
+    } else if a < 1e-3 {
+        (1e6, "µm")
+    } else if a < 1.0 {
+        (1e3, "mm")
+    } else {
+        (1.0, "m")
+    };
+    let x = v * scale;
+    let digits = if x.abs() >= 100.0 {
+        0
+    } else if x.abs() >= 10.0 {
+        1
+    } else {
+        2
+    };
+    format!("{x:.digits$} {unit}")
+}
 
 fn register_fonts() {
     static ONCE: Once = Once::new();
@@ -98,10 +146,21 @@ where
     DB::ErrorType: 'static,
 {
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+    // The legend gets its own column right of the plot: it never covers data.
+    let legends: Vec<&Series> = chart.series.iter().filter(|s| s.legend.is_some()).collect();
+    let root = if legends.is_empty() {
+        root
+    } else {
+        let w = root.dim_in_pixel().0;
+        let (plot_area, legend_area) = root.split_horizontally(w.saturating_sub(LEGEND_WIDTH));
+        legend_on(&legends, &legend_area).map_err(e)?;
+        plot_area
+    };
     let (x0, x1) = chart.x_range;
     let (y0, y1) = chart.y_range;
     let mut builder = ChartBuilder::on(&root);
-    builder.caption(&chart.title, ("sans-serif", 26)).margin(20).x_label_area_size(60).y_label_area_size(100);
+    // The right margin leaves room for the last x tick label.
+    builder.caption(&chart.title, ("sans-serif", 22)).margin(20).margin_right(45).x_label_area_size(60).y_label_area_size(100);
     if chart.log_y {
         let c_ = builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).map_err(e)?;
         let mut c = c_;
@@ -168,13 +227,27 @@ where
             }
         }
     }
-    if chart.series.iter().all(|s| s.legend.is_none()) {
-        return Ok(());
+    for (x, y, text) in &chart.notes {
+        c.draw_series(std::iter::once(Text::new(text.clone(), (*x, *y), ("sans-serif", 15).into_font().color(&BLACK))))?;
     }
-    c.configure_series_labels()
-        .position(if chart.legend_upper_left { SeriesLabelPosition::UpperLeft } else { SeriesLabelPosition::UpperRight })
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 17))
-        .draw()
+    Ok(())
+}
+
+/// The legend column: a sample of each series' line or marker and its name.
+fn legend_on<DB: DrawingBackend>(series: &[&Series], area: &DrawingArea<DB, Shift>) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let font = ("sans-serif", 16).into_font().color(&BLACK);
+    for (i, s) in series.iter().enumerate() {
+        let y = 70 + 24 * i as i32;
+        let st = ShapeStyle::from(&s.color).stroke_width(s.width.max(2));
+        match s.stroke {
+            Stroke::Markers => area.draw(&Circle::new((22, y), 5, st.filled()))?,
+            Stroke::Dashed => {
+                area.draw(&PathElement::new(vec![(5, y), (17, y)], st))?;
+                area.draw(&PathElement::new(vec![(25, y), (37, y)], st))?
+            }
+            Stroke::Solid => area.draw(&PathElement::new(vec![(5, y), (37, y)], st))?,
+        }
+        area.draw(&Text::new(s.legend.clone().unwrap_or_default(), (45, y - 9), font.clone()))?;
+    }
+    Ok(())
 }

@@ -171,7 +171,7 @@ fn charts(rows: &[Row], rpm: bool) -> Vec<Chart> {
             y_range: (lo - pad, hi + pad),
             log_y: false,
             series,
-            legend_upper_left: false,
+            notes: Vec::new(),
         }
     };
     vec![mk(&|s, a, b| s.coefficients.k[(a, b)], "k", "N/m"), mk(&|s, a, b| s.coefficients.c[(a, b)], "c", "N·s/m")]

@@ -262,7 +262,7 @@ pub fn chart(camp: &Campbell, rpm: bool, title: &str) -> Chart {
         let f = |w: f64| l.order * w / (2.0 * PI);
         // Clip to the frequency window so the dash pattern stays visible.
         let w_top = if l.order > 0.0 { (f_max * 2.0 * PI / l.order).min(w1) } else { w1 };
-        series.push(Series::dashed(Some(format!("{} ({:.4}x)", l.name, l.order)), vec![(xs(w0), f(w0)), (xs(w_top), f(w_top))], color, 2));
+        series.push(Series::dashed(Some(l.name.clone()), vec![(xs(w0), f(w0)), (xs(w_top), f(w_top))], color, 2));
     }
     let unstable: Vec<(f64, f64)> = camp
         .tracks
@@ -290,11 +290,12 @@ pub fn chart(camp: &Campbell, rpm: bool, title: &str) -> Chart {
     }
     Chart {
         title: format!(
-            "Campbell diagram, {} bearings — {title}",
+            "Campbell diagram, {} bearings — {}",
             match camp.bearings {
                 drivetrain::elements::bearing::BearingKind::Roller => "roller",
                 drivetrain::elements::bearing::BearingKind::Journal => "journal",
-            }
+            },
+            plot::model_title(title)
         ),
         x_label: if rpm { "Input shaft speed [rpm]".into() } else { "Input shaft speed [rad/s]".into() },
         y_label: "Damped natural frequency [Hz]".into(),
@@ -302,6 +303,6 @@ pub fn chart(camp: &Campbell, rpm: bool, title: &str) -> Chart {
         y_range: (0.0, f_max),
         log_y: false,
         series,
-        legend_upper_left: true,
+        notes: Vec::new(),
     }
 }

@@ -92,7 +92,7 @@ pub fn run(c: &Common, w: f64, mesh: usize, samples: usize) -> Result<String, St
                 y_range: (0.0, stats.max * 1.15),
                 log_y: false,
                 series,
-                legend_upper_left: false,
+                notes: Vec::new(),
             },
             path,
         )?;

@@ -259,7 +259,7 @@ pub fn time_charts(s: &TimeSeries, what: &str) -> Vec<Chart> {
                 y_range: (lo - pad, hi + pad),
                 log_y: false,
                 series: vec![Series::line(None, pts, plot::BLUE_, 1)],
-                legend_upper_left: false,
+                notes: Vec::new(),
             }
         })
         .collect()

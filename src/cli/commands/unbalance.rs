@@ -94,53 +94,96 @@ pub fn run(c: &Common, speeds: &[f64], nodes: Option<&[usize]>) -> Result<String
 
 fn charts(sw: &UnbalanceSweep, names: &[String], rpm: bool) -> Vec<Chart> {
     let xs = |w: f64| if rpm { w * RPM_PER_RAD_S } else { w };
+    let mut nodes: Vec<usize> = Vec::new();
     let mut keys: Vec<(usize, usize)> = Vec::new();
     for p in &sw.points {
         if !keys.contains(&(p.node, p.excitation_shaft)) {
             keys.push((p.node, p.excitation_shaft));
         }
+        if !nodes.contains(&p.node) {
+            nodes.push(p.node);
+        }
     }
-    let colors = [plot::BLUE_, plot::RED_, plot::GREEN_, plot::ORANGE_, plot::PURPLE_, plot::GREY_];
+    // One colour per node; the exciting shaft by line style.
+    let color = |node: usize| plot::PALETTE[nodes.iter().position(|&n| n == node).unwrap_or(0) % plot::PALETTE.len()];
     let (mut amp, mut phase) = (Vec::new(), Vec::new());
     let (mut lo, mut hi) = (f64::INFINITY, 0.0_f64);
-    for (i, &(node, s)) in keys.iter().enumerate() {
+    let (mut plo, mut phi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &(node, s) in &keys {
         let pts: Vec<_> = sw.points.iter().filter(|p| p.node == node && p.excitation_shaft == s).collect();
         let a: Vec<(f64, f64)> = pts.iter().map(|p| (xs(p.speed_rad_s), p.x_amplitude_m.max(p.y_amplitude_m).max(1e-300))).collect();
         for p in &a {
             lo = lo.min(p.1);
             hi = hi.max(p.1);
         }
+        // Unwrapped: a resonance turns the phase by 180°, not by a jump.
+        let mut ph: Vec<(f64, f64)> = Vec::with_capacity(pts.len());
+        let mut last: Option<f64> = None;
+        for p in &pts {
+            let mut d = p.x_phase_rad.to_degrees();
+            if let Some(l) = last {
+                d -= 360.0 * ((d - l) / 360.0).round();
+            }
+            last = Some(d);
+            plo = plo.min(d);
+            phi = phi.max(d);
+            ph.push((xs(p.speed_rad_s), d));
+        }
         let label = format!("node {node}, 1x {}", names[s]);
-        amp.push(Series::line(Some(label.clone()), a, colors[i % colors.len()], 2));
-        phase.push(Series::line(
-            Some(label),
-            pts.iter().map(|p| (xs(p.speed_rad_s), p.x_phase_rad.to_degrees())).collect(),
-            colors[i % colors.len()],
-            2,
-        ));
+        let line = |l: Option<String>, v: Vec<(f64, f64)>| {
+            if s == 0 {
+                Series::line(l, v, color(node), 2)
+            } else {
+                Series::dashed(l, v, color(node), 2)
+            }
+        };
+        amp.push(line(Some(label.clone()), a));
+        phase.push(line(Some(label), ph));
     }
+    // The refined peaks, marked; the largest few labelled with their values.
+    for &node in &nodes {
+        let pk: Vec<(f64, f64)> = sw.peaks.iter().filter(|p| p.node == node).map(|p| (xs(p.speed_rad_s), p.amplitude_m)).collect();
+        amp.push(Series::markers(None, pk, color(node), 4));
+    }
+    let mut largest: Vec<_> = sw.peaks.iter().collect();
+    largest.sort_by(|a, b| b.amplitude_m.total_cmp(&a.amplitude_m));
+    let unit = if rpm { "rpm" } else { "rad/s" };
+    let mut notes = Vec::new();
+    for p in largest {
+        if notes.len() == 3 {
+            break;
+        }
+        // One label per resonance: skip peaks of the same speed at other nodes.
+        if notes.iter().any(|(x, _, _): &(f64, f64, String)| (x - xs(p.speed_rad_s)).abs() < 0.01 * x.abs()) {
+            continue;
+        }
+        // Staggered upwards so neighbouring labels do not overprint.
+        let lift = 1.5 * 10f64.powi(notes.len() as i32);
+        notes.push((xs(p.speed_rad_s), p.amplitude_m * lift, format!("{:.2} {unit}: {}", xs(p.speed_rad_s), plot::length(p.amplitude_m))));
+    }
+    hi = hi.max(sw.peaks.iter().map(|p| p.amplitude_m).fold(0.0, f64::max));
     let (w0, w1) = (xs(sw.points[0].speed_rad_s), xs(sw.points[sw.points.len() - 1].speed_rad_s));
     let x_label = if rpm { "Input shaft speed [rpm]" } else { "Input shaft speed [rad/s]" };
     vec![
         Chart {
-            title: "Unbalance response: amplitude (larger of x, y)".into(),
+            title: "Unbalance response: amplitude, larger of x and y (markers: refined peaks)".into(),
             x_label: x_label.into(),
             y_label: "Amplitude [m]".into(),
             x_range: (w0, w1.max(w0 + 1e-9)),
-            y_range: (lo.max(hi * 1e-8) * 0.5, hi * 2.0),
+            y_range: (lo.max(hi * 1e-8) * 0.5, hi * 1e3),
             log_y: true,
             series: amp,
-            legend_upper_left: false,
+            notes,
         },
         Chart {
-            title: "Unbalance response: phase of x".into(),
+            title: "Unbalance response: phase of x (unwrapped)".into(),
             x_label: x_label.into(),
             y_label: "Phase [deg]".into(),
             x_range: (w0, w1.max(w0 + 1e-9)),
-            y_range: (-180.0, 180.0),
+            y_range: (plo - 20.0, phi + 20.0),
             log_y: false,
             series: phase,
-            legend_upper_left: false,
+            notes: Vec::new(),
         },
     ]
 }
