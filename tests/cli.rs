@@ -381,3 +381,14 @@ fn frf_command_reports_units_and_refuses_bad_points() {
         assert!(err.contains(needle), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn campbell_frequency_window() {
+    let png = tmp("camp400.png");
+    let out = run(&["campbell", "--speeds", "0:1000:11", "--max-hz", "400", "--plot", png.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(std::fs::metadata(&png).unwrap().len() > 10_000);
+    let out = run(&["campbell", "--speeds", "0:1000:11", "--max-hz", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--max-hz 0"));
+}

@@ -87,6 +87,9 @@ enum Command {
         /// amplification factors, separation margins, Level I stability.
         #[arg(long, value_name = "MIN:MAX")]
         api684: Option<String>,
+        /// Top of the figure's frequency axis [Hz] (default: the highest mode, +5 %).
+        #[arg(long, allow_hyphen_values = true)]
+        max_hz: Option<f64>,
     },
     /// Static equilibrium under gravity and the input torque: bearing reactions, mesh force, displacements.
     Static {
@@ -191,8 +194,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Model { dump } => commands::model::run(&cli.common, dump),
         Command::Modal { speed, modes, solver } => commands::modal::run(&cli.common, speed, modes, solver),
-        Command::Campbell { speeds, modes, api684 } => commands::speeds_or(c, speeds.as_deref(), commands::CAMPBELL_SWEEP)
-            .and_then(|w| commands::campbell::run(c, &w, modes, api684.as_deref())),
+        Command::Campbell { speeds, modes, api684, max_hz } => commands::speeds_or(c, speeds.as_deref(), commands::CAMPBELL_SWEEP)
+            .and_then(|w| commands::campbell::run(c, &w, modes, api684.as_deref(), max_hz)),
         Command::MeshStiffness { speed, mesh, samples } => {
             commands::speed_or(c, "speed", speed, 100.0).and_then(|w| commands::mesh_stiffness::run(c, w, mesh, samples))
         }

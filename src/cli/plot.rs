@@ -11,6 +11,8 @@ use std::sync::Once;
 pub enum Stroke {
     Solid,
     Dashed,
+    /// Short dashes, close together.
+    Dotted,
     /// Markers only (circles of the given width as radius).
     Markers,
 }
@@ -30,6 +32,9 @@ impl Series {
     }
     pub fn dashed(legend: Option<String>, points: Vec<(f64, f64)>, color: RGBColor, width: u32) -> Series {
         Series { legend, points, color, width, stroke: Stroke::Dashed }
+    }
+    pub fn dotted(legend: Option<String>, points: Vec<(f64, f64)>, color: RGBColor, width: u32) -> Series {
+        Series { legend, points, color, width, stroke: Stroke::Dotted }
     }
     pub fn markers(legend: Option<String>, points: Vec<(f64, f64)>, color: RGBColor, radius: u32) -> Series {
         Series { legend, points, color, width: radius, stroke: Stroke::Markers }
@@ -58,6 +63,8 @@ pub const GREY_: RGBColor = RGBColor(127, 127, 127);
 pub const ORANGE_: RGBColor = RGBColor(255, 127, 14);
 pub const PURPLE_: RGBColor = RGBColor(148, 103, 189);
 pub const BLACK_: RGBColor = RGBColor(0, 0, 0);
+/// A colour outside [`PALETTE`], for marks that must not look like a curve.
+pub const MAGENTA_: RGBColor = RGBColor(230, 0, 230);
 /// The ten colours of matplotlib's tab10, for one colour per curve.
 pub const PALETTE: [RGBColor; 10] = [
     BLUE_,
@@ -216,6 +223,7 @@ where
         let anno = match s.stroke {
             Stroke::Solid => c.draw_series(LineSeries::new(pts, style))?,
             Stroke::Dashed => c.draw_series(DashedLineSeries::new(pts, 10, 6, style))?,
+            Stroke::Dotted => c.draw_series(DashedLineSeries::new(pts, 3, 4, style))?,
             Stroke::Markers => c.draw_series(pts.map(|p| Circle::new(p, s.width, style.filled())))?,
         };
         if let Some(name) = &s.legend {
@@ -244,6 +252,11 @@ fn legend_on<DB: DrawingBackend>(series: &[&Series], area: &DrawingArea<DB, Shif
             Stroke::Dashed => {
                 area.draw(&PathElement::new(vec![(5, y), (17, y)], st))?;
                 area.draw(&PathElement::new(vec![(25, y), (37, y)], st))?
+            }
+            Stroke::Dotted => {
+                for x in [5, 13, 21, 29] {
+                    area.draw(&PathElement::new(vec![(x, y), (x + 4, y)], st))?;
+                }
             }
             Stroke::Solid => area.draw(&PathElement::new(vec![(5, y), (37, y)], st))?,
         }

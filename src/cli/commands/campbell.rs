@@ -11,7 +11,10 @@ use drivetrain::analysis::unbalance::UnbalanceSweep;
 use drivetrain::assembly::{Assembly, OperatingPoint};
 use std::f64::consts::PI;
 
-pub fn run(c: &Common, speeds: &[f64], n_modes: usize, api684: Option<&str>) -> Result<String, String> {
+pub fn run(c: &Common, speeds: &[f64], n_modes: usize, api684: Option<&str>, max_hz: Option<f64>) -> Result<String, String> {
+    if let Some(f) = max_hz.filter(|f| !(f.is_finite() && *f > 0.0)) {
+        return Err(format!("--max-hz {f}: must be finite and > 0"));
+    }
     let asm = load(c)?;
     if n_modes == 0 {
         return Err("--modes = 0: ask for at least one mode".into());
@@ -21,7 +24,7 @@ pub fn run(c: &Common, speeds: &[f64], n_modes: usize, api684: Option<&str>) -> 
     let range = api684.map(|r| range_arg(c, r)).transpose()?;
     let camp = asm.campbell_at(&base, speeds, &opts)?;
     if let Some(path) = &c.plot {
-        plot::draw(&chart(&camp, c.rpm, &asm.model.name), path)?;
+        plot::draw(&chart(&camp, c.rpm, &asm.model.name, max_hz), path)?;
     }
     if let Some(range) = range {
         return assessment(c, &asm, &base, &camp, range, &opts);
@@ -217,24 +220,42 @@ fn assessment(
     Ok(out)
 }
 
-fn whirl_style(w: Whirl) -> (plotters::style::RGBColor, &'static str) {
+/// Line style of a whirl kind (colour is the track's).
+fn whirl_series(w: Whirl, legend: Option<String>, pts: Vec<(f64, f64)>, color: plotters::style::RGBColor) -> Series {
     match w {
-        Whirl::Forward => (plot::BLUE_, "forward whirl"),
-        Whirl::Backward => (plot::RED_, "backward whirl"),
-        Whirl::Mixed => (plot::GREY_, "mixed / planar"),
-        Whirl::Torsional => (plot::GREEN_, "torsional"),
+        Whirl::Forward => Series::line(legend, pts, color, 2),
+        Whirl::Backward => Series::dashed(legend, pts, color, 2),
+        Whirl::Mixed => Series::dotted(legend, pts, color, 2),
+        Whirl::Torsional => Series::line(legend, pts, color, 4),
     }
 }
 
-/// Frequency against speed; each tracked mode drawn in runs coloured by
-/// whirl, reference lines dashed, critical speeds as black dots.
-pub fn chart(camp: &Campbell, rpm: bool, title: &str) -> Chart {
+fn whirl_name(w: Whirl) -> &'static str {
+    match w {
+        Whirl::Forward => "forward whirl",
+        Whirl::Backward => "backward whirl",
+        Whirl::Mixed => "mixed / planar",
+        Whirl::Torsional => "torsional (thick)",
+    }
+}
+
+/// Frequency against speed: each tracked mode in one colour along its
+/// length, its whirl by line style; reference lines thin black, named at
+/// their end; critical speeds as black dots labelled with their speed
+/// (1x lines); the onset and unstable points in magenta, a colour no track
+/// uses. `max_hz` caps the frequency axis.
+pub fn chart(camp: &Campbell, rpm: bool, title: &str, max_hz: Option<f64>) -> Chart {
     let xs = |w: f64| if rpm { w * RPM_PER_RAD_S } else { w };
     let (w0, w1) = (camp.speeds_rad_s[0], camp.speeds_rad_s[camp.speeds_rad_s.len() - 1]);
-    let f_max = camp.tracks.iter().flat_map(|t| t.points.iter().map(|p| p.damped_frequency_hz)).fold(1.0, f64::max) * 1.05;
+    let f_max = max_hz
+        .unwrap_or_else(|| camp.tracks.iter().flat_map(|t| t.points.iter().map(|p| p.damped_frequency_hz)).fold(1.0, f64::max) * 1.05);
     let mut series = Vec::new();
-    let mut seen: Vec<&str> = Vec::new();
-    for t in &camp.tracks {
+    // The whirl legend: line styles in black, drawn nowhere.
+    for w in [Whirl::Forward, Whirl::Backward, Whirl::Mixed, Whirl::Torsional] {
+        series.push(whirl_series(w, Some(whirl_name(w).to_string()), Vec::new(), plot::BLACK_));
+    }
+    for (k, t) in camp.tracks.iter().enumerate() {
+        let color = plot::PALETTE[k % plot::PALETTE.len()];
         // Split the track where the whirl changes or a speed is skipped,
         // joining the runs so the curve stays continuous.
         let mut start = 0;
@@ -243,26 +264,28 @@ pub fn chart(camp: &Campbell, rpm: bool, title: &str) -> Chart {
                 || t.points[i].whirl != t.points[start].whirl
                 || t.points[i].speed_index != t.points[i - 1].speed_index + 1;
             if end_run {
-                let (color, label) = whirl_style(t.points[start].whirl);
                 let hi = if i < t.points.len() && t.points[i].speed_index == t.points[i - 1].speed_index + 1 { i + 1 } else { i };
-                let pts: Vec<(f64, f64)> = t.points[start..hi].iter().map(|p| (xs(p.speed_rad_s), p.damped_frequency_hz)).collect();
-                let legend = if seen.contains(&label) {
-                    None
-                } else {
-                    seen.push(label);
-                    Some(label.to_string())
-                };
-                series.push(Series::line(legend, pts, color, 2));
+                // Only what lies inside the frequency window (plotters would
+                // pile points above it onto the top edge).
+                let pts: Vec<(f64, f64)> = t.points[start..hi]
+                    .iter()
+                    .filter(|p| p.damped_frequency_hz <= f_max)
+                    .map(|p| (xs(p.speed_rad_s), p.damped_frequency_hz))
+                    .collect();
+                if !pts.is_empty() {
+                    series.push(whirl_series(t.points[start].whirl, None, pts, color));
+                }
                 start = i;
             }
         }
     }
-    for (i, l) in camp.lines.iter().enumerate() {
-        let color = if i == 0 { plot::BLACK_ } else { [plot::PURPLE_, plot::ORANGE_, plot::GREY_][(i - 1) % 3] };
+    let mut notes = Vec::new();
+    for l in &camp.lines {
         let f = |w: f64| l.order * w / (2.0 * PI);
-        // Clip to the frequency window so the dash pattern stays visible.
+        // Clipped to the frequency window, and named where it leaves it.
         let w_top = if l.order > 0.0 { (f_max * 2.0 * PI / l.order).min(w1) } else { w1 };
-        series.push(Series::dashed(Some(l.name.clone()), vec![(xs(w0), f(w0)), (xs(w_top), f(w_top))], color, 2));
+        series.push(Series::line(None, vec![(xs(w0), f(w0)), (xs(w_top), f(w_top))], plot::BLACK_, 1));
+        notes.push((xs(w_top) - 0.06 * xs(w1 - w0).abs(), f(w_top) * 0.97, l.name.clone()));
     }
     let unstable: Vec<(f64, f64)> = camp
         .tracks
@@ -270,23 +293,27 @@ pub fn chart(camp: &Campbell, rpm: bool, title: &str) -> Chart {
         .flat_map(|t| t.points.iter().filter(|p| p.unstable).map(|p| (xs(p.speed_rad_s), p.damped_frequency_hz)))
         .collect();
     if !unstable.is_empty() {
-        series.push(Series::markers(Some("unstable (log dec < 0)".into()), unstable, plot::ORANGE_, 4));
+        series.push(Series::markers(Some("unstable (log dec < 0)".into()), unstable, plot::MAGENTA_, 4));
     }
     if let Some(o) = &camp.instability_onset {
         series.push(Series::dashed(
             Some(format!("instability onset {:.1} rad/s", o.speed_rad_s)),
             vec![(xs(o.speed_rad_s), 0.0), (xs(o.speed_rad_s), f_max)],
-            plot::RED_,
+            plot::MAGENTA_,
             2,
         ));
     }
     if !camp.critical_speeds.is_empty() {
         series.push(Series::markers(
             Some("critical speeds".into()),
-            camp.critical_speeds.iter().map(|k| (xs(k.speed_rad_s), k.frequency_hz)).collect(),
+            camp.critical_speeds.iter().filter(|k| k.frequency_hz <= f_max).map(|k| (xs(k.speed_rad_s), k.frequency_hz)).collect(),
             plot::BLACK_,
             5,
         ));
+        // The 1x ones (the unbalance resonances) labelled with their speed.
+        for k in camp.critical_speeds.iter().filter(|k| k.line.starts_with("1x ") && k.frequency_hz <= f_max) {
+            notes.push((xs(k.speed_rad_s), k.frequency_hz + 0.012 * f_max, format!("{:.1}", xs(k.speed_rad_s))));
+        }
     }
     Chart {
         title: format!(
@@ -303,6 +330,6 @@ pub fn chart(camp: &Campbell, rpm: bool, title: &str) -> Chart {
         y_range: (0.0, f_max),
         log_y: false,
         series,
-        notes: Vec::new(),
+        notes,
     }
 }

@@ -195,7 +195,7 @@ pub fn run(c: &Common, a: &PaperArgs) -> Result<String, String> {
     let mut camps = Vec::new();
     for kind in [BearingKind::Roller, BearingKind::Journal] {
         let camp = asm.campbell_at(&OperatingPoint::new(0.0, torque, kind), &speeds, &ModalOptions::default())?;
-        plot::draw(&campbell::chart(&camp, c.rpm, &asm.model.name), &out(&format!("campbell_{}.png", kind_name(kind))))?;
+        plot::draw(&campbell::chart(&camp, c.rpm, &asm.model.name, None), &out(&format!("campbell_{}.png", kind_name(kind))))?;
         camps.push(camp);
     }
     let report = report(&asm, a, torque, &runs, &camps);
