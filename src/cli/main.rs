@@ -60,6 +60,7 @@ pub struct Common {
 enum Command {
     /// Summary of the model; --dump writes it as JSON (a start for a custom model).
     Model {
+        /// Write the model as JSON (SI units) instead of the summary.
         #[arg(long)]
         dump: bool,
     },

@@ -30,11 +30,13 @@ pub struct PaperArgs {
     /// Input-shaft speed [default: 100 rad/s, whatever the unit].
     #[arg(long, allow_hyphen_values = true)]
     pub speed: Option<f64>,
+    /// End time of each run [s].
     #[arg(long, allow_hyphen_values = true, default_value_t = 20.0)]
     pub t_end: f64,
     /// Stored (analysed) window at the end of the run [s].
     #[arg(long, allow_hyphen_values = true, default_value_t = 10.0)]
     pub keep_last: f64,
+    /// Newmark step [s].
     #[arg(long, allow_hyphen_values = true, default_value_t = 1e-5)]
     pub dt: f64,
     /// Initial state (the paper ran from rest; steady removes the start-up transient).

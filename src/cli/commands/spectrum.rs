@@ -13,6 +13,7 @@ use std::path::PathBuf;
 pub struct SpectrumArgs {
     /// CSV written by `simulate` (time_s first).
     pub file: PathBuf,
+    /// Window applied before the FFT (amplitudes corrected for its coherent gain).
     #[arg(long, value_enum, default_value = "hann")]
     pub window: WindowArg,
     /// Only these columns (comma separated); default all.
