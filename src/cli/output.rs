@@ -74,6 +74,11 @@ pub fn num(v: f64, digits: usize) -> String {
     format!("{v:.digits$}")
 }
 
+/// [`num`] of a value that may be absent ("-" then).
+pub fn num_or_dash(v: Option<f64>, digits: usize) -> String {
+    v.map_or("-".to_string(), |v| num(v, digits))
+}
+
 pub fn sci(v: f64) -> String {
     format!("{v:.6e}")
 }

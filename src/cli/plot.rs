@@ -79,6 +79,23 @@ pub const PALETTE: [RGBColor; 10] = [
     RGBColor(23, 190, 207),
 ];
 
+/// Phases [rad] as degrees unwrapped along the curve: a resonance shows
+/// as one 180° turn, not as jumps at ±180°.
+pub fn unwrapped_degrees(phases_rad: impl IntoIterator<Item = f64>) -> Vec<f64> {
+    let mut last: Option<f64> = None;
+    phases_rad
+        .into_iter()
+        .map(|p| {
+            let mut d = p.to_degrees();
+            if let Some(l) = last {
+                d -= 360.0 * ((d - l) / 360.0).round();
+            }
+            last = Some(d);
+            d
+        })
+        .collect()
+}
+
 /// A model name for a figure title: without a trailing reference to the
 /// specification ("… (SPEC section 8)"), which means nothing on a figure.
 pub fn model_title(name: &str) -> &str {

@@ -2,7 +2,7 @@
 //! critical speeds and the Campbell diagram figure.
 
 use super::{json, load, operating_point, RPM_PER_RAD_S};
-use crate::output::{exact, num, Format, Table};
+use crate::output::{exact, num, num_or_dash, Format, Table};
 use crate::plot::{self, Chart, Series};
 use crate::Common;
 use drivetrain::analysis::campbell::Campbell;
@@ -178,7 +178,6 @@ fn assessment(
         "actual_margin_pct",
         "verdict",
     ]);
-    let opt = |v: Option<f64>, d: usize| v.map_or("-".to_string(), |v| num(v, d));
     for k in &a.criticals {
         t.push(vec![
             num(unit(k.speed_rad_s), 3),
@@ -187,10 +186,10 @@ fn assessment(
             k.track.to_string(),
             k.whirl.as_str().into(),
             format!("{:.3e}", k.log_decrement),
-            opt(k.amplification_factor, 1),
+            num_or_dash(k.amplification_factor, 1),
             k.peak_node.map_or("-".into(), |n| n.to_string()),
             format!("{:?}", k.position).to_lowercase(),
-            opt(k.required_margin_pct, 1),
+            num_or_dash(k.required_margin_pct, 1),
             num(k.actual_margin_pct, 1),
             match k.pass {
                 Some(true) => "pass".into(),

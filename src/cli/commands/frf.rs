@@ -80,17 +80,7 @@ pub fn run(c: &Common, input: &str, output: &str, speed: f64, freqs: &str) -> Re
         let amp: Vec<(f64, f64)> = h.iter().map(|p| (p.frequency_hz, p.amplitude.max(1e-300))).collect();
         let (lo, hi) = amp.iter().fold((f64::INFINITY, 0.0_f64), |(l, u), p| (l.min(p.1), u.max(p.1)));
         let (f0, f1) = (freqs[0], freqs[freqs.len() - 1].max(freqs[0] + 1e-9));
-        // Unwrapped, so a resonance shows as one 180° turn, not a jump.
-        let mut phase = Vec::with_capacity(h.len());
-        let mut last: Option<f64> = None;
-        for p in &h {
-            let mut d = p.phase_rad.to_degrees();
-            if let Some(l) = last {
-                d -= 360.0 * ((d - l) / 360.0).round();
-            }
-            last = Some(d);
-            phase.push((p.frequency_hz, d));
-        }
+        let phase: Vec<(f64, f64)> = h.iter().map(|p| p.frequency_hz).zip(plot::unwrapped_degrees(h.iter().map(|p| p.phase_rad))).collect();
         let (plo, phi) = phase.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, u), p| (l.min(p.1), u.max(p.1)));
         plot::draw_stack(
             &[

@@ -3,7 +3,7 @@
 //! Bode-style figure.
 
 use super::{json, load, operating_point, RPM_PER_RAD_S};
-use crate::output::{exact, num, sci, Format, Table};
+use crate::output::{exact, num, num_or_dash, sci, Format, Table};
 use crate::plot::{self, Chart, Series};
 use crate::Common;
 use drivetrain::analysis::unbalance::UnbalanceSweep;
@@ -65,7 +65,6 @@ pub fn run(c: &Common, speeds: &[f64], nodes: Option<&[usize]>) -> Result<String
                 "half_power_high_rad_s",
                 "amplification_factor",
             ]);
-            let opt = |v: Option<f64>, d: usize| v.map_or("-".to_string(), |v| num(v, d));
             for p in &sw.peaks {
                 pk.push(vec![
                     p.node.to_string(),
@@ -74,9 +73,9 @@ pub fn run(c: &Common, speeds: &[f64], nodes: Option<&[usize]>) -> Result<String
                     num(p.speed_rad_s * RPM_PER_RAD_S, 2),
                     num(p.frequency_hz, 4),
                     sci(p.amplitude_m),
-                    opt(p.half_power_rad_s.map(|h| h.0), 4),
-                    opt(p.half_power_rad_s.map(|h| h.1), 4),
-                    opt(p.amplification_factor, 1),
+                    num_or_dash(p.half_power_rad_s.map(|h| h.0), 4),
+                    num_or_dash(p.half_power_rad_s.map(|h| h.1), 4),
+                    num_or_dash(p.amplification_factor, 1),
                 ]);
             }
             let mut out =
@@ -116,18 +115,11 @@ fn charts(sw: &UnbalanceSweep, names: &[String], rpm: bool) -> Vec<Chart> {
             lo = lo.min(p.1);
             hi = hi.max(p.1);
         }
-        // Unwrapped: a resonance turns the phase by 180°, not by a jump.
-        let mut ph: Vec<(f64, f64)> = Vec::with_capacity(pts.len());
-        let mut last: Option<f64> = None;
-        for p in &pts {
-            let mut d = p.x_phase_rad.to_degrees();
-            if let Some(l) = last {
-                d -= 360.0 * ((d - l) / 360.0).round();
-            }
-            last = Some(d);
+        let ph: Vec<(f64, f64)> =
+            pts.iter().map(|p| xs(p.speed_rad_s)).zip(plot::unwrapped_degrees(pts.iter().map(|p| p.x_phase_rad))).collect();
+        for &(_, d) in &ph {
             plo = plo.min(d);
             phi = phi.max(d);
-            ph.push((xs(p.speed_rad_s), d));
         }
         let label = format!("node {node}, 1x {}", names[s]);
         let line = |l: Option<String>, v: Vec<(f64, f64)>| {
