@@ -35,8 +35,16 @@ fn main() {
         // Reduced order, the same run through the library entry point (the
         // basis construction is included; it is a one-off ~0.1 s).
         let probes: Vec<Probe> = [1, 23, 34, 56].iter().flat_map(|&n| [0, 1].map(|d| Probe { node: n, dof: d })).collect();
-        let opts =
-            SimOptions { op, t_end: simulated, dt: 1e-5, keep_last: 0.1, start: InitialCondition::Steady, mesh: MeshModel::Cai, probes };
+        let opts = SimOptions {
+            op,
+            t_end: simulated,
+            dt: 1e-5,
+            keep_last: 0.1,
+            start: InitialCondition::Steady,
+            mesh: MeshModel::Cai,
+            probes,
+            torques: Default::default(),
+        };
         let t = Instant::now();
         let (r, red) = asm.simulate_reduced(&opts, DEFAULT_TRUNCATION, |_| {}).unwrap();
         let wall = t.elapsed().as_secs_f64();

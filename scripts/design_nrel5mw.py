@@ -101,6 +101,14 @@ def pair_geometry(z1, d1, z2, d2, b, beta, an):
                 a=a, h=2.25 * mn, b=b, pbt=pbt, ea=ea, eb=eb, eg=ea + eb, zv1=z1 / c3, zv2=z2 / c3)
 
 
+def min_backlash(a, mn):
+    """Minimum total normal backlash j_bn,min [m] for centre distance a and
+    normal module mn [m]: ISO/TR 10064-2:1996 (Annex A, the AGMA 2002
+    rule for industrial drives), j_bn,min = (2/3)(0.06 + 0.0005 a + 0.03 m_n)
+    with a, m_n and j in mm."""
+    return 2.0 / 3.0 * (0.06 + 0.0005 * a * 1e3 + 0.03 * mn * 1e3) * 1e-3
+
+
 C1, C2, C3, C4, C5 = -0.00854, -0.11654, 2.9784, -0.00635, 0.00529
 
 
@@ -489,7 +497,10 @@ def design(d_main):
         c_m = 2 * MESH_DAMPING_RATIO * sqrt(st["k_mean"] * m_e)
         c_m = float(f"{c_m:.2g}")
         st["j_wheel"], st["j_pinion"], st["m_e"], st["c_mesh"] = jw, jp, m_e, c_m
-        meshes.append(dict(driver_node=node_of[wl], driven_node=node_of[pl], driver_hand=hands[s], damping_n_s_m=c_m))
+        # Backlash: the standard's minimum, rounded to 1 µm.
+        st["backlash"] = round(min_backlash(g["a"], st["mn"]), 6)
+        meshes.append(dict(driver_node=node_of[wl], driven_node=node_of[pl], driver_hand=hands[s], damping_n_s_m=c_m,
+                           backlash_m=st["backlash"]))
 
     return dict(stages=stages, ratio=ratio, shafts=shafts, node_of=node_of, elems=elems, n_nodes=n_nodes,
                 node_z=node_z, shaft_of_node=shaft_of_node, eta_shaft=eta_shaft, bearing_k=bearing_k,
@@ -893,10 +904,11 @@ def main():
     for lab, k in D["bearing_k"].items():
         P(f"| {lab} | {D['node_of'][lab]} | {k:.3g} | {BEARING_DAMPING_TIME * k:.3g} |")
     P("")
-    P("| mesh | driver (wheel) node | driven (pinion) node | driver hand | damping [N·s/m] |")
-    P("|---|---|---|---|---|")
-    for i, m in enumerate(D["meshes"]):
-        P(f"| {i + 1} | {m['driver_node']} | {m['driven_node']} | {m['driver_hand']} | {m['damping_n_s_m']:g} |")
+    P("| mesh | driver (wheel) node | driver hand | damping [N·s/m] | a [mm] | m_n [mm] | backlash j_bn,min [mm] (ISO/TR 10064-2) |")
+    P("|---|---|---|---|---|---|---|")
+    for i, (m, s_) in enumerate(zip(D["meshes"], st)):
+        P(f"| {i + 1} | {m['driver_node']} → {m['driven_node']} | {m['driver_hand']} | {m['damping_n_s_m']:g} | "
+          f"{s_['geom']['a'] * 1e3:.1f} | {s_['mn'] * 1e3:g} | {m['backlash_m'] * 1e3:.3f} |")
     P("")
     inert, (r_gen, l_gen) = inertia_bodies(D)
     P(f"Lumped inertias: rotor on node {inert[0]['node']} (m {M_ROTOR:g} kg, Ip {J_ROTOR:g}, Id = Ip/2); generator on "

@@ -98,7 +98,7 @@ def main():
         normal_pressure_angle_rad=par.ALPHA_N, helix_angle_rad=beta, face_width_m=b,
         planet_mass_kg=round(m_planet, 2), planet_polar_inertia_kg_m2=round(i_planet, 3),
         planet_bearing_stiffness_n_m=PLANET_BEARING_K, planet_bearing_damping_n_s_m=par.BEARING_DAMPING_TIME * PLANET_BEARING_K,
-        mesh_damping_n_s_m=c_mesh)]
+        mesh_damping_n_s_m=c_mesh, backlash_m=round(par.min_backlash(r_carrier, mn), 6))]
     m["name"] = "NREL 5-MW stand-in with a planetary stage, ratio 97 (issue 13, SPEC section 12)"
     with open(a.out, "w") as f:
         json.dump(m, f, indent=2)
@@ -121,6 +121,7 @@ def main():
         ("planet mass, polar inertia", f"{m_planet:.1f} kg, {i_planet:.2f} kg·m²"),
         ("carrier mass, polar inertia", f"{m_carrier:.0f} kg, {ip_carrier:.0f} kg·m²"),
         ("planet bearing stiffness", f"{PLANET_BEARING_K:.2e} N/m radial and tangential, c = {par.BEARING_DAMPING_TIME * PLANET_BEARING_K:.2e} N·s/m"),
+        ("backlash, sun–planet and ring–planet", f"{par.min_backlash(r_carrier, mn) * 1e3:.3f} mm: ISO/TR 10064-2 j_bn,min = (2/3)(0.06 + 0.0005 a + 0.03 m_n) mm at a = {r_carrier * 1e3:.1f} mm, m_n = {mn * 1e3:.0f} mm"),
     ]
     for k, v in rows:
         print(f"| {k} | {v} |")

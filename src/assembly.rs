@@ -532,6 +532,45 @@ impl Assembly {
         out
     }
 
+    /// Total normal backlash [m] of external mesh `i`, if the model gives one.
+    pub fn mesh_backlash(&self, i: usize) -> Option<f64> {
+        self.model.meshes[i].backlash_m
+    }
+
+    /// Total normal backlash [m] of a stage's planet meshes, if given.
+    pub fn stage_backlash(&self, st: &StageCoupling) -> Option<f64> {
+        st.backlash_m
+    }
+
+    /// A name for every mesh term of the time integration, in its order:
+    /// `mesh_n<driver>_n<driven>` per external mesh, then per stage spring
+    /// `[stage<k>_]planet_n<p>_<sun_mesh|ring_mesh|bearing_radial|bearing_tangential>`
+    /// (the stage prefix when the model has several stages).
+    pub fn mesh_term_names(&self) -> Vec<String> {
+        let mut out: Vec<String> = self.meshes.iter().map(|m| format!("mesh_n{}_n{}", m.driver_node, m.driven_node)).collect();
+        let many = self.stages.len() > 1;
+        for (k, st) in self.stages.iter().enumerate() {
+            let prefix = if many { format!("stage{}_", k + 1) } else { String::new() };
+            for sp in st.springs(0.0, 1.0) {
+                out.push(format!("{prefix}planet_n{}_{}", sp.planet + 1, sp.kind.name()));
+            }
+        }
+        out
+    }
+
+    /// The first model field that gives a backlash (`meshes[0].backlash_m`), if any.
+    pub fn contact_field(&self) -> Option<String> {
+        if let Some(i) = self.model.meshes.iter().position(|m| m.backlash_m.is_some()) {
+            return Some(format!("meshes[{i}].backlash_m"));
+        }
+        self.model.planetary_stages.iter().position(|s| s.backlash_m.is_some()).map(|i| format!("planetary_stages[{i}].backlash_m"))
+    }
+
+    /// True when some mesh can separate (has a backlash).
+    pub fn has_contact(&self) -> bool {
+        self.model.meshes.iter().any(|m| m.backlash_m.is_some()) || self.model.planetary_stages.iter().any(|s| s.backlash_m.is_some())
+    }
+
     /// Name of global DOF `i`: `node23_x` or a stage's `sun stage planet2_eta`.
     pub fn dof_name(&self, i: usize) -> String {
         if i < DOF_PER_NODE * self.topology.n_nodes {

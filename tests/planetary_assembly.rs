@@ -427,21 +427,35 @@ fn turned_springs_and_refreshed_factors_match_a_fresh_system() {
         let turn = (phi * st.eta_carrier / STAGE_TURN_RAD).round() * STAGE_TURN_RAD / st.eta_carrier;
         assert!((phi - turn).abs() * st.eta_carrier <= 0.5 * STAGE_TURN_RAD + 1e-12);
         let want = st.springs(st.eta_carrier * turn, st.flank(4.18e6));
+        // The example's planet meshes have backlash: their back flank turns too.
+        let back = st.springs(st.eta_carrier * turn, -st.flank(4.18e6));
+        let mut backs = 0;
         for (j, sp) in want.iter().enumerate() {
             let got = &sim.system().meshes[n_mesh + j];
             assert_eq!(got.dofs, sp.dofs);
             for k in 0..10 {
                 assert!((got.h[k] - sp.h[k]).abs() <= 1e-12 * (1.0 + sp.h[k].abs()), "term {j}, entry {k}");
             }
+            if let Some(bl) = &got.backlash {
+                backs += 1;
+                for k in 0..10 {
+                    assert!((bl.h_back[k] - back[j].h[k]).abs() <= 1e-12 * (1.0 + back[j].h[k].abs()), "back flank of term {j}, entry {k}");
+                }
+            }
         }
+        assert_eq!(backs, 2 * st.n_planets(), "every planet mesh of the example has a back flank");
         // One step both ways from the same state.
         let s0 = sim.state.clone();
+        let flanks = sim.contacts().expect("the example has backlash").flank.clone();
         sim.step();
         let sys = sim.system().clone();
         let fac = sys.factorise(dt).unwrap();
         let mut s1 = s0.clone();
         let mut scratch = Scratch::new(asm.n_dof, sys.meshes.len());
-        sys.step(&fac, &mut s1, sim.constant_load(), sim.last_mesh_stiffness(), &mut scratch);
+        let mut contacts = drivetrain::analysis::newmark::Contacts::new(&sys);
+        contacts.flank.copy_from_slice(&flanks);
+        sys.step_contact(&fac, &mut s1, sim.constant_load(), sim.last_mesh_stiffness(), &mut contacts, &mut scratch);
+        assert_eq!(contacts.flank, sim.contacts().unwrap().flank, "stretch {stretch}: the same flanks both ways");
         let scale = s1.q.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
         let diff = s1.q.iter().zip(&sim.state.q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         assert!(diff <= 1e-9 * scale, "stretch {stretch}: refreshed vs fresh step differ by {diff:e} of {scale:e}");

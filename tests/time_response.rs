@@ -70,6 +70,7 @@ fn opts(torque: f64, bearings: BearingKind, mesh: MeshModel, t: f64) -> SimOptio
         start: InitialCondition::Steady,
         mesh,
         probes: probes(),
+        torques: Default::default(),
     }
 }
 

@@ -9,6 +9,7 @@ pub mod modal;
 pub mod mode_shape;
 pub mod newmark;
 pub mod reduced;
+pub mod signal;
 pub mod spectrum;
 pub mod statics;
 pub mod time_response;

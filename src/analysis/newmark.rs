@@ -8,6 +8,13 @@
 //! costs two banded products, one banded solve and O(r·n) more — never a
 //! refactorisation. Mesh damping `c_m h hᵀ` is carried the same way, so D
 //! stays banded.
+//!
+//! A mesh term with [`Backlash`] is piecewise linear (tooth contact that can
+//! separate): [`LinearSystem::step_contact`] keeps each such term's flank
+//! (drive, separated, back) as an active set. Its back flank is one more
+//! Woodbury column, so switching a flank changes only which columns enter
+//! the small r×r system; the active-set iteration runs entirely in that
+//! r-space and the step still costs one banded solve.
 
 use crate::linalg::banded::{BandLu, BandMatrix, DiagonalPair};
 
@@ -18,6 +25,109 @@ pub struct MeshTerm {
     pub h: [f64; 10],
     /// Mesh damping along h [N·s/m].
     pub damping: f64,
+    /// Tooth contact that can separate; `None`: a linear spring (it pulls too).
+    pub backlash: Option<Backlash>,
+}
+
+/// The contact law of a mesh term with backlash: with δ = hᵀq (drive-flank
+/// compression) and δ_b = h_bᵀq (back-flank compression, the back flank's
+/// own line of action), the drive flank carries `max(0, kδ + cδ')` while
+/// δ > 0, the back flank `max(0, k(δ_b − b) + cδ_b')` while δ_b > b, and
+/// the teeth are free in between. The signed mesh force is the drive
+/// flank's force, or minus the back flank's.
+#[derive(Debug, Clone, Copy)]
+pub struct Backlash {
+    /// Total normal backlash b [m].
+    pub backlash_m: f64,
+    /// h of the back flank, over the same DOFs.
+    pub h_back: [f64; 10],
+}
+
+/// Contact states: +1 drive flank, 0 separated, −1 back flank.
+pub const DRIVE: i8 = 1;
+pub const SEPARATED: i8 = 0;
+pub const BACK: i8 = -1;
+
+/// Active-set iterations per step before the last state is accepted.
+pub const CONTACT_ITERATION_CAP: usize = 20;
+
+/// Active-set iterations that switch every disagreeing term at once;
+/// later ones switch one term at a time.
+const ALL_AT_ONCE_ITERATIONS: usize = 3;
+
+/// The contact state of every mesh term (linear terms stay [`DRIVE`]) and
+/// the work space of [`LinearSystem::step_contact`]. Counters are cumulative.
+#[derive(Debug, Clone)]
+pub struct Contacts {
+    /// Per term: [`DRIVE`], [`SEPARATED`] or [`BACK`].
+    pub flank: Vec<i8>,
+    /// Per term: the signed force of the last step along the drive flank's
+    /// line of action [N] (contact terms only; linear terms 0).
+    pub force: Vec<f64>,
+    /// Per term: steps whose active set did not settle within the cap.
+    pub unsettled: Vec<u64>,
+    /// Active-set solves of the last step (1 when nothing switched).
+    pub iterations: usize,
+    /// Every active-set solve since the start.
+    pub total_iterations: u64,
+    /// Steps where a term alone toggled between a flank and free play (the
+    /// contact instant inside the step): the flank was kept.
+    pub grazing: u64,
+    // Work space, sized once (R = terms + back columns).
+    hy: Vec<f64>,
+    hu2: Vec<f64>,
+    g: Vec<f64>,
+    hty: Vec<f64>,
+    /// The Woodbury unknowns of the active columns, in active order.
+    z: Vec<f64>,
+    active: Vec<usize>,
+    trial: Vec<i8>,
+    want: Vec<i8>,
+    /// Per term: its flank before its last switch in this step, and whether
+    /// it is held on a flank for the rest of the step (grazing).
+    prev: Vec<i8>,
+    pinned: Vec<bool>,
+}
+
+impl Contacts {
+    /// All terms on the drive flank (a start state: see
+    /// [`LinearSystem::settle_contacts`]).
+    pub fn new(sys: &LinearSystem) -> Contacts {
+        let r = sys.meshes.len();
+        let cols = r + sys.meshes.iter().filter(|m| m.backlash.is_some()).count();
+        Contacts {
+            flank: vec![DRIVE; r],
+            force: vec![0.0; r],
+            unsettled: vec![0; r],
+            iterations: 0,
+            total_iterations: 0,
+            hy: vec![0.0; cols],
+            hu2: vec![0.0; cols],
+            g: vec![0.0; cols],
+            hty: vec![0.0; cols],
+            z: vec![0.0; r],
+            active: Vec::with_capacity(r),
+            trial: vec![DRIVE; r],
+            want: vec![DRIVE; r],
+            prev: vec![DRIVE; r],
+            pinned: vec![false; r],
+            grazing: 0,
+        }
+    }
+}
+
+/// The flank a contact term is on at compressions `d` (drive), `db`
+/// (back) and trial forces `fd`, `fb` (a flank needs its compression and a
+/// compressive force; the drive flank wins a tie of both).
+#[inline]
+fn flank_of(d: f64, fd: f64, db: f64, fb: f64, b: f64) -> i8 {
+    if d > 0.0 && fd > 0.0 {
+        DRIVE
+    } else if db > b && fb > 0.0 {
+        BACK
+    } else {
+        SEPARATED
+    }
 }
 
 /// The constant-coefficient part of the equation of motion.
@@ -40,10 +150,14 @@ pub struct StepFactors {
     lu: BandLu,
     /// M and D on their merged pattern, for the one fused product per step.
     md_rows: DiagonalPair,
-    /// W = Â₀⁻¹H, one column per mesh.
+    /// W = Â₀⁻¹H, one column per mesh term, then one per back flank.
     w: Vec<Vec<f64>>,
-    /// HᵀW (r × r, row-major).
+    /// HᵀW (R × R, row-major, R = the number of columns).
     hw: Vec<f64>,
+    /// Per term: the column of its back flank, if it has backlash.
+    back_col: Vec<Option<usize>>,
+    /// Per column: (term, back flank?).
+    cols: Vec<(usize, bool)>,
 }
 
 /// Newmark state.
@@ -71,44 +185,81 @@ impl LinearSystem {
         let eff = self.k0.add_scaled(a0, &self.m).add_scaled(a1, &self.d);
         let lu = eff.lu()?;
         let n = self.n();
-        let w: Vec<Vec<f64>> = self
-            .meshes
+        let (back_col, cols) = self.columns();
+        let w: Vec<Vec<f64>> = cols
             .iter()
-            .map(|mt| {
+            .map(|&(i, back)| {
                 let mut col = vec![0.0; n];
+                let h = self.column_h(i, back);
                 for k in 0..10 {
-                    col[mt.dofs[k]] += mt.h[k];
+                    col[self.meshes[i].dofs[k]] += h[k];
                 }
                 lu.solve_in_place(&mut col);
                 col
             })
             .collect();
-        let r = self.meshes.len();
-        let mut hw = vec![0.0; r * r];
-        for i in 0..r {
-            for j in 0..r {
-                hw[i * r + j] = mesh_dot(&self.meshes[i].h, &self.meshes[i].dofs, &w[j]);
+        let rr = cols.len();
+        let mut hw = vec![0.0; rr * rr];
+        for (a, &(i, bi)) in cols.iter().enumerate() {
+            for b in 0..rr {
+                hw[a * rr + b] = mesh_dot(self.column_h(i, bi), &self.meshes[i].dofs, &w[b]);
             }
         }
-        Ok(StepFactors { dt, a0, a1, lu, md_rows: DiagonalPair::from_bands(&self.m, &self.d), w, hw })
+        Ok(StepFactors { dt, a0, a1, lu, md_rows: DiagonalPair::from_bands(&self.m, &self.d), w, hw, back_col, cols })
+    }
+
+    /// The Woodbury columns: (term, back flank?) in column order, every term
+    /// first, then the back flanks in term order; and each term's back column.
+    fn columns(&self) -> (Vec<Option<usize>>, Vec<(usize, bool)>) {
+        let r = self.meshes.len();
+        let mut cols: Vec<(usize, bool)> = (0..r).map(|i| (i, false)).collect();
+        let mut back_col = vec![None; r];
+        for (i, mt) in self.meshes.iter().enumerate() {
+            if mt.backlash.is_some() {
+                back_col[i] = Some(cols.len());
+                cols.push((i, true));
+            }
+        }
+        (back_col, cols)
+    }
+
+    #[inline]
+    fn column_h(&self, i: usize, back: bool) -> &[f64; 10] {
+        match (&self.meshes[i].backlash, back) {
+            (Some(bl), true) => &bl.h_back,
+            _ => &self.meshes[i].h,
+        }
+    }
+
+    /// True when some term has backlash (the contact step is needed).
+    pub fn has_contact(&self) -> bool {
+        self.meshes.iter().any(|m| m.backlash.is_some())
     }
 
     /// Recomputes the Woodbury columns W = Â₀⁻¹h of terms `from..` (whose h
     /// changed: a planetary stage's springs turn with the carrier) and HᵀW,
     /// in the buffers `fac` already holds: no allocation, no refactorisation.
     pub fn refresh_woodbury(&self, fac: &mut StepFactors, from: usize) {
-        for (mt, col) in self.meshes.iter().zip(fac.w.iter_mut()).skip(from) {
+        // Column c is stale when its term is at or after `from`.
+        let rr = fac.w.len();
+        for c in 0..rr {
+            let (i, back) = fac.cols[c];
+            if i < from {
+                continue;
+            }
+            let h = self.column_h(i, back);
+            let col = &mut fac.w[c];
             col.iter_mut().for_each(|x| *x = 0.0);
             for k in 0..10 {
-                col[mt.dofs[k]] += mt.h[k];
+                col[self.meshes[i].dofs[k]] += h[k];
             }
             fac.lu.solve_in_place(col);
         }
-        let r = self.meshes.len();
-        for i in 0..r {
-            for j in 0..r {
-                if i >= from || j >= from {
-                    fac.hw[i * r + j] = mesh_dot(&self.meshes[i].h, &self.meshes[i].dofs, &fac.w[j]);
+        for a in 0..rr {
+            let (i, bi) = fac.cols[a];
+            for b in 0..rr {
+                if i >= from || fac.cols[b].0 >= from {
+                    fac.hw[a * rr + b] = mesh_dot(self.column_h(i, bi), &self.meshes[i].dofs, &fac.w[b]);
                 }
             }
         }
@@ -136,7 +287,9 @@ impl LinearSystem {
     }
 
     /// One step from `s` to `s.t + dt` with the load `f` and mesh
-    /// stiffnesses `k` at the new time; `scratch` is the work space.
+    /// stiffnesses `k` at the new time; `scratch` is the work space. Every
+    /// term is linear here (a term with backlash on its drive flank, as
+    /// if it never separated): [`LinearSystem::step_contact`] follows contact.
     #[inline]
     pub fn step(&self, fac: &StepFactors, s: &mut State, f: &[f64], k: &[f64], scratch: &mut Scratch) {
         let (a0, a1, dt) = (fac.a0, fac.a1, fac.dt);
@@ -165,11 +318,13 @@ impl LinearSystem {
             sub_scaled(coef, &fac.w[0], rhs);
         } else if r > 1 {
             let lu = scratch_lu(z_lu, r);
+            // HᵀW's row stride: its back-flank columns (if any) follow the terms'.
+            let rr = fac.cols.len();
             for i in 0..r {
                 let sc = k[i] + a1 * self.meshes[i].damping;
                 lu.x[(i, 0)] = sc * mesh_dot(&self.meshes[i].h, &self.meshes[i].dofs, rhs);
                 for j in 0..r {
-                    lu.a[(i, j)] = (if i == j { 1.0 } else { 0.0 }) + sc * fac.hw[i * r + j];
+                    lu.a[(i, j)] = (if i == j { 1.0 } else { 0.0 }) + sc * fac.hw[i * rr + j];
                 }
             }
             lu.solve();
@@ -180,6 +335,240 @@ impl LinearSystem {
         // rhs now holds q_{n+1}.
         correctors((a0, a2, dt), s, rhs);
         s.t += dt;
+    }
+}
+
+impl LinearSystem {
+    /// Signed force [N] of term `i` on flank `fl` at (q, v) with stiffness
+    /// `k`: a contact term by its law (never pulling), a linear term
+    /// `k hᵀq + c hᵀq'`.
+    pub fn term_force(&self, i: usize, fl: i8, k: f64, q: &[f64], v: &[f64]) -> f64 {
+        let mt = &self.meshes[i];
+        let Some(bl) = &mt.backlash else {
+            return k * mesh_dot(&mt.h, &mt.dofs, q) + mt.damping * mesh_dot(&mt.h, &mt.dofs, v);
+        };
+        match fl {
+            DRIVE => (k * mesh_dot(&mt.h, &mt.dofs, q) + mt.damping * mesh_dot(&mt.h, &mt.dofs, v)).max(0.0),
+            BACK => -(k * (mesh_dot(&bl.h_back, &mt.dofs, q) - bl.backlash_m) + mt.damping * mesh_dot(&bl.h_back, &mt.dofs, v)).max(0.0),
+            _ => 0.0,
+        }
+    }
+
+    /// Sets every contact term's flank from the state (q, v) itself, and
+    /// its force: a start state or one restored without its flanks.
+    pub fn settle_contacts(&self, q: &[f64], v: &[f64], k: &[f64], ct: &mut Contacts) {
+        for (i, mt) in self.meshes.iter().enumerate() {
+            let Some(bl) = &mt.backlash else { continue };
+            let (d, db) = (mesh_dot(&mt.h, &mt.dofs, q), mesh_dot(&bl.h_back, &mt.dofs, q));
+            let fd = k[i] * d + mt.damping * mesh_dot(&mt.h, &mt.dofs, v);
+            let fb = k[i] * (db - bl.backlash_m) + mt.damping * mesh_dot(&bl.h_back, &mt.dofs, v);
+            ct.flank[i] = flank_of(d, fd, db, fb, bl.backlash_m);
+            ct.force[i] = self.term_force(i, ct.flank[i], k[i], q, v);
+        }
+    }
+
+    /// [`LinearSystem::initial_acceleration`] with each contact term's
+    /// force from its law on its flank in `ct`.
+    pub fn initial_acceleration_contact(&self, q: &[f64], v: &[f64], k: &[f64], f: &[f64], ct: &Contacts) -> Result<Vec<f64>, String> {
+        let n = self.n();
+        let mut r = f.to_vec();
+        let mut kq = vec![0.0; n];
+        self.k0.mul_add(q, &mut kq);
+        self.d.mul_add(v, &mut kq);
+        for (i, mt) in self.meshes.iter().enumerate() {
+            match &mt.backlash {
+                None => {
+                    let s = self.term_force(i, DRIVE, k[i], q, v);
+                    for j in 0..10 {
+                        kq[mt.dofs[j]] += s * mt.h[j];
+                    }
+                }
+                Some(bl) => {
+                    // The force acts along its own flank's line of action.
+                    let fsig = self.term_force(i, ct.flank[i], k[i], q, v);
+                    let (h, s) = if ct.flank[i] == BACK { (&bl.h_back, -fsig) } else { (&mt.h, fsig) };
+                    for j in 0..10 {
+                        kq[mt.dofs[j]] += s * h[j];
+                    }
+                }
+            }
+        }
+        for i in 0..n {
+            r[i] -= kq[i];
+        }
+        self.m.lu()?.solve_in_place(&mut r);
+        Ok(r)
+    }
+
+    /// [`LinearSystem::step`] for a system with contact terms: the step
+    /// starts from the flanks in `ct`, and any term whose compression and
+    /// trial force at the step's end disagree with its flank switches and
+    /// the step is solved again (SPEC-free statement: docs/contact.md), up
+    /// to [`CONTACT_ITERATION_CAP`] solves; then the last solve is kept and
+    /// each term that still wanted to switch counts in `ct.unsettled`.
+    /// A separated term drops out of the Woodbury system; a back flank
+    /// takes its own column and the constant `k b` along it. Everything
+    /// after the one banded solve is in the r-space of the terms.
+    pub fn step_contact(&self, fac: &StepFactors, s: &mut State, f: &[f64], k: &[f64], ct: &mut Contacts, scratch: &mut Scratch) {
+        let (a0, a1, dt) = (fac.a0, fac.a1, fac.dt);
+        let a2 = 2.0 * a1;
+        let Scratch { u1, u2, rhs, lu: z_lu, work } = scratch;
+        predictors((a0, a1, a2), s, u1, u2);
+        rhs.copy_from_slice(f);
+        fac.md_rows.mul_add2(u1, u2, rhs, work);
+        for mt in &self.meshes {
+            if mt.damping != 0.0 && mt.backlash.is_none() {
+                let c = mt.damping * mesh_dot(&mt.h, &mt.dofs, u2);
+                for j in 0..10 {
+                    rhs[mt.dofs[j]] += c * mt.h[j];
+                }
+            }
+        }
+        fac.lu.solve_in_place(rhs); // y₀: no contact term's damping or shift in it
+        let (r, rr) = (self.meshes.len(), fac.cols.len());
+        for (c, &(i, back)) in fac.cols.iter().enumerate() {
+            let h = self.column_h(i, back);
+            ct.hy[c] = mesh_dot(h, &self.meshes[i].dofs, rhs);
+            ct.hu2[c] = if self.meshes[i].backlash.is_some() { mesh_dot(h, &self.meshes[i].dofs, u2) } else { 0.0 };
+        }
+        ct.trial.copy_from_slice(&ct.flank);
+        let mut lu = if r > 1 { Some(scratch_lu(z_lu, r)) } else { None };
+        let mut iterations = 0;
+        let mut last_switched: Option<usize> = None;
+        loop {
+            iterations += 1;
+            ct.active.clear();
+            for (i, mt) in self.meshes.iter().enumerate() {
+                match (mt.backlash.is_some(), ct.trial[i]) {
+                    (false, _) | (true, DRIVE) => ct.active.push(i),
+                    (true, BACK) => ct.active.push(fac.back_col[i].expect("a contact term has a back column")),
+                    _ => {}
+                }
+            }
+            // Loads of the contact columns in contact: c·h_cᵀu₂ (+ k·b on a
+            // back flank), moved to the right-hand side.
+            let mut any_g = false;
+            for &c in &ct.active {
+                let (i, back) = fac.cols[c];
+                if let Some(bl) = &self.meshes[i].backlash {
+                    ct.g[c] = self.meshes[i].damping * ct.hu2[c] + if back { k[i] * bl.backlash_m } else { 0.0 };
+                    any_g |= ct.g[c] != 0.0;
+                }
+            }
+            // Hᵀy for y = y₀ + Σ g_d w_d, in r-space.
+            for c in 0..rr {
+                let mut v = ct.hy[c];
+                if any_g {
+                    for &d in &ct.active {
+                        if self.meshes[fac.cols[d].0].backlash.is_some() {
+                            v += fac.hw[c * rr + d] * ct.g[d];
+                        }
+                    }
+                }
+                ct.hty[c] = v;
+            }
+            // (I + S HᵀW) z = S Hᵀy over the active columns.
+            let m = ct.active.len();
+            let sc = |c: usize| {
+                let i = fac.cols[c].0;
+                k[i] + a1 * self.meshes[i].damping
+            };
+            if m == 1 {
+                let c = ct.active[0];
+                ct.z[0] = sc(c) * ct.hty[c] / (1.0 + sc(c) * fac.hw[c * rr + c]);
+            } else if m > 1 {
+                let lu = lu.as_mut().expect("r > 1 when two columns are active");
+                for (p, &cp) in ct.active.iter().enumerate() {
+                    let sp = sc(cp);
+                    lu.x[(p, 0)] = sp * ct.hty[cp];
+                    for (q, &cq) in ct.active.iter().enumerate() {
+                        lu.a[(p, q)] = (if p == q { 1.0 } else { 0.0 }) + sp * fac.hw[cp * rr + cq];
+                    }
+                }
+                lu.solve_leading(m);
+                for p in 0..m {
+                    ct.z[p] = lu.x[(p, 0)];
+                }
+            }
+            // Each contact term's compressions and trial forces.
+            let mut changed = false;
+            for (i, mt) in self.meshes.iter().enumerate() {
+                let Some(bl) = &mt.backlash else { continue };
+                let cb = fac.back_col[i].expect("a contact term has a back column");
+                let defl = |c: usize| {
+                    let mut d = ct.hty[c];
+                    for (p, &cp) in ct.active.iter().enumerate() {
+                        d -= fac.hw[c * rr + cp] * ct.z[p];
+                    }
+                    d
+                };
+                let (d, db) = (defl(i), defl(cb));
+                let fd = k[i] * d + mt.damping * (a1 * d - ct.hu2[i]);
+                let fb = k[i] * (db - bl.backlash_m) + mt.damping * (a1 * db - ct.hu2[cb]);
+                ct.want[i] = flank_of(d, fd, db, fb, bl.backlash_m);
+                changed |= ct.want[i] != ct.trial[i] && !ct.pinned[i];
+            }
+            if !changed {
+                break;
+            }
+            if iterations >= CONTACT_ITERATION_CAP {
+                for i in 0..r {
+                    if self.meshes[i].backlash.is_some() && ct.want[i] != ct.trial[i] && !ct.pinned[i] {
+                        ct.unsettled[i] += 1;
+                    }
+                }
+                break;
+            }
+            if iterations < ALL_AT_ONCE_ITERATIONS {
+                for i in 0..r {
+                    if ct.want[i] != ct.trial[i] && !ct.pinned[i] {
+                        ct.prev[i] = ct.trial[i];
+                        ct.trial[i] = ct.want[i];
+                    }
+                }
+                last_switched = None;
+            } else {
+                // Coupled meshes can toggle each other: from here on switch
+                // only the lowest-numbered term that disagrees (Murty's
+                // least-index rule, which ends for a complementarity problem
+                // whose matrix is positive definite, as a stiffness's is).
+                let i = (0..r).find(|&i| ct.want[i] != ct.trial[i] && !ct.pinned[i]).expect("some term disagrees");
+                if last_switched == Some(i) && ct.want[i] == ct.prev[i] {
+                    // The term alone toggles between a flank and free play:
+                    // the contact instant lies inside the step (free, the
+                    // teeth overlap; in contact, the compressive force holds
+                    // them a hair short). Keep the flank, the state that
+                    // bears the force, and count a grazing contact.
+                    if ct.trial[i] == SEPARATED {
+                        ct.trial[i] = ct.want[i];
+                    }
+                    ct.pinned[i] = true;
+                    ct.grazing += 1;
+                } else {
+                    ct.prev[i] = ct.trial[i];
+                    ct.trial[i] = ct.want[i];
+                    last_switched = Some(i);
+                }
+            }
+        }
+        ct.pinned.iter_mut().for_each(|p| *p = false);
+        // q = y₀ + Σ (g_c − z_c) w_c over the active columns.
+        for (p, &c) in ct.active.iter().enumerate() {
+            let coef = ct.z[p] - ct.g[c];
+            if coef != 0.0 {
+                sub_scaled(coef, &fac.w[c], rhs);
+            }
+        }
+        correctors((a0, a2, dt), s, rhs);
+        s.t += dt;
+        ct.flank.copy_from_slice(&ct.trial);
+        for i in 0..r {
+            if self.meshes[i].backlash.is_some() {
+                ct.force[i] = self.term_force(i, ct.flank[i], k[i], &s.q, &s.v);
+            }
+        }
+        ct.iterations = iterations;
+        ct.total_iterations += iterations as u64;
     }
 }
 
@@ -251,6 +640,19 @@ impl SmallLu {
             perm_inv: vec![0; r],
             mem: faer::dyn_stack::MemBuffer::new(req),
         }
+    }
+
+    /// Overwrites the leading m entries of `x` with `a⁻¹x` for the leading
+    /// m×m block of `a` (m ≤ its size; the work space fits every m).
+    fn solve_leading(&mut self, m: usize) {
+        use faer::linalg::lu::partial_pivoting::{factor, solve};
+        let par = faer::Par::Seq;
+        let stack = faer::dyn_stack::MemStack::new(&mut self.mem);
+        let a = self.a.as_mut().submatrix_mut(0, 0, m, m);
+        let (_, p) = factor::lu_in_place(a, &mut self.perm[..m], &mut self.perm_inv[..m], par, stack, Default::default());
+        let stack = faer::dyn_stack::MemStack::new(&mut self.mem);
+        let a = self.a.as_ref().submatrix(0, 0, m, m);
+        solve::solve_in_place(a, a, p, self.x.as_mut().submatrix_mut(0, 0, m, 1), par, stack);
     }
 
     /// Overwrites `x` with `a⁻¹x` (and `a` with its factors).

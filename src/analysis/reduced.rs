@@ -269,6 +269,9 @@ impl Assembly {
         trunc: Truncation,
         mut progress: impl FnMut(f64),
     ) -> Result<(TimeResponse, ReducedModel), String> {
+        if !opts.torques.is_constant() {
+            return Err("a time-varying torque needs the full-order integrator (the reduced one projects a constant load)".into());
+        }
         let mut sim = Simulator::new(self.clone(), opts.op, opts.dt, opts.mesh, opts.start)?;
         let info = sim.reduce(trunc, &[])?;
         let core = sim.reduced_core().expect("just reduced");
@@ -307,7 +310,19 @@ impl Assembly {
             return Err("the reduced integration produced a non-finite state".into());
         }
         Ok((
-            TimeResponse { dt: opts.dt, t0: first as f64 * opts.dt, probes: opts.probes.clone(), values, mesh_force, torques, steps },
+            TimeResponse {
+                dt: opts.dt,
+                t0: first as f64 * opts.dt,
+                probes: opts.probes.clone(),
+                values,
+                mesh_force,
+                torques,
+                contacts: Vec::new(),
+                applied_torques: Vec::new(),
+                steps,
+                contact_unsettled_steps: 0,
+                contact_iterations: 0,
+            },
             info,
         ))
     }

@@ -7,8 +7,9 @@
 //! state and the input shaft's rotation angle, which it integrates exactly
 //! under piecewise-constant speed.
 
-use super::newmark::{LinearSystem, MeshTerm, Scratch, State, StepFactors};
+use super::newmark::{Backlash, Contacts, LinearSystem, MeshTerm, Scratch, State, StepFactors};
 use super::reduced::{ReducedCore, ReducedModel, Truncation};
+use super::signal::TorqueInputs;
 use crate::assembly::{dof_index, mesh_dot, Assembly, OperatingPoint, UnbalanceLoad};
 use crate::elements::bearing::{BearingCoefficients, BearingKind};
 use crate::elements::dof;
@@ -111,6 +112,13 @@ pub struct Simulator {
     /// Largest |η| of a stage's carrier (0 without stages).
     stage_rate: f64,
     stage_buf: Vec<crate::elements::planetary::StageSpring>,
+    /// The stages' back-flank springs (stages with backlash), as `stage_buf`.
+    stage_back_buf: Vec<crate::elements::planetary::StageSpring>,
+    /// The meshes' contact states, when some mesh has backlash.
+    contacts: Option<Contacts>,
+    /// Input and generator torques on top of the operating point's [N·m]
+    /// (a time-varying torque without an operating-point change per step).
+    torque_offset: (f64, f64),
 }
 
 impl Assembly {
@@ -171,15 +179,37 @@ impl Assembly {
                 }
             }
         }
-        let mut meshes: Vec<MeshTerm> =
-            self.meshes.iter().map(|m| MeshTerm { dofs: m.dofs(), h: m.h10_for_torque(op.torque_n_m), damping: m.damping }).collect();
+        // A mesh with backlash has both flanks: h on the drive flank (the one
+        // positive input torque loads), the back flank's own h beside it;
+        // a linear mesh sits on the flank the torque loads.
+        let mut meshes: Vec<MeshTerm> = self
+            .meshes
+            .iter()
+            .enumerate()
+            .map(|(i, m)| match self.mesh_backlash(i) {
+                None => MeshTerm { dofs: m.dofs(), h: m.h10_for_torque(op.torque_n_m), damping: m.damping, backlash: None },
+                Some(b) => MeshTerm {
+                    dofs: m.dofs(),
+                    h: m.h10_for_torque(1.0),
+                    damping: m.damping,
+                    backlash: Some(Backlash { backlash_m: b, h_back: m.h10_for_torque(-1.0) }),
+                },
+            })
+            .collect();
         // The stages' springs after the meshes, at carrier angle 0 (a
         // simulator turns them to its own, see `Simulator::refresh_stages`).
-        meshes.extend(self.stage_terms(op.torque_n_m, 0.0).into_iter().map(|(_, sp, _, c)| MeshTerm {
-            dofs: sp.dofs,
-            h: sp.h,
-            damping: c,
-        }));
+        for st in &self.stages {
+            let bl = self.stage_backlash(st);
+            let s_drive = if bl.is_some() { st.flank(1.0) } else { st.flank(op.torque_n_m) };
+            let back = bl.map(|_| st.springs(0.0, -s_drive));
+            for (j, sp) in st.springs(0.0, s_drive).into_iter().enumerate() {
+                let backlash = match (bl, &back) {
+                    (Some(b), Some(bk)) if sp.kind.is_mesh() => Some(Backlash { backlash_m: b, h_back: bk[j].h }),
+                    _ => None,
+                };
+                meshes.push(MeshTerm { dofs: sp.dofs, h: sp.h, damping: st.damping(sp.kind), backlash });
+            }
+        }
         let sys = LinearSystem { m: self.bands.m.clone(), d, k0, meshes };
         (sys, self.constant_load(op, terms))
     }
@@ -244,6 +274,7 @@ impl Simulator {
         let n = asm.n_dof;
         let unbalances = asm.unbalance_loads();
         let r = sys.meshes.len();
+        let contacts = sys.has_contact().then(|| Contacts::new(&sys));
         let sim_asm = asm.clone();
         let mut sim = Simulator {
             bearing_terms: bs.terms,
@@ -269,6 +300,9 @@ impl Simulator {
             stage_bin: None,
             stage_rate: asm_stage_rate(&sim_asm),
             stage_buf: sim_asm.stages.iter().flat_map(|st| st.springs(0.0, 1.0)).collect(),
+            stage_back_buf: sim_asm.stages.iter().flat_map(|st| st.springs(0.0, 1.0)).collect(),
+            contacts,
+            torque_offset: (0.0, 0.0),
         };
         sim.follow_carrier(0.0);
         sim.start(start)?;
@@ -317,7 +351,17 @@ impl Simulator {
         }
         self.state.q = q;
         self.state.v = v;
+        self.settle_contacts();
         self.refresh_acceleration()
+    }
+
+    /// Every contact mesh's flank from the current state (q, q') itself.
+    fn settle_contacts(&mut self) {
+        if self.contacts.is_some() {
+            self.load_at(self.phase);
+            let ct = self.contacts.as_mut().expect("checked");
+            self.sys.settle_contacts(&self.state.q, &self.state.v, &self.k, ct);
+        }
     }
 
     /// Recomputes q'' from the equation of motion at the current state
@@ -334,7 +378,10 @@ impl Simulator {
             let k = self.k.first().copied().unwrap_or(0.0);
             return core.take_state(&mut self.state, &self.sys.m, self.phase, self.op.speed_rad_s, k, true);
         }
-        self.state.a = self.sys.initial_acceleration(&self.state.q, &self.state.v, &self.k, &self.f)?;
+        self.state.a = match &self.contacts {
+            None => self.sys.initial_acceleration(&self.state.q, &self.state.v, &self.k, &self.f)?,
+            Some(ct) => self.sys.initial_acceleration_contact(&self.state.q, &self.state.v, &self.k, &self.f, ct)?,
+        };
         Ok(())
     }
 
@@ -347,6 +394,11 @@ impl Simulator {
     pub fn reduce(&mut self, trunc: Truncation, watched: &[usize]) -> Result<ReducedModel, String> {
         if self.drive == Drive::Torque {
             return Err("the reduced integrator needs the speed drive (its static vectors need a torsionally held train)".into());
+        }
+        if let Some(field) = self.asm.contact_field() {
+            return Err(format!(
+                "{field} is set: the reduced integrator's modal basis cannot follow teeth that separate; use the full order"
+            ));
         }
         let basis = self.asm.reduced_basis(&self.op, trunc)?;
         let mut core = ReducedCore::new(basis, &self.sys, &self.f_const, &self.asm, self.dt, watched)?;
@@ -371,6 +423,7 @@ impl Simulator {
         self.follow_carrier(self.phase);
         self.load_at(self.phase);
         self.state = state;
+        self.settle_contacts();
         if let Some(core) = self.reduced.as_mut() {
             let k = self.k.first().copied().unwrap_or(0.0);
             core.take_state(&mut self.state, &self.sys.m, self.phase, self.op.speed_rad_s, k, false)?;
@@ -391,10 +444,20 @@ impl Simulator {
         for st in &asm.stages {
             let count = crate::elements::planetary::SPRINGS_PER_PLANET * st.n_planets();
             let phi_c = st.eta_carrier * phi;
-            st.springs_into(phi_c, st.flank(self.op.torque_n_m), &mut self.stage_buf[b..b + count]);
-            for sp in &self.stage_buf[b..b + count] {
-                self.sys.meshes[j].dofs = sp.dofs;
-                self.sys.meshes[j].h = sp.h;
+            // A stage with backlash has its drive flank fixed (positive
+            // torque's) and its back flank beside it.
+            let s = if st.backlash_m.is_some() { st.flank(1.0) } else { st.flank(self.op.torque_n_m) };
+            st.springs_into(phi_c, s, &mut self.stage_buf[b..b + count]);
+            if st.backlash_m.is_some() {
+                st.springs_into(phi_c, -s, &mut self.stage_back_buf[b..b + count]);
+            }
+            for (sp, back) in self.stage_buf[b..b + count].iter().zip(&self.stage_back_buf[b..b + count]) {
+                let term = &mut self.sys.meshes[j];
+                term.dofs = sp.dofs;
+                term.h = sp.h;
+                if let Some(bl) = term.backlash.as_mut() {
+                    bl.h_back = back.h;
+                }
                 j += 1;
             }
             b += count;
@@ -450,12 +513,36 @@ impl Simulator {
             }
         }
         self.f.copy_from_slice(&self.f_const);
+        if self.torque_offset != (0.0, 0.0) {
+            let (d_in, d_gen) = self.torque_offset;
+            self.f[dof_index(self.asm.model.input_node, dof::TZ)] += d_in;
+            if let Some(g) = self.asm.model.generator_node {
+                self.f[dof_index(g, dof::TZ)] -= self.asm.spin_sense(g) * d_gen;
+            }
+        }
         let w = self.op.speed_rad_s;
         for u in &self.unbalances {
             let (fx, fy) = u.force(w, phi);
             self.f[u.x] += fx;
             self.f[u.y] += fy;
         }
+    }
+
+    /// Adds `d_input` to the input torque and `d_generator` to the
+    /// generator torque (positive braking) of the operating point from the
+    /// next step on [N·m]: the same loads as an operating point with those
+    /// torques, but the flanks, statics and journal films stay the
+    /// operating point's (a ripple about a mean). A model without a
+    /// generator node takes no generator torque.
+    pub fn set_torque_offset(&mut self, d_input: f64, d_generator: f64) -> Result<(), String> {
+        if !(d_input.is_finite() && d_generator.is_finite()) {
+            return Err(format!("torque offsets {d_input} and {d_generator} N.m must be finite"));
+        }
+        if d_generator != 0.0 && self.asm.model.generator_node.is_none() {
+            return Err("a generator torque needs the model's generator_node".into());
+        }
+        self.torque_offset = (d_input, d_generator);
+        Ok(())
     }
 
     /// Mesh stiffnesses the last step used (at the current time) [N/m],
@@ -485,7 +572,10 @@ impl Simulator {
         }
         self.follow_carrier(phi);
         self.load_at(phi);
-        self.sys.step(&self.factors, &mut self.state, &self.f, &self.k, &mut self.scratch);
+        match self.contacts.as_mut() {
+            None => self.sys.step(&self.factors, &mut self.state, &self.f, &self.k, &mut self.scratch),
+            Some(ct) => self.sys.step_contact(&self.factors, &mut self.state, &self.f, &self.k, ct, &mut self.scratch),
+        }
         self.phase = phi;
     }
 
@@ -519,7 +609,10 @@ impl Simulator {
         self.follow_carrier(phi);
         self.load_at(phi);
         let fac = self.other.as_ref().expect("just set");
-        self.sys.step(fac, &mut self.state, &self.f, &self.k, &mut self.scratch);
+        match self.contacts.as_mut() {
+            None => self.sys.step(fac, &mut self.state, &self.f, &self.k, &mut self.scratch),
+            Some(ct) => self.sys.step_contact(fac, &mut self.state, &self.f, &self.k, ct, &mut self.scratch),
+        }
         self.phase = phi;
         Ok(())
     }
@@ -777,9 +870,59 @@ impl Simulator {
     pub fn stage_spring_force(&self, j: usize) -> f64 {
         let i = self.asm.meshes.len() + j;
         let Some(m) = self.sys.meshes.get(i) else { return f64::NAN };
+        if let (Some(ct), Some(_)) = (&self.contacts, &m.backlash) {
+            return ct.force[i];
+        }
         let (d, v) = (mesh_dot(&m.h, &m.dofs, &self.state.q), mesh_dot(&m.h, &m.dofs, &self.state.v));
         let bearing = j % crate::elements::planetary::SPRINGS_PER_PLANET >= 2;
         self.k[i] * d + if bearing { m.damping * v } else { 0.0 }
+    }
+
+    /// Force [N] of external mesh `i` along its line of action: with
+    /// backlash its contact law's (damping included, never pulling,
+    /// negative on the back flank), else k(t)·hᵀq at the current phase.
+    pub fn mesh_force(&self, i: usize) -> f64 {
+        match (&self.contacts, &self.sys.meshes[i].backlash) {
+            (Some(ct), Some(_)) => ct.force[i],
+            _ => self.mesh_stiffness_of(i) * self.mesh_deflection(i),
+        }
+    }
+
+    /// Contact state of mesh term `i` (external meshes first, then every
+    /// stage spring): +1 drive flank, 0 separated, −1 back flank; `None`
+    /// for a linear term.
+    pub fn contact(&self, i: usize) -> Option<i8> {
+        match (&self.contacts, self.sys.meshes.get(i).and_then(|m| m.backlash.as_ref())) {
+            (Some(ct), Some(_)) => Some(ct.flank[i]),
+            _ => None,
+        }
+    }
+
+    /// The contact states and counters, when some mesh has backlash.
+    pub fn contacts(&self) -> Option<&Contacts> {
+        self.contacts.as_ref()
+    }
+
+    /// Restores saved contact flanks (one per mesh term), with the forces
+    /// they give at the current state; refused if the count differs.
+    pub fn set_contact_flanks(&mut self, flanks: &[i8]) -> Result<(), String> {
+        let Some(ct) = self.contacts.as_mut() else {
+            return if flanks.is_empty() {
+                Ok(())
+            } else {
+                Err("the model has no mesh with backlash, the state has contact flanks".into())
+            };
+        };
+        if flanks.len() != ct.flank.len() || flanks.iter().any(|f| !(-1..=1).contains(f)) {
+            return Err(format!("contact flanks: {} values in -1..=1 needed, got {:?}", ct.flank.len(), flanks));
+        }
+        ct.flank.copy_from_slice(flanks);
+        for i in 0..flanks.len() {
+            if self.sys.meshes[i].backlash.is_some() {
+                ct.force[i] = self.sys.term_force(i, ct.flank[i], self.k[i], &self.state.q, &self.state.v);
+            }
+        }
+        Ok(())
     }
 
     /// Deflection bᵀq [m] of planetary spring `j` (as [`Simulator::stage_spring_force`]).
@@ -809,6 +952,8 @@ pub struct SimOptions {
     pub start: InitialCondition,
     pub mesh: MeshModel,
     pub probes: Vec<Probe>,
+    /// Time-varying input and generator torques (default: constant).
+    pub torques: TorqueInputs,
 }
 
 /// Stored outputs: uniformly sampled at `dt` from `t0`.
@@ -823,7 +968,26 @@ pub struct TimeResponse {
     pub mesh_force: Vec<f64>,
     /// Shaft torques ([`Assembly::torque_probes`]) by CSV column name [N·m].
     pub torques: Vec<(String, Vec<f64>)>,
+    /// Every mesh with backlash: its force [N] and contact state.
+    pub contacts: Vec<ContactSeries>,
+    /// Input and generator torque applied [N·m], when they vary in time.
+    pub applied_torques: Vec<(String, Vec<f64>)>,
     pub steps: usize,
+    /// Steps whose contact active set did not settle within the cap, and
+    /// the active-set solves of the whole run (0 without backlash).
+    pub contact_unsettled_steps: u64,
+    pub contact_iterations: u64,
+}
+
+/// One mesh's contact history in a [`TimeResponse`].
+#[derive(Debug, Clone)]
+pub struct ContactSeries {
+    /// `mesh_n11_n15`, `planet_n2_sun_mesh`, `stage2_planet_n1_ring_mesh`.
+    pub name: String,
+    /// Force along the line of action [N]: ≥ 0 on the drive flank, ≤ 0 on the back flank.
+    pub force_n: Vec<f64>,
+    /// +1 drive flank, 0 separated, −1 back flank.
+    pub contact: Vec<i8>,
 }
 
 impl TimeResponse {
@@ -868,15 +1032,53 @@ impl Assembly {
         let probes = self.torque_probes();
         let mut torques: Vec<(String, Vec<f64>)> = probes.iter().map(|p| (p.column(), Vec::with_capacity(keep))).collect();
         let tick = (steps / 100).max(1);
+        let names = self.mesh_term_names();
+        let contact_terms: Vec<usize> = (0..names.len()).filter(|&i| sim.contact(i).is_some()).collect();
+        let mut contacts: Vec<ContactSeries> = contact_terms
+            .iter()
+            .map(|&i| ContactSeries { name: names[i].clone(), force_n: Vec::with_capacity(keep), contact: Vec::with_capacity(keep) })
+            .collect();
+        let varying = !opts.torques.is_constant();
+        let mut applied: Vec<(String, Vec<f64>)> = Vec::new();
+        if varying {
+            applied.push(("input_torque_n_m".into(), Vec::with_capacity(keep)));
+            if opts.torques.generator.is_some() {
+                applied.push(("generator_torque_n_m".into(), Vec::with_capacity(keep)));
+            }
+        }
+        let (t_in0, t_gen0) = (opts.op.torque_n_m, opts.op.generator_torque_n_m);
         for n in 1..=steps {
+            let (mut t_in, mut t_gen) = (t_in0, t_gen0);
+            if varying {
+                // The load at the step's end time (Newmark's f_{n+1}).
+                let t = n as f64 * opts.dt;
+                t_in = opts.torques.input.as_ref().map_or(t_in0, |s| s.at(t, t_in0));
+                t_gen = opts.torques.generator.as_ref().map_or(t_gen0, |s| s.at(t, t_gen0));
+                sim.set_torque_offset(t_in - t_in0, t_gen - t_gen0)?;
+            }
             sim.step();
             if n >= first {
+                for (k, &i) in contact_terms.iter().enumerate() {
+                    let c = &mut contacts[k];
+                    c.contact.push(sim.contact(i).expect("a contact term"));
+                    c.force_n.push(if i < self.meshes.len() { sim.mesh_force(i) } else { sim.stage_spring_force(i - self.meshes.len()) });
+                }
+                if varying {
+                    applied[0].1.push(t_in);
+                    if let Some(col) = applied.get_mut(1) {
+                        col.1.push(t_gen);
+                    }
+                }
                 for (col, &i) in values.iter_mut().zip(&idx) {
                     col.push(sim.state.q[i]);
                 }
                 if let Some((dofs, h)) = &mesh {
-                    let delta = mesh_dot(h, dofs, &sim.state.q);
-                    mesh_force.push(sim.k[0] * delta);
+                    if sim.contact(0).is_some() {
+                        mesh_force.push(sim.mesh_force(0));
+                    } else {
+                        let delta = mesh_dot(h, dofs, &sim.state.q);
+                        mesh_force.push(sim.k[0] * delta);
+                    }
                 }
                 for ((_, col), p) in torques.iter_mut().zip(&probes) {
                     col.push(p.value(&sim.state.q, &sim.state.v));
@@ -892,6 +1094,20 @@ impl Assembly {
         if sim.state.q.iter().any(|v| !v.is_finite()) {
             return Err("the time integration produced a non-finite state".into());
         }
-        Ok(TimeResponse { dt: opts.dt, t0: first as f64 * opts.dt, probes: opts.probes.clone(), values, mesh_force, torques, steps })
+        let (contact_unsettled_steps, contact_iterations) =
+            sim.contacts().map_or((0, 0), |c| (c.unsettled.iter().sum(), c.total_iterations));
+        Ok(TimeResponse {
+            dt: opts.dt,
+            t0: first as f64 * opts.dt,
+            probes: opts.probes.clone(),
+            values,
+            mesh_force,
+            torques,
+            contacts,
+            applied_torques: applied,
+            steps,
+            contact_unsettled_steps,
+            contact_iterations,
+        })
     }
 }

@@ -205,6 +205,10 @@ pub enum SpringKind {
 }
 
 impl SpringKind {
+    /// A tooth mesh (sun–planet or ring–planet), not a planet bearing.
+    pub fn is_mesh(self) -> bool {
+        matches!(self, SpringKind::SunMesh | SpringKind::RingMesh)
+    }
     /// Per planet, in [`StageCoupling::springs`] order.
     pub const ALL: [SpringKind; 4] = [SpringKind::SunMesh, SpringKind::RingMesh, SpringKind::BearingRadial, SpringKind::BearingTangential];
 
@@ -285,6 +289,8 @@ pub struct StageCoupling {
     pub carrier_drives: bool,
     pub planet_mass_kg: f64,
     pub planet_inertia_kg_m2: f64,
+    /// Total normal backlash of every planet mesh [m]; `None`: linear meshes.
+    pub backlash_m: Option<f64>,
 }
 
 impl StageCoupling {
@@ -337,6 +343,7 @@ impl StageCoupling {
             r_planet_base: sun_pair.base_radius2,
             r_ring_base: ring_pair.base_radius2,
             r_carrier: sun_pair.pitch_radius1 + sun_pair.pitch_radius2,
+            backlash_m: spec.backlash_m,
             k_sun_constant: spec.sun_mesh_constant_stiffness_n_m,
             k_ring_constant: spec.ring_mesh_constant_stiffness_n_m,
             k_sun_mean: spec.sun_mesh_constant_stiffness_n_m.unwrap_or_else(|| sun_cai.mean()),

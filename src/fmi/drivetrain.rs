@@ -47,21 +47,83 @@ pub struct Stats {
     pub force_max: Vec<f64>,
     pub samples: usize,
     pub r_max: Vec<f64>,
+    /// Per mesh term (external meshes, then stage springs; empty without
+    /// backlash): min force [N], steps separated, steps on the back flank,
+    /// re-contacts, and the flank before the first step.
+    #[serde(default)]
+    pub contact: Vec<ContactStats>,
+}
+
+/// Contact statistics of one mesh term over a communication step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ContactStats {
+    pub force_min: f64,
+    pub separated: u32,
+    pub back: u32,
+    pub impacts: u32,
+    /// The flank of the last recorded step (+1, 0, −1).
+    pub flank: i8,
+    /// The unsettled-step count of the term when the step began.
+    pub unsettled_before: u64,
 }
 
 impl Stats {
     /// No samples yet, sized for `n_mesh` meshes and `n_bearing` bearings.
     fn empty(n_mesh: usize, n_bearing: usize) -> Stats {
-        Stats { force_sq_sum: vec![0.0; n_mesh], force_max: vec![f64::NEG_INFINITY; n_mesh], samples: 0, r_max: vec![0.0; n_bearing] }
+        Stats {
+            force_sq_sum: vec![0.0; n_mesh],
+            force_max: vec![f64::NEG_INFINITY; n_mesh],
+            samples: 0,
+            r_max: vec![0.0; n_bearing],
+            contact: Vec::new(),
+        }
+    }
+
+    /// No samples yet, with the contact statistics starting from the
+    /// simulator's current flanks (impacts count against them).
+    fn starting_at(sim: &Simulator) -> Stats {
+        let asm = sim.assembly();
+        let mut st = Stats::empty(asm.meshes.len(), asm.bearings.len());
+        if let Some(ct) = sim.contacts() {
+            st.contact = (0..ct.flank.len())
+                .map(|i| ContactStats {
+                    force_min: f64::INFINITY,
+                    separated: 0,
+                    back: 0,
+                    impacts: 0,
+                    flank: ct.flank[i],
+                    unsettled_before: ct.unsettled[i],
+                })
+                .collect();
+        }
+        st
     }
 
     /// Adds the simulator's current mesh forces (at the mesh stiffnesses
     /// `k(i)`) and bearing orbit radii.
     fn record(&mut self, sim: &Simulator, k: impl Fn(usize) -> f64, bearing_nodes: impl Iterator<Item = usize>) {
         for i in 0..self.force_sq_sum.len() {
-            let f = k(i) * sim.mesh_deflection(i);
+            let f = if sim.contact(i).is_some() { sim.mesh_force(i) } else { k(i) * sim.mesh_deflection(i) };
             self.force_sq_sum[i] += f * f;
             self.force_max[i] = self.force_max[i].max(f);
+        }
+        if let Some(ct) = sim.contacts() {
+            for (i, c) in self.contact.iter_mut().enumerate() {
+                let fl = ct.flank[i];
+                if sim.contact(i).is_none() {
+                    continue;
+                }
+                c.force_min = c.force_min.min(ct.force[i]);
+                match fl {
+                    0 => c.separated += 1,
+                    -1 => c.back += 1,
+                    _ => {}
+                }
+                if fl != 0 && fl != c.flank {
+                    c.impacts += 1;
+                }
+                c.flank = fl;
+            }
         }
         self.samples += 1;
         for (j, node) in bearing_nodes.enumerate() {
@@ -78,6 +140,8 @@ impl Stats {
 #[derive(Clone)]
 pub struct Plant {
     pub sim: Simulator,
+    /// Per mesh term: it has separated in this run (logged once).
+    pub separated_once: Vec<bool>,
     /// The shaft-torque outputs as functionals of the state.
     pub torques: Vec<crate::assembly::TorqueProbe>,
     pub stats: Stats,
@@ -372,7 +436,14 @@ impl Drivetrain {
                 ),
             );
         }
-        self.plant = Some(Plant { torques: sim.assembly().torque_probes(), sim, stats: Stats::empty(n_mesh, n_b), built_for: self.inputs });
+        let terms = sim.system().meshes.len();
+        self.plant = Some(Plant {
+            torques: sim.assembly().torque_probes(),
+            sim,
+            stats: Stats::empty(n_mesh, n_b),
+            built_for: self.inputs,
+            separated_once: vec![false; terms],
+        });
         self.note_journal_hold(log);
         self.reset_stats_to_current();
         Ok(())
@@ -402,7 +473,7 @@ impl Drivetrain {
     fn reset_stats_to_current(&mut self) {
         let Some(p) = &mut self.plant else { return };
         let asm = p.sim.assembly();
-        let mut st = Stats::empty(asm.meshes.len(), asm.bearings.len());
+        let mut st = Stats::starting_at(&p.sim);
         st.record(&p.sim, |i| p.sim.mesh_stiffness_of(i), asm.bearings.iter().map(|b| b.node));
         p.stats = st;
     }
@@ -514,13 +585,26 @@ impl Slave for Drivetrain {
         }
         let plant = self.plant.as_mut().expect("checked above");
         let asm = plant.sim.assembly().clone();
-        let mut st = Stats::empty(asm.meshes.len(), asm.bearings.len());
+        let mut st = Stats::starting_at(&plant.sim);
         let record = |sim: &Simulator| st.record(sim, |i| sim.last_mesh_stiffness()[i], asm.bearings.iter().map(|b| b.node));
         if let Err(e) = plant.sim.advance(h, record) {
             return Err(StepError::Failed(format!("fmi2DoStep at t = {t} s, step {h} s: {e}")));
         }
         if st.samples > 0 {
             plant.stats = st;
+        }
+        // A mesh's first separation in the run, logged once (logEvents).
+        if let Some(ct) = plant.sim.contacts() {
+            let names = asm.mesh_term_names();
+            for (i, c) in plant.stats.contact.iter().enumerate() {
+                if (c.separated > 0 || c.back > 0) && !plant.separated_once[i] {
+                    plant.separated_once[i] = true;
+                    log.log(
+                        Status::Ok,
+                        &format!("t = {} s: {} separates for the first time in this run (flank now {})", t + h, names[i], ct.flank[i]),
+                    );
+                }
+            }
         }
         // Every output must be a number: a finite state can still overflow
         // a statistic (force² of a 1e300 N.m torque).
@@ -629,13 +713,20 @@ impl Slave for Drivetrain {
         Ok(())
     }
 
-    fn get_integer(&mut self, vr: u32, _ctx: &Ctx) -> Result<i32, String> {
+    fn get_integer(&mut self, vr: u32, ctx: &Ctx) -> Result<i32, String> {
         let table = self.variable(vr, "Integer")?;
         match table.get(vr).expect("checked").role {
             Role::BearingModel => Ok(self.params.bearing_model),
             Role::MeshStiffnessModel => Ok(self.params.mesh_stiffness_model),
             Role::MaxInternalSteps => Ok(self.params.max_internal_steps),
             Role::ReducedModes => Ok(self.params.reduced_modes),
+            role @ Role::Contact(..) => {
+                if self.plant.is_none() {
+                    // Outputs asked for in initialization mode: build at the current settings.
+                    self.build_plant(ctx.log)?;
+                }
+                Ok(output(self.plant.as_ref().expect("built"), role) as i32)
+            }
             r => unreachable!("Integer variable without a getter: {r:?}"),
         }
     }
@@ -725,6 +816,8 @@ impl Slave for Drivetrain {
                 carry: p.sim.carry,
                 built_for: p.built_for,
                 stats: p.stats.clone(),
+                contact_flanks: p.sim.contacts().map_or(Vec::new(), |c| c.flank.clone()),
+                separated_once: p.separated_once.clone(),
             }),
         }
     }
@@ -755,6 +848,10 @@ impl Slave for Drivetrain {
                 }
                 p.sim.phase = sp.phase;
                 p.sim.set_state(sp.state)?;
+                p.sim.set_contact_flanks(&sp.contact_flanks)?;
+                if sp.separated_once.len() == p.separated_once.len() {
+                    p.separated_once = sp.separated_once;
+                }
                 p.sim.carry = sp.carry;
                 p.stats = sp.stats;
                 plant
@@ -780,7 +877,11 @@ fn validity_warnings(p: &Plant) -> Vec<(String, String)> {
         for p in 0..st.n_planets() {
             for (j, name) in [(0, "sun"), (1, "ring")] {
                 let idx = first + per * p + j;
-                let d = sim.stage_spring_deflection(idx);
+                let term = asm.meshes.len() + idx;
+                let d = match sim.contact(term) {
+                    Some(_) => sim.stage_spring_force(idx) / sim.last_mesh_stiffness()[term].max(f64::MIN_POSITIVE),
+                    None => sim.stage_spring_deflection(idx),
+                };
                 if d.abs() > 0.02 * mn {
                     w.push((format!("stage {k} planet {p} {name}"), format!(
                         "{}: planet {} {name} mesh deflection {d:.3e} m is {:.1} % of the normal module {mn} m (over 2 %): the linear mesh model is outside its range",
@@ -793,8 +894,26 @@ fn validity_warnings(p: &Plant) -> Vec<(String, String)> {
         }
         first += per * st.n_planets();
     }
+    if let Some(ct) = sim.contacts() {
+        let names = asm.mesh_term_names();
+        for (i, c) in p.stats.contact.iter().enumerate() {
+            if sim.contact(i).is_some() && ct.unsettled[i] > c.unsettled_before {
+                w.push((format!("unsettled {i}"), format!(
+                    "{}: the tooth-contact active set did not settle within {} solves in {} internal step(s) of the last communication step; the last state was kept (take a smaller newmark_step)",
+                    names[i],
+                    crate::analysis::newmark::CONTACT_ITERATION_CAP,
+                    ct.unsettled[i] - c.unsettled_before
+                )));
+            }
+        }
+    }
     for (i, m) in asm.meshes.iter().enumerate() {
-        let d = sim.mesh_deflection(i);
+        // A mesh with backlash separates by design: only the compression
+        // of the flank in contact is a range question.
+        let d = match sim.contact(i) {
+            Some(_) => sim.mesh_force(i) / sim.mesh_stiffness_of(i).max(f64::MIN_POSITIVE),
+            None => sim.mesh_deflection(i),
+        };
         let mn = m.geometry.normal_module;
         if d.abs() > 0.02 * mn {
             w.push((format!("mesh {i}"), format!(
@@ -840,7 +959,7 @@ fn output(p: &Plant, role: Role) -> f64 {
         Role::Gear(node, k) => q(node, [dof::X, dof::Y, dof::TZ][k as usize]),
         Role::Mesh(i, k) => match k {
             0 => sim.mesh_deflection(i),
-            1 => sim.mesh_stiffness_of(i) * sim.mesh_deflection(i),
+            1 => sim.mesh_force(i),
             2 => sim.mesh_stiffness_of(i),
             3 => (p.stats.force_sq_sum[i] / p.stats.samples.max(1) as f64).sqrt(),
             _ => p.stats.force_max[i],
@@ -865,6 +984,19 @@ fn output(p: &Plant, role: Role) -> f64 {
             sim.node_speed(node)
         }
         Role::TrainSpeed => sim.train_speed(),
+        Role::Contact(i, k) => {
+            let Some(c) = p.stats.contact.get(i) else { return f64::NAN };
+            let n = p.stats.samples.max(1) as f64;
+            match k {
+                0 => sim.contact(i).map_or(f64::NAN, f64::from),
+                // No internal step yet (before the first fmi2DoStep): the current force.
+                1 if c.force_min.is_finite() => c.force_min,
+                1 => sim.contacts().map_or(f64::NAN, |ct| ct.force[i]),
+                2 => c.separated as f64 / n,
+                3 => c.back as f64 / n,
+                _ => c.impacts as f64,
+            }
+        }
         _ => f64::NAN,
     }
 }
@@ -992,4 +1124,9 @@ pub struct SerialPlant {
     pub carry: f64,
     pub built_for: (f64, f64),
     pub stats: Stats,
+    /// Each mesh term's contact flank (empty without backlash).
+    #[serde(default)]
+    pub contact_flanks: Vec<i8>,
+    #[serde(default)]
+    pub separated_once: Vec<bool>,
 }

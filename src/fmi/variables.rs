@@ -72,6 +72,10 @@ pub enum Role {
     RotorAzimuth,
     GeneratorSpeed,
     TrainSpeed,
+    /// Tooth contact of mesh term `index` (external meshes, then every
+    /// stage spring, as the integrator orders them): 0 contact state, 1
+    /// force_min, 2 separated_fraction, 3 back_flank_fraction, 4 impacts.
+    Contact(usize, u8),
 }
 
 /// The FMU's modelIdentifier (and binary name) for `drive`.
@@ -471,6 +475,83 @@ impl VariableTable {
                 ] {
                     push(name.into(), d.into(), Output, Some(unit), StartValue::Real(0.0), role);
                 }
+            }
+        }
+        // Meshes that can separate, last (the other references keep their
+        // numbers): per external mesh `<mesh>.contact` …, per planet mesh
+        // `planet_n<p>.<sun|ring>_mesh_contact` ….
+        let contact_outputs: [(&str, &str, Option<&'static str>, StartValue, &str); 5] = [
+            (
+                "contact",
+                "",
+                None,
+                StartValue::Integer(1),
+                "contact state at the communication point: 1 drive flank, 0 separated, -1 back flank",
+            ),
+            (
+                "force_min",
+                "",
+                Some("N"),
+                StartValue::Real(0.0),
+                "min of the mesh force over the internal steps of the last communication step (negative: back flank)",
+            ),
+            (
+                "separated_fraction",
+                "",
+                None,
+                StartValue::Real(0.0),
+                "fraction of the internal steps of the last communication step with the teeth separated",
+            ),
+            (
+                "back_flank_fraction",
+                "",
+                None,
+                StartValue::Real(0.0),
+                "fraction of the internal steps of the last communication step on the back flank",
+            ),
+            (
+                "impacts",
+                "",
+                None,
+                StartValue::Integer(0),
+                "re-contacts (a flank reached from separation or from the other flank) in the last communication step",
+            ),
+        ];
+        for (i, m) in model.meshes.iter().enumerate() {
+            if m.backlash_m.is_none() {
+                continue;
+            }
+            let base = if many { format!("mesh_n{}_n{}", m.driver_node, m.driven_node) } else { "mesh".to_string() };
+            for (k, (s, _, unit, start, d)) in contact_outputs.iter().enumerate() {
+                push(
+                    format!("{base}.{s}"),
+                    format!("Mesh {}-{}: {d}", m.driver_node, m.driven_node),
+                    Output,
+                    *unit,
+                    start.clone(),
+                    Role::Contact(i, k as u8),
+                );
+            }
+        }
+        let mut term = model.meshes.len();
+        for (si, st) in model.planetary_stages.iter().enumerate() {
+            let prefix = if many_stages { format!("stage{}_", si + 1) } else { String::new() };
+            for p in 1..=st.planet_count() {
+                for (j, which) in ["sun_mesh", "ring_mesh", "", ""].into_iter().enumerate() {
+                    if st.backlash_m.is_some() && !which.is_empty() {
+                        for (k, (s, _, unit, start, d)) in contact_outputs.iter().enumerate() {
+                            push(
+                                format!("{prefix}planet_n{p}.{which}_{s}"),
+                                format!("Planet {p} {}: {d}", which.replace('_', " ")),
+                                Output,
+                                *unit,
+                                start.clone(),
+                                Role::Contact(term + j, k as u8),
+                            );
+                        }
+                    }
+                }
+                term += crate::elements::planetary::SPRINGS_PER_PLANET;
             }
         }
         VariableTable { drive, variables: v, model_json: serde_json::to_string(model).expect("a model always serialises") }

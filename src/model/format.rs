@@ -114,6 +114,10 @@ pub struct PlanetaryStageSpec {
     pub sun_mesh_constant_stiffness_n_m: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ring_mesh_constant_stiffness_n_m: Option<f64>,
+    /// Total normal backlash [m] of every sun–planet and ring–planet mesh
+    /// (see [`Mesh::backlash_m`]); absent, the planet meshes are linear.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub backlash_m: Option<f64>,
 }
 
 /// A ring gear on supports to ground.
@@ -285,6 +289,11 @@ pub struct Mesh {
     /// decouples the shafts.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub constant_stiffness_n_m: Option<f64>,
+    /// Total normal backlash [m] along the line of action: with
+    /// it the teeth can separate and hit the back flank, and the mesh never
+    /// pulls; absent, the mesh is linear (a spring in tension too).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub backlash_m: Option<f64>,
 }
 
 /// A static unbalance `U = m·e` on a disk or gear node, at a phase angle.

@@ -89,6 +89,19 @@ fn positive(field: &str, v: f64) -> Result<f64, ModelError> {
         Err(err(field, v, "must be a finite number > 0"))
     }
 }
+/// A total normal backlash: finite, ≥ 0 and at most half the normal
+/// module (more is not a gear pair: a standard tooth's flank clearance is a
+/// small fraction of the module).
+fn backlash(field: &str, b: f64, normal_module_m: f64) -> Result<f64, ModelError> {
+    if !b.is_finite() || b < 0.0 {
+        return Err(err(field, b, "must be finite and >= 0 [m]"));
+    }
+    if b > 0.5 * normal_module_m {
+        return Err(err(field, b, format!("exceeds half the normal module ({} m): not a gear pair", 0.5 * normal_module_m)));
+    }
+    Ok(b)
+}
+
 fn non_negative(field: &str, v: f64) -> Result<f64, ModelError> {
     if v.is_finite() && v >= 0.0 {
         Ok(v)
@@ -406,6 +419,9 @@ impl Model {
                 non_negative(&format!("{p}.constant_stiffness_n_m"), k)?;
             }
             non_negative(&format!("{p}.damping_n_s_m"), m.damping_n_s_m)?;
+            if let Some(b) = m.backlash_m {
+                backlash(&format!("{p}.backlash_m"), b, mna)?;
+            }
             links.push((sa, sb, -(ga.teeth as f64) / gb.teeth as f64));
         }
 
@@ -634,6 +650,9 @@ impl Model {
         }
         if let Some(k) = st.ring_mesh_constant_stiffness_n_m {
             positive(&format!("{p}.ring_mesh_constant_stiffness_n_m"), k)?;
+        }
+        if let Some(b) = st.backlash_m {
+            backlash(&format!("{p}.backlash_m"), b, st.normal_module_m)?;
         }
         if let Some(r) = &st.ring_on_supports {
             let q = format!("{p}.ring_on_supports");

@@ -129,6 +129,7 @@ pub fn run(c: &Common, a: &PaperArgs) -> Result<String, String> {
             start,
             mesh: MeshModel::Cai,
             probes: probes.clone(),
+            torques: Default::default(),
         };
         let pb = progress_bar(&format!("paper: {} bearings", kind_name(kind)));
         let t = Instant::now();

@@ -5,8 +5,10 @@ use super::{load, operating_point, speed_arg};
 use crate::plot::{self, Chart, Series};
 use crate::Common;
 use drivetrain::analysis::reduced::{Truncation, DEFAULT_TRUNCATION};
+use drivetrain::analysis::signal::{TorqueInputs, TorqueSignal};
 use drivetrain::analysis::time_response::{InitialCondition, MeshModel, Probe, SimOptions, TimeResponse};
 use drivetrain::elements::dof;
+use drivetrain::model::Drive;
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -51,6 +53,18 @@ pub struct SimulateArgs {
     /// Length of the full-order check run the reduced integrator reports its error against [s] (1x lines need four periods in it).
     #[arg(long, allow_hyphen_values = true, default_value_t = 0.3)]
     pub check_time: f64,
+    /// A harmonic ripple on the input torque, AMPLITUDE@FREQUENCY [N·m@Hz]: T(t) = T0 + A sin 2πFt, T0 = --torque.
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "torque_profile")]
+    pub torque_ripple: Option<String>,
+    /// The input torque from a CSV file with columns time_s,torque_n_m (linear interpolation, end values held); replaces --torque.
+    #[arg(long)]
+    pub torque_profile: Option<PathBuf>,
+    /// A harmonic ripple on the generator torque (torque drive), AMPLITUDE@FREQUENCY [N·m@Hz].
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "generator_torque_profile")]
+    pub generator_torque_ripple: Option<String>,
+    /// The generator torque (torque drive) from a CSV file with columns time_s,torque_n_m; replaces --generator-torque.
+    #[arg(long)]
+    pub generator_torque_profile: Option<PathBuf>,
 }
 
 impl SimulateArgs {
@@ -97,8 +111,27 @@ pub fn options(c: &Common, a: &SimulateArgs) -> Result<SimOptions, String> {
         Some(n) => n.clone(),
         None => super::model_nodes(&load(c)?),
     };
+    let torques = torque_inputs(c, a)?;
+    // A profile gives the input torque: the operating point (statics, the
+    // balancing generator torque) is its value at t = 0.
+    let mut c = c.clone();
+    if let Some(sig @ TorqueSignal::Profile { .. }) = &torques.input {
+        if c.torque.is_some() {
+            return Err("--torque-profile gives the input torque: leave out --torque".into());
+        }
+        c.torque = Some(sig.at(0.0, 0.0));
+    }
+    let c = &c;
+    let mut op = operating_point(c, w)?;
+    if let Some(sig @ TorqueSignal::Profile { .. }) = &torques.generator {
+        if c.generator_torque.is_some() {
+            return Err("--generator-torque-profile gives the generator torque: leave out --generator-torque".into());
+        }
+        op.generator_torque_n_m = sig.at(0.0, 0.0);
+    }
     Ok(SimOptions {
-        op: operating_point(c, w)?,
+        torques,
+        op,
         t_end: a.t_end,
         dt: a.dt,
         keep_last: a.keep_last.unwrap_or(a.t_end),
@@ -113,6 +146,29 @@ pub fn options(c: &Common, a: &SimulateArgs) -> Result<SimOptions, String> {
         },
         probes: probes(&nodes, &a.dofs)?,
     })
+}
+
+/// The time-varying torques of the options (the generator's only in the torque drive).
+fn torque_inputs(c: &Common, a: &SimulateArgs) -> Result<TorqueInputs, String> {
+    let input = match (&a.torque_ripple, &a.torque_profile) {
+        (Some(r), _) => Some(TorqueSignal::parse_ripple("--torque-ripple", r)?),
+        (None, Some(p)) => Some(TorqueSignal::read_profile("--torque-profile", p)?),
+        (None, None) => None,
+    };
+    let generator = match (&a.generator_torque_ripple, &a.generator_torque_profile) {
+        (Some(r), _) => Some(TorqueSignal::parse_ripple("--generator-torque-ripple", r)?),
+        (None, Some(p)) => Some(TorqueSignal::read_profile("--generator-torque-profile", p)?),
+        (None, None) => None,
+    };
+    if generator.is_some() && Drive::from(c.drive) != Drive::Torque {
+        return Err(
+            "--generator-torque-ripple/--generator-torque-profile need --drive torque (the speed drive's support reacts the torque)".into(),
+        );
+    }
+    if (input.is_some() || generator.is_some()) && (a.reduced || a.modes.is_some() || a.cutoff_hz.is_some()) {
+        return Err("a time-varying torque needs the full-order integrator: leave out --reduced, --modes and --cutoff-hz".into());
+    }
+    Ok(TorqueInputs { input, generator })
 }
 
 /// Runs that will not resolve what the user is probably after, said on
@@ -181,9 +237,15 @@ pub fn to_series(r: &TimeResponse) -> TimeSeries {
         names.push("mesh_force_n".into());
         columns.push(r.mesh_force.clone());
     }
-    for (name, col) in &r.torques {
+    for (name, col) in r.torques.iter().chain(&r.applied_torques) {
         names.push(name.clone());
         columns.push(col.clone());
+    }
+    for c in &r.contacts {
+        names.push(format!("{}_force_n", c.name));
+        columns.push(c.force_n.clone());
+        names.push(format!("{}_contact", c.name));
+        columns.push(c.contact.iter().map(|&x| x as f64).collect());
     }
     TimeSeries { names, time: (0..r.len()).map(|i| r.time(i)).collect(), columns }
 }
@@ -207,6 +269,16 @@ pub fn run(c: &Common, a: &SimulateArgs) -> Result<String, String> {
     pb.finish_and_clear();
     let wall = t.elapsed().as_secs_f64();
     let mut note = String::new();
+    if r.contact_iterations > 0 {
+        note += &format!(
+            "tooth contact: {} active-set solves over {} steps ({:.3} per step); {} steps did not settle within {} solves (last state kept)\n",
+            r.contact_iterations,
+            r.steps,
+            r.contact_iterations as f64 / r.steps as f64,
+            r.contact_unsettled_steps,
+            drivetrain::analysis::newmark::CONTACT_ITERATION_CAP
+        );
+    }
     if let Some((tr, red)) = reduced {
         let err = asm.reduction_error(&opts, tr, a.check_time.min(opts.t_end))?;
         note = format!(
