@@ -28,7 +28,7 @@ fn with_backlash(mut m: Model, b: f64) -> Model {
     m
 }
 
-/// The clearance oscillator of SPEC-free docs/clearance_oscillator.md: a
+/// The clearance oscillator of docs/clearance_oscillator.md: a
 /// 30/60 spur pair, constant stiffness, rigid shafts on stiff bearings,
 /// free in torsion (torque drive), with the given mesh damping and
 /// bearing damping.
@@ -155,7 +155,7 @@ fn a_free_undamped_rattle_keeps_its_energy() {
 #[test]
 fn the_contact_force_follows_the_law_and_never_pulls() {
     // A damped oscillator under a large ripple: at every step the state and
-    // force agree with the law of SPEC-free docs/contact.md, recomputed here
+    // force agree with the law of docs/contact.md, recomputed here
     // from the state and the mesh vectors.
     let m = oscillator(2000.0, 1e4);
     let asm = Arc::new(Assembly::new(&m).unwrap());

@@ -403,7 +403,7 @@ impl LinearSystem {
     /// [`LinearSystem::step`] for a system with contact terms: the step
     /// starts from the flanks in `ct`, and any term whose compression and
     /// trial force at the step's end disagree with its flank switches and
-    /// the step is solved again (SPEC-free statement: docs/contact.md), up
+    /// the step is solved again (docs/contact.md), up
     /// to [`CONTACT_ITERATION_CAP`] solves; then the last solve is kept and
     /// each term that still wanted to switch counts in `ct.unsettled`.
     /// A separated term drops out of the Woodbury system; a back flank
