@@ -574,7 +574,9 @@ fn reduce_refuses_gear_trains_and_the_torque_drive() {
     use drivetrain::analysis::reduced::Truncation;
     use drivetrain::analysis::time_response::Simulator;
     use drivetrain::model::Drive;
-    let nrel = Model::from_json(include_str!("../models/nrel5mw_parallel.json")).unwrap();
+    let mut nrel = Model::from_json(include_str!("../models/nrel5mw_parallel.json")).unwrap();
+    // Its meshes as linear ones: backlash is refused first (tests/backlash.rs).
+    nrel.meshes.iter_mut().for_each(|m| m.backlash_m = None);
     let a = Arc::new(Assembly::new(&nrel).unwrap());
     let mut sim =
         Simulator::new(a, OperatingPoint::new(1.267, 4.18e6, BearingKind::Roller), 4e-5, MeshModel::Cai, InitialCondition::Static).unwrap();
