@@ -87,7 +87,8 @@ impl Stats {
         if let Some(ct) = sim.contacts() {
             st.contact = (0..ct.flank.len())
                 .map(|i| ContactStats {
-                    force_min: f64::INFINITY,
+                    // f64::MAX, not ∞: a saved state is JSON, which has no ∞.
+                    force_min: f64::MAX,
                     separated: 0,
                     back: 0,
                     impacts: 0,
@@ -990,7 +991,7 @@ fn output(p: &Plant, role: Role) -> f64 {
             match k {
                 0 => sim.contact(i).map_or(f64::NAN, f64::from),
                 // No internal step yet (before the first fmi2DoStep): the current force.
-                1 if c.force_min.is_finite() => c.force_min,
+                1 if p.stats.samples > 0 => c.force_min,
                 1 => sim.contacts().map_or(f64::NAN, |ct| ct.force[i]),
                 2 => c.separated as f64 / n,
                 3 => c.back as f64 / n,
@@ -1044,6 +1045,12 @@ impl Drivetrain {
             len("stats.r_max", sp.stats.r_max.len(), m.bearings.len())?;
             if sp.stats.force_sq_sum.iter().chain(&sp.stats.r_max).any(|x| !(x.is_finite() && *x >= 0.0)) {
                 return Err("step statistics must be finite and >= 0".into());
+            }
+            if !sp.stats.contact.is_empty() && sp.stats.contact.len() != sp.contact_flanks.len() {
+                return Err(format!("stats.contact has {} entries, contact_flanks {}", sp.stats.contact.len(), sp.contact_flanks.len()));
+            }
+            if sp.stats.contact.iter().any(|c| !c.force_min.is_finite() || !(-1..=1).contains(&c.flank)) {
+                return Err("stats.contact holds a non-finite force or a flank outside -1..=1".into());
             }
             if sp.stats.force_max.iter().any(|x| !x.is_finite() && *x != f64::NEG_INFINITY) {
                 return Err("stats.force_max holds a non-finite value".into());
