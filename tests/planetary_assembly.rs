@@ -449,12 +449,12 @@ fn turned_springs_and_refreshed_factors_match_a_fresh_system() {
         let flanks = sim.contacts().expect("the example has backlash").flank.clone();
         sim.step();
         let sys = sim.system().clone();
-        let fac = sys.factorise(dt).unwrap();
+        let mut fac = sys.factorise(dt).unwrap();
         let mut s1 = s0.clone();
         let mut scratch = Scratch::new(asm.n_dof, sys.meshes.len());
         let mut contacts = drivetrain::analysis::newmark::Contacts::new(&sys);
         contacts.flank.copy_from_slice(&flanks);
-        sys.step_contact(&fac, &mut s1, sim.constant_load(), sim.last_mesh_stiffness(), &mut contacts, &mut scratch);
+        sys.step_contact(&mut fac, &mut s1, sim.constant_load(), sim.last_mesh_stiffness(), &mut contacts, &mut scratch);
         assert_eq!(contacts.flank, sim.contacts().unwrap().flank, "stretch {stretch}: the same flanks both ways");
         let scale = s1.q.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
         let diff = s1.q.iter().zip(&sim.state.q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);

@@ -10,8 +10,9 @@ import sys
 
 import numpy as np
 
+from .events import parse_event
 from .plants import FmuPlant, RigidPlant
-from .plotting import plot_run
+from .plotting import plot_run, plot_transient
 from .rosco_loop import format_summary, run_closed_loop, write_csv
 from .wind import parse_wind
 
@@ -35,17 +36,34 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--main-bearings", default=None, metavar="K,K",
                    help="FMU bearing node numbers to report as main bearings (default: those on the input shaft)")
     r.add_argument("--progress", action="store_true", help="print progress during the run")
+    r.add_argument("--event", default=None, metavar="KIND@T",
+                   help="transient event: estop@T (emergency stop) or grid_loss@T at T [s] (0 < T < t_end): "
+                        "generator torque 0, pitch to 90 deg at 8 deg/s, HSS brake (default: none)")
+    r.add_argument("--brake-delay", type=float, default=None, metavar="S",
+                   help="HSS brake deployment S [s] after the event (default: estop at once, grid loss never)")
 
-    sw = sub.add_parser("sweep", help="run a load-case table (a CSV or IEC DLC 1.2) on Dask, then post-process it")
+    sw = sub.add_parser("sweep", help="run a load-case table (a CSV, IEC DLC 1.2, 2.3, 5.1) on Dask, then post-process it")
     sw.add_argument("--fmu", required=True, metavar="PATH", help="torque-drive FMU of every case")
-    src = sw.add_mutually_exclusive_group()
-    src.add_argument("--cases", metavar="CSV", help="case table: a header of LoadCase fields "
-                     "(wind_speed, seed; optional duration, i_ref, dt, transient, fmu_parameters as JSON)")
-    src.add_argument("--dlc12", action="store_true", help="IEC 61400-1 DLC 1.2 table (the default)")
+    sw.add_argument("--cases", metavar="CSV", help="case table: a header of LoadCase fields "
+                    "(wind_speed, seed; optional duration, i_ref, dt, transient, fmu_parameters as JSON, "
+                    "event (none|grid_loss|estop), event_time, brake_delay)")
+    sw.add_argument("--dlc12", action="store_true", help="IEC 61400-1 DLC 1.2 table (the default without --cases, "
+                    "--dlc23, --dlc51)")
+    sw.add_argument("--dlc23", action="store_true", help="IEC 61400-1 DLC 2.3 table: grid loss at --event-time at "
+                    "--event-speeds, NTM turbulence (no gust model), no brake unless --brake-delay")
+    sw.add_argument("--dlc51", action="store_true", help="IEC 61400-1 DLC 5.1 table: emergency stop at --event-time "
+                    "at --event-speeds, NTM turbulence, brake at the event (+ --brake-delay)")
     sw.add_argument("--speeds", default="4:24:2", metavar="A:B:STEP", help="DLC 1.2 wind bins [m/s] (default %(default)s)")
-    sw.add_argument("--seeds", default="1,2", help="DLC 1.2 turbulence seeds per bin (default %(default)s)")
-    sw.add_argument("--duration", type=float, default=600.0, help="simulated time per case [s] (default %(default)s)")
-    sw.add_argument("--transient", type=float, default=60.0, help="start-up left out of the analysis [s] (default %(default)s)")
+    sw.add_argument("--event-speeds", default="9.4,13.4,25", metavar="V,V,...",
+                    help="DLC 2.3 / 5.1 wind speeds [m/s] (default %(default)s: rated 11.4 -+ 2 and cut-out)")
+    sw.add_argument("--event-time", type=float, default=30.0, help="DLC 2.3 / 5.1 event time [s] (default %(default)s)")
+    sw.add_argument("--brake-delay", type=float, default=None, metavar="S",
+                    help="DLC 2.3 / 5.1 brake deployment S [s] after the event (default: grid loss none, estop 0)")
+    sw.add_argument("--seeds", default="1,2", help="turbulence seeds per wind speed (default %(default)s)")
+    sw.add_argument("--duration", type=float, default=None, help="simulated time per case [s] (default 600, "
+                    "DLC 2.3 / 5.1: 60)")
+    sw.add_argument("--transient", type=float, default=None, help="start-up left out of the analysis [s] "
+                    "(default 60, DLC 2.3 / 5.1: 10)")
     sw.add_argument("--i-ref", type=float, default=0.14, help="IEC reference turbulence intensity (default %(default)s: class B)")
     sw.add_argument("--dt", type=float, default=0.01, help="communication and ROSCO step [s] (default %(default)s)")
     sw.add_argument("--fmu-parameters", default="{}", metavar="JSON",
@@ -82,28 +100,50 @@ def _range(spec: str):
     return list(np.round(np.arange(a, b + 1e-9, step), 9))
 
 
+def _floats(spec: str, what: str):
+    try:
+        out = [float(x) for x in spec.split(",") if x.strip()]
+    except ValueError:
+        raise ValueError(f"{what} {spec!r}: expected numbers separated by commas") from None
+    if not out:
+        raise ValueError(f"{what} {spec!r}: no values")
+    return out
+
+
 def _post(args) -> int:
-    from .postprocess import case_rows, lifetime_table, plot_case, plot_dels, plot_power_curve, write_tables
+    from .postprocess import (case_rows, extreme_rows, lifetime_table, plot_case, plot_dels, plot_power_curve,
+                              production_rows, write_extremes, write_tables)
 
     rows = case_rows(args.out, args.m_gear, args.m_bearing)
-    table, weights = lifetime_table(rows, args.iec_class, m_gear=args.m_gear, m_bearing=args.m_bearing)
+    production = production_rows(rows)
+    # the lifetime DELs weigh normal production only; event cases are ultimate-load cases
+    table, weights = (lifetime_table(production, args.iec_class, m_gear=args.m_gear, m_bearing=args.m_bearing)
+                      if production else (None, None))
     paths = write_tables(rows, table, weights, args.out)
-    for name, fn in (("del_vs_wind.png", lambda p: plot_dels(rows, table, p)),
-                     ("power_curve.png", lambda p: plot_power_curve(rows, p))):
-        fn(os.path.join(args.out, name))
-        paths.append(os.path.join(args.out, name))
-    case_id = args.case or min(rows, key=lambda r: (abs(r["wind_speed_m_s"] - 12.0), r["seed"]))["case_id"]
+    paths += write_extremes(extreme_rows(args.out), args.out)
+    if production:
+        for name, fn in (("del_vs_wind.png", lambda p: plot_dels(production, table, p)),
+                         ("power_curve.png", lambda p: plot_power_curve(production, p))):
+            fn(os.path.join(args.out, name))
+            paths.append(os.path.join(args.out, name))
+    pool = production or rows
+    case_id = args.case or min(pool, key=lambda r: (abs(r["wind_speed_m_s"] - 12.0), r["seed"]))["case_id"]
     p = os.path.join(args.out, f"case_{case_id}.png")
     plot_case(args.out, case_id, p)
     paths.append(p)
-    with open(os.path.join(args.out, "del.md")) as fh:
-        print(fh.read())
+    if production:
+        with open(os.path.join(args.out, "del.md")) as fh:
+            print(fh.read())
+    else:
+        print(f"{len(rows)} event cases, no normal production: no lifetime DELs")
+    with open(os.path.join(args.out, "extremes.md")) as fh:
+        print(fh.read().split("\n## ")[1].split("\n", 1)[1].strip())  # the table over all cases
     print("wrote " + ", ".join(paths))
     return 0
 
 
 def _sweep(args) -> int:
-    from .sweep import dlc12_cases, read_cases_csv, run_sweep
+    from .sweep import EVENT_DURATION_S, EVENT_TRANSIENT_S, dlc12_cases, event_cases, read_cases_csv, run_sweep
 
     if not os.path.isfile(args.fmu):
         raise FileNotFoundError(f"--fmu {args.fmu}: no such file (build it with scripts/build-fmu)")
@@ -113,14 +153,30 @@ def _sweep(args) -> int:
         raise ValueError(f"--fmu-parameters {args.fmu_parameters!r}: not JSON ({err})") from None
     if not isinstance(params, dict):
         raise ValueError(f"--fmu-parameters {args.fmu_parameters!r}: expected a JSON object of name: value")
-    defaults = {"duration": args.duration, "transient": args.transient, "i_ref": args.i_ref, "dt": args.dt,
-                "fmu": os.path.abspath(args.fmu)}
+    fmu = os.path.abspath(args.fmu)
     if args.cases:
+        if args.dlc12 or args.dlc23 or args.dlc51:
+            raise ValueError("--cases: give a case table or DLC tables (--dlc12, --dlc23, --dlc51), not both")
+        defaults = {"duration": 600.0 if args.duration is None else args.duration,
+                    "transient": 60.0 if args.transient is None else args.transient,
+                    "i_ref": args.i_ref, "dt": args.dt, "fmu": fmu}
         cases = read_cases_csv(args.cases, {**defaults, "fmu_parameters": json.dumps(params)})
     else:
-        seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
-        cases = dlc12_cases(defaults["fmu"], _range(args.speeds), seeds, args.duration, args.transient, args.dt,
-                            args.i_ref, params)
+        try:
+            seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
+        except ValueError:
+            raise ValueError(f"--seeds {args.seeds!r}: expected integers separated by commas") from None
+        cases = []
+        if args.dlc12 or not (args.dlc23 or args.dlc51):
+            cases += dlc12_cases(fmu, _range(args.speeds), seeds, 600.0 if args.duration is None else args.duration,
+                                 60.0 if args.transient is None else args.transient, args.dt, args.i_ref, params)
+        for flag, event in ((args.dlc23, "grid_loss"), (args.dlc51, "estop")):
+            if flag:
+                cases += event_cases(event, fmu, speeds=_floats(args.event_speeds, "--event-speeds"), seeds=seeds,
+                                     duration=EVENT_DURATION_S if args.duration is None else args.duration,
+                                     transient=EVENT_TRANSIENT_S if args.transient is None else args.transient,
+                                     dt=args.dt, i_ref=args.i_ref, fmu_parameters=params,
+                                     event_time=args.event_time, brake_delay=args.brake_delay)
     res = run_sweep(cases, args.out, scheduler=args.scheduler, n_workers=args.workers)
     minutes = res["wall_s"] / 60.0
     rate = len(res["ran"]) / minutes if res["ran"] and minutes > 0 else float("nan")
@@ -144,6 +200,10 @@ def main(argv=None) -> int:
             return 2
     try:
         wind = parse_wind(args.wind, args.t_end, args.dt)
+        event = parse_event(args.event or "none", args.brake_delay)
+        if event is not None and not event.time < args.t_end:
+            raise ValueError(f"--event {args.event!r}: event time {event.time:g} s is outside the run "
+                             f"(need 0 < T < --t-end {args.t_end:g} s)")
         if args.fmu:
             main_bearings = [int(k) for k in args.main_bearings.split(",")] if args.main_bearings else None
             plant = FmuPlant(args.fmu, main_bearings=main_bearings)
@@ -152,7 +212,7 @@ def main(argv=None) -> int:
         os.makedirs(args.out, exist_ok=True)
         ts, summary = run_closed_loop(plant, wind, t_end=args.t_end, dt=args.dt, workdir=args.out,
                                       settle_from=args.settle_from,
-                                      initial_wind=args.init_wind, progress=args.progress)
+                                      initial_wind=args.init_wind, progress=args.progress, event=event)
     except (ValueError, RuntimeError, FileNotFoundError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -160,7 +220,11 @@ def main(argv=None) -> int:
     png_path = os.path.join(args.out, "rosco_closed_loop.png")
     json_path = os.path.join(args.out, "summary.json")
     write_csv(ts, csv_path)
-    plot_run(ts, png_path, title=f"ROSCO NREL-5MW closed loop: {plant.describe()}\nwind: {wind.describe()}")
+    title = f"ROSCO NREL-5MW closed loop: {plant.describe()}\nwind: {wind.describe()}"
+    if event is not None:
+        plot_transient(ts, png_path, event, title=f"{title}; {event.describe()}")
+    else:
+        plot_run(ts, png_path, title=title)
     with open(json_path, "w") as fh:
         json.dump(summary, fh, indent=2)
     print(f"plant: {plant.describe()}")

@@ -2,7 +2,11 @@
 
 A case is a frozen dataclass, so it hashes and compares by value; its
 ``case_id`` is a digest of every field, so a results file names exactly
-the case that made it. The wind is the seed's Kaimal record
+the case that made it. The transient-event fields (``event``,
+``event_time``, ``brake_delay``) enter the digest only when the case has
+an event: a normal-production case (``event = 'none'``, both others None)
+keeps the digest it had before those fields existed, so earlier sweeps
+resume and post-process unchanged. The wind is the seed's Kaimal record
 (:func:`~drivetrain_cosim.wind.kaimal_series`, IEC 61400-1 class B by
 default), generated over max(600 s, duration): a case is reproducible bit
 for bit from its fields, and a short case is the start of an IEC 10-minute
@@ -15,13 +19,28 @@ import dataclasses
 import hashlib
 import json
 import os
+import re
 import shutil
 import tempfile
 import time
 
 import numpy as np
 
+from .events import EVENT_KINDS, TransientEvent, check_event
 from .wind import IEC_I_REF, KaimalWind, ConstantWind
+
+#: The event fields and their defaults (a case without an event).
+_EVENT_DEFAULTS = {"event": "none", "event_time": None, "brake_delay": None}
+
+
+def _optional_float(name, v):
+    """None for an absent value (None, '' or 'none' in a table), else a float."""
+    if v is None or (isinstance(v, str) and v.strip().lower() in ("", "none")):
+        return None
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        raise ValueError(f"load case {name} = {v!r}: not a number") from None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -43,6 +62,14 @@ class LoadCase:
     #: FMU parameters (name -> value), e.g. {"reduced_modes": 40}; a tuple
     #: of pairs so the case stays hashable.
     fmu_parameters: tuple = ()
+    #: Transient event (SPEC §13.6): 'none', 'grid_loss' (IEC DLC 2.3) or
+    #: 'estop' (DLC 5.1); see :mod:`drivetrain_cosim.events`.
+    event: str = "none"
+    #: Event time [s], 0 < event_time < duration (None without an event).
+    event_time: float | None = None
+    #: Delay [s] from the event to the start of the HSS brake's deployment;
+    #: None: estop brakes at the event, a grid loss never brakes.
+    brake_delay: float | None = None
 
     def __post_init__(self):
         # One type per field, so equal cases have one digest (8 and 8.0 alike)
@@ -63,6 +90,16 @@ class LoadCase:
             raise ValueError(f"load case transient = {self.transient!r} s: need 0 <= transient < duration {self.duration!r} s")
         if self.i_ref < 0.0:
             raise ValueError(f"load case i_ref = {self.i_ref!r}: must be >= 0")
+        if not isinstance(self.event, str):
+            raise ValueError(f"load case event = {self.event!r}: unknown event; events are {list(EVENT_KINDS)}")
+        object.__setattr__(self, "event", self.event.strip())
+        for name in ("event_time", "brake_delay"):
+            object.__setattr__(self, name, _optional_float(name, getattr(self, name)))
+        check_event(self.event, self.event_time, self.brake_delay, duration=self.duration, prefix="load case ")
+
+    def transient_event(self) -> TransientEvent | None:
+        """The case's event for :func:`~drivetrain_cosim.run_closed_loop`, or None."""
+        return None if self.event == "none" else TransientEvent(self.event, self.event_time, self.brake_delay)
 
     def as_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -80,18 +117,29 @@ class LoadCase:
         if unknown:
             raise ValueError(f"load case: unknown field(s) {unknown}; fields are {sorted(known)}")
         types = {"wind_speed": float, "seed": int, "duration": float, "i_ref": float, "dt": float,
-                 "transient": float, "fmu": str}
-        try:
-            kw = {k: types[k](v) for k, v in d.items()}
-        except (TypeError, ValueError) as err:
-            raise ValueError(f"load case {d}: {err}") from None
+                 "transient": float, "fmu": str, "event": str,
+                 "event_time": lambda v: _optional_float("event_time", v),
+                 "brake_delay": lambda v: _optional_float("brake_delay", v)}
+        kw = {}
+        for k, v in d.items():
+            try:
+                kw[k] = types[k](v)
+            except (TypeError, ValueError) as err:
+                raise ValueError(f"load case {k} = {v!r}: {err}") from None
         return cls(**kw, fmu_parameters=tuple(sorted(params.items())))
 
     @property
     def case_id(self) -> str:
-        """``v<speed>_s<seed>_<digest>``: readable, and unique per field set."""
-        digest = hashlib.sha256(json.dumps(self.as_dict(), sort_keys=True).encode()).hexdigest()[:12]
-        return f"v{self.wind_speed:05.2f}_s{self.seed}_{digest}"
+        """``v<speed>_s<seed>_<digest>`` (``..._<event>_<digest>`` with an
+        event): readable, and unique per field set. Event fields at their
+        defaults are left out of the digest (module docs)."""
+        d = self.as_dict()
+        if all(d[k] == v for k, v in _EVENT_DEFAULTS.items()):
+            for k in _EVENT_DEFAULTS:
+                del d[k]
+        digest = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:12]
+        tag = "" if self.event == "none" else f"_{self.event}{self.event_time:g}"
+        return f"v{self.wind_speed:05.2f}_s{self.seed}{tag}_{digest}"
 
     def wind(self):
         if self.i_ref == 0.0:
@@ -119,7 +167,8 @@ def run_case(case: LoadCase, workdir: str | None = None):
                          instance_name=case.case_id)
         t0 = time.perf_counter()
         ts, summary = run_closed_loop(plant, case.wind(), t_end=case.duration, dt=case.dt, workdir=wd,
-                                      settle_from=case.transient, initial_wind=case.wind_speed)
+                                      settle_from=case.transient, initial_wind=case.wind_speed,
+                                      event=case.transient_event())
         summary["wall_s"] = time.perf_counter() - t0
         return ts, summary
     finally:
@@ -127,14 +176,42 @@ def run_case(case: LoadCase, workdir: str | None = None):
             shutil.rmtree(wd, ignore_errors=True)
 
 
+#: Column names this package writes (plants.py): an external mesh's force
+#: ``mesh_n<i>_n<j>_force_n`` (or ``mesh_force_n``), a planet mesh's
+#: ``[stage<s>_]planet_n<p>_<sun|ring>_mesh_force_n``, a bearing's radial
+#: force ``[main_]bearing_n<k>_radial_n`` and a planet bearing's (pin)
+#: force magnitude ``[stage<s>_]planet_n<p>_bearing_n``.
+_MESH_FORCE = re.compile(r"^(mesh(_n\d+_n\d+)?|(stage\d+_)?planet_n\d+_(sun|ring)_mesh)_force_n$")
+_BEARING_FORCE = re.compile(r"^((main_)?bearing_n\d+_radial_n|(stage\d+_)?planet_n\d+_bearing_n)$")
+
+
+def is_mesh_force_column(col: str) -> bool:
+    """A mesh's force at the communication points (external or planet mesh)."""
+    return bool(_MESH_FORCE.match(col))
+
+
+def is_bearing_force_column(col: str) -> bool:
+    """A bearing's radial force, or a planet bearing's force magnitude."""
+    return bool(_BEARING_FORCE.match(col))
+
+
+def _column_order(col: str):
+    # main bearings first, planets (the examples' first stage) before the
+    # parallel stages, then by the numbers in the name (n2 before n10)
+    return (not col.startswith("main_"), "planet_n" not in col,
+            [int(x) if x.isdigit() else x for x in re.split(r"(\d+)", col)])
+
+
 def bearing_columns(columns) -> list[str]:
-    """The radial-force columns of every bearing, main bearings first."""
-    return sorted(c for c in columns if c.endswith("_radial_n") and "bearing_n" in c)
+    """The force columns of every bearing (radial) and planet bearing (pin
+    force magnitude), main bearings first."""
+    return sorted((c for c in columns if is_bearing_force_column(c)), key=_column_order)
 
 
 def mesh_columns(columns) -> list[str]:
-    """The mesh-force columns (force at the communication points)."""
-    return sorted(c for c in columns if c.startswith("mesh") and c.endswith("_force_n") and "_rms" not in c)
+    """The mesh-force columns (force at the communication points) of every
+    external and planet mesh."""
+    return sorted((c for c in columns if is_mesh_force_column(c)), key=_column_order)
 
 
 def tmp_path_next_to(path: str) -> str:

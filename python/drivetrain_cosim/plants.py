@@ -58,6 +58,16 @@ class Plant(ABC):
         ``main_bearing_n<k>_fx_n``/``_fy_n``/``_radial_n``, ... ."""
         return {}
 
+    def generator_drive_torque(self, rotor_torque: float) -> float:
+        """Torque [N.m] driving the generator node now (positive in normal
+        rotation), for the HSS brake's stick rule; ``rotor_torque`` [N.m] is
+        the rotor torque about to be applied."""
+        raise NotImplementedError(f"{type(self).__name__}: no generator drive torque for the HSS brake")
+
+    def generator_inertia(self) -> float:
+        """Inertia [kg m^2] the HSS brake acts on (about the HSS)."""
+        raise NotImplementedError(f"{type(self).__name__}: no generator inertia for the HSS brake")
+
     def close(self) -> None:
         """Release resources (FMU instance, temporary files)."""
 
@@ -104,6 +114,13 @@ class RigidPlant(Plant):
     def azimuth(self):
         return self._theta
 
+    def generator_drive_torque(self, rotor_torque):
+        # rigid: the whole train moves with the generator
+        return float(rotor_torque) / self.gearbox_ratio
+
+    def generator_inertia(self):
+        return self.inertia / self.gearbox_ratio**2
+
     def describe(self):
         return f"rigid drivetrain, J = {self.inertia:.6g} kg m^2 (LSS), ratio {self.gearbox_ratio:g}"
 
@@ -111,6 +128,16 @@ class RigidPlant(Plant):
 _MESH_RE = re.compile(r"^mesh_n(\d+)_n(\d+)\.force_rms$")
 _BEARING_RE = re.compile(r"^bearing_n(\d+)\.(fx|fy)$")
 _PLANET_RE = re.compile(r"^((?:stage\d+_)?planet_n\d+)\.(sun_mesh_force|ring_mesh_force|bearing_radial_force|bearing_tangential_force)$")
+
+#: Per-mesh contact outputs of a mesh that can separate (SPEC §13.3), as
+#: (FMU quantity, column suffix with unit): ``<m>.contact`` (Integer: +1
+#: drive flank, 0 separated, -1 back flank), ``<m>.force_min`` /
+#: ``<m>.force_max`` [N] over the last communication step's internal steps,
+#: the fractions of those steps separated and on the back flank, and
+#: ``<m>.impacts`` (Integer: re-contacts in the step, from separation or the other flank).
+CONTACT_QUANTITIES = (("contact", "_contact"), ("force_min", "_force_min_n"), ("force_max", "_force_max_n"),
+                      ("separated_fraction", "_separated_fraction"),
+                      ("back_flank_fraction", "_back_flank_fraction"), ("impacts", "_impacts"))
 
 
 def _input_shaft_nodes(model: dict) -> set | None:
@@ -168,7 +195,8 @@ class FmuPlant(Plant):
                         "generator_shaft_torque": "generator_shaft_torque_n_m"}
 
     def __init__(self, fmu_path: str, instance_name: str = "drivetrain", parameters: dict | None = None,
-                 main_bearings=None, all_bearings: bool = False, slave_factory=None):
+                 main_bearings=None, all_bearings: bool = False, slave_factory=None,
+                 generator_inertia: float | None = None):
         from fmpy import read_model_description
 
         self.fmu_path = fmu_path
@@ -219,27 +247,63 @@ class FmuPlant(Plant):
         self.planets = sorted({name.split(".")[0] for _, name in self.planet_outputs
                                if name.endswith(".bearing_radial_force")}, key=lambda n: (len(n), n))
 
+        # Every mesh as "<m>", the stem of its force column "<m>_force_n":
+        # external meshes (mesh_n11_n15) and planet meshes (planet_n1_sun_mesh).
+        self.mesh_ids = [col.removesuffix("_force_rms_n") for col, _ in self.mesh_outputs]
+        planet_meshes = [col.removesuffix("_force_n") for col, name in self.planet_outputs if name.endswith("_mesh_force")]
+        # planet by planet (n2 before n10), the sun mesh before the ring mesh
+        natural = lambda m: [int(x) if x.isdigit() else x for x in re.split(r"(\d+)", m.rsplit("_", 2)[0])]  # noqa: E731
+        self.mesh_ids += sorted(planet_meshes, key=lambda m: (natural(m), m.endswith("_ring_mesh")))
+        self.contact_outputs = self._find_contact_outputs()
+
         names = list(self.REQUIRED_OUTPUTS)
         names += [n for n in self.OPTIONAL_OUTPUTS if n in self.vr]
         names += [name for _, name in self.mesh_outputs + self.mesh_force_outputs]
         names += [name for _, name in self.planet_outputs]
         for k in self.main_bearings + self.other_bearings:
             names += [f"bearing_n{k}.fx", f"bearing_n{k}.fy"]
+        names += [name for _, name in self.contact_outputs if self._variables[name].type == "Real"]
         self._out_names = names
         self._out_vrs = [self.vr[n] for n in names]
-        self._values = dict.fromkeys(names, float("nan"))
+        self._int_names = [name for _, name in self.contact_outputs if self._variables[name].type != "Real"]
+        self._int_vrs = [self.vr[n] for n in self._int_names]
+        self._values = dict.fromkeys(names + self._int_names, float("nan"))
+        self._generator_inertia = None if generator_inertia is None else float(generator_inertia)
+
+    def _find_contact_outputs(self):
+        """(column, variable) of each mesh's contact outputs that the FMU
+        has. An output is ``<m>.<quantity>`` or, for a planet mesh, also
+        ``<planet>.<sun|ring>_mesh_<quantity>``: both read ``<m>_<quantity>``
+        with the dot as an underscore, so one lookup serves both spellings.
+        Only variables of causality output count; ``contact`` and
+        ``impacts`` are read with their declared type."""
+        outputs = {}
+        for v in self.md.modelVariables:
+            if v.causality == "output":
+                outputs.setdefault(v.name.replace(".", "_"), v.name)
+        found = []
+        for m in self.mesh_ids:
+            for quantity, suffix in CONTACT_QUANTITIES:
+                name = outputs.get(f"{m}_{quantity}")
+                if name is not None and self._variables[name].type in ("Real", "Integer", "Enumeration"):
+                    found.append((f"{m}{suffix}", name))
+        return found
+
+    def _model_json(self):
+        """The FMU's resources/model.json as a dict, or None."""
+        if zipfile.is_zipfile(self.fmu_path):
+            with zipfile.ZipFile(self.fmu_path) as zf:
+                if "resources/model.json" in zf.namelist():
+                    return json.loads(zf.read("resources/model.json"))
+        elif os.path.isfile(os.path.join(str(self.fmu_path), "resources", "model.json")):
+            with open(os.path.join(str(self.fmu_path), "resources", "model.json")) as fh:
+                return json.load(fh)
+        return None
 
     def _find_main_bearings(self, bearing_nodes):
         if not bearing_nodes:
             return []
-        model = None
-        if zipfile.is_zipfile(self.fmu_path):
-            with zipfile.ZipFile(self.fmu_path) as zf:
-                if "resources/model.json" in zf.namelist():
-                    model = json.loads(zf.read("resources/model.json"))
-        elif os.path.isfile(os.path.join(str(self.fmu_path), "resources", "model.json")):
-            with open(os.path.join(str(self.fmu_path), "resources", "model.json")) as fh:
-                model = json.load(fh)
+        model = self._model_json()
         nodes = _input_shaft_nodes(model) if model else None
         main = [k for k in bearing_nodes if nodes and k in nodes]
         # The bearings that straddle a gear of the input shaft (the nearest one
@@ -309,6 +373,8 @@ class FmuPlant(Plant):
     def _read(self):
         values = self._slave.getReal(self._out_vrs)
         self._values = dict(zip(self._out_names, values))
+        if self._int_vrs:
+            self._values.update(zip(self._int_names, self._slave.getInteger(self._int_vrs)))
 
     def set_torques(self, rotor_torque, generator_torque):
         self._slave.setReal([self.vr["rotor_torque"], self.vr["generator_torque"]],
@@ -348,7 +414,29 @@ class FmuPlant(Plant):
                 out[f"{prefix}_n{k}_fx_n"] = fx
                 out[f"{prefix}_n{k}_fy_n"] = fy
                 out[f"{prefix}_n{k}_radial_n"] = float(np.hypot(fx, fy))
+        for col, name in self.contact_outputs:
+            out[col] = float(v[name])
         return out
+
+    def generator_drive_torque(self, rotor_torque):
+        if "generator_shaft_torque" not in self.vr:
+            raise ValueError(f"{self.fmu_path}: no output 'generator_shaft_torque'; the HSS brake's stick rule "
+                             f"needs the torque driving the generator")
+        return float(self._values["generator_shaft_torque"])
+
+    def generator_inertia(self):
+        """The generator node's polar inertia from the FMU's model.json
+        (its ``inertias`` entry at ``generator_node``), unless given."""
+        if self._generator_inertia is None:
+            model = self._model_json() or {}
+            g = model.get("generator_node")
+            j = [float(b["polar_inertia_kg_m2"]) for b in model.get("inertias", []) if g is not None
+                 and int(b["node"]) == int(g)]
+            if not j or not j[0] > 0.0:
+                raise ValueError(f"{self.fmu_path}: its resources/model.json gives no polar inertia at the generator "
+                                 f"node; pass FmuPlant(generator_inertia=...) for the HSS brake")
+            self._generator_inertia = j[0]
+        return self._generator_inertia
 
     def close(self):
         if self._slave is not None:

@@ -1,4 +1,4 @@
-"""A sweep's results -> DEL tables and figures.
+"""A sweep's results -> DEL tables, the extreme-load table and figures.
 
 Per case, over its analysed window (t >= the case's ``transient``): the DEL
 amplitude (:mod:`.fatigue`) of every mesh force at the gear-contact slope
@@ -8,6 +8,11 @@ lifetime DEL, Weibull-weighted (IEC class mean wind speed). Mesh forces are
 the FMU's force at each communication point (100 Hz with dt = 0.01 s): the
 rainflow count sees the load history the controller and wind make, not the
 tooth-pass vibration inside a step, which is aliased, not resolved.
+
+Cases with a transient event (grid loss, emergency stop) are ultimate-load
+cases: they get their per-case DELs in cases.csv but stay out of the
+Weibull-weighted lifetime DELs (which are for normal production only), and
+every case gets its extremes (:func:`extreme_rows`).
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ import os
 import numpy as np
 
 from . import fatigue
-from .loadcase import bearing_columns, mesh_columns
+from .loadcase import bearing_columns, is_mesh_force_column, mesh_columns
 from .sweep import read_case
 
 #: Reference cycles per second of window for the DELs.
@@ -36,6 +41,7 @@ def case_rows(out_dir: str, m_gear: float = fatigue.M_GEAR_CONTACT, m_bearing: f
         window = float(df["time_s"].to_numpy()[w][-1] - df["time_s"].to_numpy()[w][0])
         n_ref = F_REF_HZ * window
         row = {"case_id": meta["case_id"], "wind_speed_m_s": case["wind_speed"], "seed": case["seed"],
+               **_event_fields(case),
                "duration_s": case["duration"], "window_s": window, "i_ref": case["i_ref"],
                "mean_wind_m_s": float(df["wind_m_s"][w].mean()),
                "mean_power_w": float(df["electrical_power_w"][w].mean()),
@@ -49,16 +55,28 @@ def case_rows(out_dir: str, m_gear: float = fatigue.M_GEAR_CONTACT, m_bearing: f
         rows.append(row)
     if not rows:
         raise ValueError(f"{out_dir}: no case files in {os.path.join(out_dir, 'cases')}")
-    # A folder reused with other options holds two cases of one (bin, seed):
-    # counting both would weigh that seed twice.
+    # A folder reused with other options holds two cases of one (bin, seed,
+    # event): counting both would weigh that seed twice.
     seen = {}
     for r in rows:
-        key = (r["wind_speed_m_s"], r["seed"])
+        key = (r["wind_speed_m_s"], r["seed"], r["event"], r["event_time_s"], r["brake_delay_s"])
         if key in seen:
-            raise ValueError(f"{out_dir}: cases {seen[key]} and {r['case_id']} are both wind {key[0]} m/s, seed {key[1]}; "
+            what = f"wind {key[0]} m/s, seed {key[1]}" + ("" if key[2] == "none" else f", {key[2]} at {key[3]} s")
+            raise ValueError(f"{out_dir}: cases {seen[key]} and {r['case_id']} are both {what}; "
                              f"post-process one sweep per folder")
         seen[key] = r["case_id"]
     return rows
+
+
+def _event_fields(case: dict) -> dict:
+    # case files written before the event fields existed have none
+    return {"event": case.get("event", "none"), "event_time_s": case.get("event_time"),
+            "brake_delay_s": case.get("brake_delay")}
+
+
+def production_rows(rows) -> list:
+    """The normal-production cases (no event): the lifetime DELs' cases."""
+    return [r for r in rows if r["event"] == "none"]
 
 
 def lifetime_table(rows, iec_class: str = "II", k: float = 2.0, m_gear: float = fatigue.M_GEAR_CONTACT,
@@ -71,7 +89,7 @@ def lifetime_table(rows, iec_class: str = "II", k: float = 2.0, m_gear: float = 
     p = fatigue.weibull_bin_probabilities(bins, v_ave, k)
     out = []
     for key in [c for c in rows[0] if c.startswith("del_")]:
-        m = m_gear if key.startswith("del_mesh") else m_bearing
+        m = m_gear if is_mesh_force_column(key[4:]) else m_bearing
         dels = np.array([r[key] for r in rows])
         life, covered = fatigue.lifetime_del(speeds, dels, m, v_ave, k)
         per_bin = {float(b): float(np.mean(dels[speeds == b] ** m) ** (1.0 / m)) for b in bins}
@@ -82,13 +100,16 @@ def lifetime_table(rows, iec_class: str = "II", k: float = 2.0, m_gear: float = 
 
 
 def write_tables(rows, table, weights, out_dir: str) -> list[str]:
-    """cases.csv (one row per case), del_lifetime.csv and del.md."""
+    """cases.csv (one row per case), and with normal-production cases
+    (``table`` not None) del_lifetime.csv and del.md."""
     import pandas as pd
 
     paths = []
     p = os.path.join(out_dir, "cases.csv")
-    pd.DataFrame(rows).sort_values(["wind_speed_m_s", "seed"]).to_csv(p, index=False)
+    pd.DataFrame(rows).sort_values(["event", "wind_speed_m_s", "seed"]).to_csv(p, index=False)
     paths.append(p)
+    if table is None:
+        return paths
     p = os.path.join(out_dir, "del_lifetime.csv")
     pd.DataFrame([{k: v for k, v in t.items() if k != "per_bin_del_n"} for t in table]).to_csv(p, index=False)
     paths.append(p)
@@ -113,8 +134,13 @@ def write_tables(rows, table, weights, out_dir: str) -> list[str]:
 
 
 def component_label(col: str) -> str:
-    """"mesh_n11_n15_force_n" -> "mesh n11-n15"; "main_bearing_n3_radial_n" -> "main bearing n3"."""
-    stem = col.removesuffix("_force_n").removesuffix("_radial_n")
+    """"mesh_n11_n15_force_n" -> "mesh n11-n15"; "main_bearing_n3_radial_n" -> "main bearing n3";
+    "planet_n1_sun_mesh_force_n" -> "planet sun mesh n1"; "planet_n2_bearing_n" -> "planet bearing n2"."""
+    stem = col
+    for suffix in ("_force_n", "_radial_n", "_n"):
+        if stem.endswith(suffix):
+            stem = stem.removesuffix(suffix)
+            break
     parts = stem.split("_")
     nodes = [p for p in parts if p.startswith("n") and p[1:].isdigit()]
     words = [p for p in parts if p not in nodes]
@@ -127,8 +153,8 @@ def plot_dels(rows, table, path: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    meshes = [t for t in table if t["component"].startswith("mesh")]
-    bearings = [t for t in table if not t["component"].startswith("mesh")]
+    meshes = [t for t in table if is_mesh_force_column(t["component"])]
+    bearings = [t for t in table if not is_mesh_force_column(t["component"])]
     fig, axes = plt.subplots(1, 2, figsize=(13, 5), constrained_layout=True)
     speeds = np.array([r["wind_speed_m_s"] for r in rows])
     slope = lambda g: f"{g[0]['slope_m']:.3g}" if g else "-"  # noqa: E731
@@ -225,11 +251,149 @@ def plot_case(out_dir: str, case_id: str, path: str) -> None:
     axes[5].legend(fontsize=7, ncol=4)
     axes[-1].set_xlabel("Time [s]")
     tr = meta["case"]["transient"]
+    c = meta["case"]
+    event = c.get("event", "none")
     for ax in axes:
         ax.axvspan(0, tr, color="0.9", zorder=-1)
+        if event != "none":
+            ax.axvline(c["event_time"], color="tab:red", ls="--", lw=0.8)
         ax.grid(True, alpha=0.3)
-    c = meta["case"]
-    fig.suptitle(f"Case {case_id}: {c['wind_speed']:g} m/s, I_ref {c['i_ref']:g}, seed {c['seed']} "
+    what = "" if event == "none" else f", {event} at {c['event_time']:g} s (red)"
+    fig.suptitle(f"Case {case_id}: {c['wind_speed']:g} m/s, I_ref {c['i_ref']:g}, seed {c['seed']}{what} "
                  f"(grey: start-up, not analysed)")
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _runs(flag: np.ndarray) -> int:
+    """Number of runs of consecutive True values."""
+    f = np.asarray(flag, dtype=bool)
+    return int(np.count_nonzero(f[1:] & ~f[:-1]) + (1 if len(f) and f[0] else 0))
+
+
+def case_extremes(df, meta) -> list[dict]:
+    """The extreme-load rows of one case (see :func:`extreme_rows`)."""
+    case = meta["case"]
+    t_all = df["time_s"].to_numpy()
+    w = t_all >= case["transient"] - 1e-9
+    t = t_all[w]
+    # rows k >= 1 carry statistics of the step (t_{k-1}, t_k]; row 0 has none
+    stepped = w & (np.arange(len(t_all)) >= 1)
+    dt_step = np.diff(t_all, prepend=np.nan)[stepped]
+    base = {"case_id": meta["case_id"], "wind_speed_m_s": case["wind_speed"], "seed": case["seed"],
+            **_event_fields(case)}
+    out = []
+    for kind, cols in (("mesh", mesh_columns(df.columns)), ("bearing", bearing_columns(df.columns))):
+        for col in cols:
+            x = df[col].to_numpy()[w]
+            i, j = int(np.nanargmin(x)), int(np.nanargmax(x))
+            row = {**base, "component": col, "kind": kind, "min_n": float(x[i]), "t_min_s": float(t[i]),
+                   "max_n": float(x[j]), "t_max_s": float(t[j])}
+            if kind == "mesh":
+                m = col.removesuffix("_force_n")
+                # a linear mesh pulling: a tensile force no tooth pair carries
+                row["tension_samples"] = int(np.count_nonzero(x < 0.0))
+                ts = t_all[stepped]
+                for stat, fn, suffix in (("internal_min", np.nanargmin, "_force_min_n"),
+                                         ("internal_max", np.nanargmax, "_force_max_n")):
+                    if m + suffix in df.columns and stepped.any():
+                        y = df[m + suffix].to_numpy()[stepped]
+                        k = int(fn(y))
+                        row[f"{stat}_n"], row[f"t_{stat}_s"] = float(y[k]), float(ts[k])
+                have = {q: m + q in df.columns for q in ("_contact", "_separated_fraction", "_back_flank_fraction",
+                                                         "_impacts")}
+                if any(have.values()) and stepped.any():
+                    contact = df[m + "_contact"].to_numpy()[stepped] if have["_contact"] else None
+                    sep = df[m + "_separated_fraction"].to_numpy()[stepped] if have["_separated_fraction"] else None
+                    back = df[m + "_back_flank_fraction"].to_numpy()[stepped] if have["_back_flank_fraction"] else None
+                    zeros = np.zeros(int(stepped.sum()), dtype=bool)
+                    sep_flag = (contact == 0 if contact is not None else zeros) | (sep > 0 if sep is not None else zeros)
+                    back_flag = (contact == -1 if contact is not None else zeros) | (back > 0 if back is not None else zeros)
+                    row["separations"] = _runs(sep_flag)
+                    row["back_flank_contacts"] = _runs(back_flag)
+                    if have["_impacts"]:
+                        row["impacts"] = int(np.nansum(df[m + "_impacts"].to_numpy()[stepped]))
+                    if sep is not None:
+                        row["separated_s"] = float(np.nansum(sep * dt_step))
+                    if back is not None:
+                        row["back_flank_s"] = float(np.nansum(back * dt_step))
+            out.append(row)
+    return out
+
+
+def extreme_rows(out_dir: str) -> list[dict]:
+    """Per case and per mesh-force and bearing-force column, over the
+    analysed window (t >= the case's ``transient``): the minimum and maximum
+    at the communication points and the time of each [N, s]. Per mesh also
+    ``tension_samples`` (communication points with a tensile force: a
+    linear mesh pulling) and, where the FMU gives them (SPEC §13.3), the
+    extremes over the internal steps (``internal_min_n``/``internal_max_n``
+    from ``<m>.force_min``/``force_max``, timed at the end of their
+    communication step) and the contact counts: ``separations`` and
+    ``back_flank_contacts``, the episodes (runs of consecutive communication
+    steps) with the mesh separated, or on the back flank, at the
+    communication point or during any internal step; ``impacts``, the
+    FMU's re-contacts (a flank reached from separation or from the other
+    flank) summed over the steps; and the
+    times separated and on the back flank, ``separated_s``/``back_flank_s``
+    (fractions times step lengths). Bearings: every bearing's radial force
+    and every planet bearing's force magnitude."""
+    rows = []
+    for path in sorted(glob.glob(os.path.join(out_dir, "cases", "*.parquet"))):
+        df, meta = read_case(path)
+        rows += case_extremes(df, meta)
+    if not rows:
+        raise ValueError(f"{out_dir}: no case files in {os.path.join(out_dir, 'cases')}")
+    return rows
+
+
+def write_extremes(rows, out_dir: str) -> list[str]:
+    """extremes.csv (every row of :func:`extreme_rows`) and extremes.md:
+    per component the extremes over all cases, then one table per case."""
+    import pandas as pd
+
+    df = pd.DataFrame(rows)
+    p_csv = os.path.join(out_dir, "extremes.csv")
+    df.to_csv(p_csv, index=False)
+    has = lambda c: c in df.columns and df[c].notna().any()  # noqa: E731
+    lines = ["# Extreme loads", "",
+             "Minimum and maximum of each mesh force and bearing force over each case's analysed window "
+             "(t >= transient), at the communication points, with the time of each; forces in kN.",
+             "Contact counts (where the FMU reports contact states): separations and back-flank contacts are "
+             "episodes of consecutive communication steps in that state (at the communication point or in any "
+             "internal step); impacts are the FMU's re-contacts (a flank reached from separation or from the other "
+             "flank) summed over the steps; tensile samples are communication points with a negative mesh force.",
+             "",
+             "## Over all cases", "",
+             "| component | min [kN] | case | t [s] | max [kN] | case | t [s] |", "|---|---|---|---|---|---|---|"]
+    for comp, g in df.groupby("component", sort=False):
+        lo, hi = g.loc[g["min_n"].idxmin()], g.loc[g["max_n"].idxmax()]
+        lines.append(f"| {comp} | {lo['min_n'] / 1e3:.1f} | {lo['case_id']} | {lo['t_min_s']:.2f} | "
+                     f"{hi['max_n'] / 1e3:.1f} | {hi['case_id']} | {hi['t_max_s']:.2f} |")
+    extra = [(c, h, f) for c, h, f in (("internal_min_n", "internal min [kN]", "{:.1f}"),
+                                       ("internal_max_n", "internal max [kN]", "{:.1f}"),
+                                       ("tension_samples", "tensile samples", "{:.0f}"),
+                                       ("separations", "separations", "{:.0f}"),
+                                       ("back_flank_contacts", "back-flank contacts", "{:.0f}"),
+                                       ("impacts", "impacts", "{:.0f}"),
+                                       ("separated_s", "separated [s]", "{:.3f}"),
+                                       ("back_flank_s", "back flank [s]", "{:.3f}")) if has(c)]
+    for case_id, g in df.groupby("case_id", sort=True):
+        r0 = g.iloc[0]
+        what = "normal production" if r0["event"] == "none" else (
+            f"{r0['event']} at {r0['event_time_s']:g} s, brake delay "
+            + ("none" if pd.isna(r0["brake_delay_s"]) else f"{r0['brake_delay_s']:g} s"))
+        lines += ["", f"## {case_id}: {r0['wind_speed_m_s']:g} m/s, seed {r0['seed']}, {what}", "",
+                  "| component | min [kN] | t min [s] | max [kN] | t max [s] | " + " | ".join(h for _, h, _ in extra) + " |",
+                  "|---|---|---|---|---|" + "---|" * len(extra)]
+        for _, r in g.iterrows():
+            cells = []
+            for c, _, f in extra:
+                v = r.get(c)
+                cells.append("" if v is None or pd.isna(v) else f.format(v / 1e3 if c.endswith("_n") else v))
+            lines.append(f"| {r['component']} | {r['min_n'] / 1e3:.1f} | {r['t_min_s']:.2f} | {r['max_n'] / 1e3:.1f} | "
+                         f"{r['t_max_s']:.2f} | " + " | ".join(cells) + " |")
+    p_md = os.path.join(out_dir, "extremes.md")
+    with open(p_md, "w") as fh:
+        fh.write("\n".join(lines) + "\n")
+    return [p_csv, p_md]

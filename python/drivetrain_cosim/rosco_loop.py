@@ -16,6 +16,14 @@ ROSCO call sequence (iStatus): 0 once in ControllerInterface's constructor
 (at t = 0, with the initial operating point, see :class:`_Discon`), 1 at
 t = dt .. t_end - dt, and -1 at t_end (ROSCO then closes its .dbg file and
 computes nothing; its returned commands are the previous ones).
+
+A transient event (:mod:`.events`: grid loss or emergency stop) overrides
+ROSCO from the first communication point t_k >= t_e: electrical torque 0,
+the shutdown pitch law, and the HSS brake's friction torque through the
+plant's generator-torque input. ROSCO keeps being called with the measured
+speeds, the pitch in force and the electrical torque (0: the brake is no
+converter measurement); its commands are recorded (``rosco_*`` columns) but
+not applied.
 """
 
 from __future__ import annotations
@@ -29,6 +37,7 @@ import numpy as np
 import rosco
 from rosco.toolbox.control_interface import ControllerInterface
 
+from .events import FrictionBrake, ShutdownSettings, TransientEvent, brake_capacity, check_event, shutdown_pitch_deg
 from .rotor import RotorModel, discon_perf_file, load_discon, prepare_rosco_workdir, steady_operating_point
 
 #: avrSWAP length handed to ROSCO.  The NREL-5MW DISCON.IN sets Ext_Interface = 1,
@@ -71,7 +80,8 @@ def _message(ci) -> str:
 def run_closed_loop(plant, wind, t_end: float = 60.0, dt: float = 0.01, workdir: str = "rosco_run",
                     settle_from: float | None = None, discon_src: str | None = None,
                     rotor: RotorModel | None = None, lib_path: str | None = None,
-                    initial_wind: float | None = None, progress: bool = False):
+                    initial_wind: float | None = None, progress: bool = False,
+                    event: TransientEvent | None = None, shutdown: ShutdownSettings | None = None):
     """Run ROSCO in closed loop with ``plant`` under ``wind`` (callable v(t) [m/s]).
 
     ``workdir`` receives the copied DISCON.IN and rotor table and ROSCO's
@@ -85,11 +95,25 @@ def run_closed_loop(plant, wind, t_end: float = 60.0, dt: float = 0.01, workdir:
     name) to arrays of length N + 1 at t_k = k dt; row k holds the state at
     t_k and the inputs held over [t_k, t_k+1) (the last row repeats the last
     commands).  ``summary`` is a dict of scalars (see :func:`summarize`).
+
+    ``event`` (:class:`~drivetrain_cosim.events.TransientEvent`, at 0 <
+    t_e < t_end) shuts the turbine down as the module docs say, with the
+    numbers of ``shutdown`` (default: the NREL 5-MW's). Its runs add the
+    columns ``electrical_torque_n_m`` (the generator's, 0 after the event),
+    ``brake_capacity_n_m``, ``brake_torque_n_m`` (``generator_torque_n_m`` =
+    electrical + brake, the plant's input), ``brake_stick`` (1 while the
+    brake holds), ``rosco_generator_torque_n_m`` and ``rosco_pitch_deg``
+    (ROSCO's commands, overridden after the event), and the summary the
+    entries of :func:`event_summary`.
     """
     n_steps = int(round(t_end / dt))
     if n_steps < 1 or abs(n_steps * dt - t_end) > 1e-9 * max(1.0, t_end):
         raise ValueError(f"t_end = {t_end} s must be a positive multiple of dt = {dt} s")
     settle_from = 0.5 * t_end if settle_from is None else float(settle_from)
+    shutdown = shutdown or ShutdownSettings()
+    if event is not None:
+        check_event(event.kind, event.time, event.brake_delay, duration=t_end)
+    brake = FrictionBrake(shutdown)
 
     discon_path = prepare_rosco_workdir(workdir, discon_src)
     discon = load_discon(discon_path)
@@ -134,26 +158,54 @@ def run_closed_loop(plant, wind, t_end: float = 60.0, dt: float = 0.01, workdir:
 
     n = n_steps + 1
     t = np.arange(n) * dt
-    cols = {k: np.empty(n) for k in ("wind_m_s", "rotor_speed_rad_s", "generator_speed_rad_s",
-                                     "generator_torque_n_m", "pitch_deg", "aero_torque_n_m",
-                                     "electrical_power_w", "rotor_azimuth_rad")}
+    names = ["wind_m_s", "rotor_speed_rad_s", "generator_speed_rad_s", "generator_torque_n_m", "pitch_deg",
+             "aero_torque_n_m", "electrical_power_w", "rotor_azimuth_rad"]
+    if event is not None:
+        names += ["electrical_torque_n_m", "brake_capacity_n_m", "brake_torque_n_m", "brake_stick",
+                  "rosco_generator_torque_n_m", "rosco_pitch_deg"]
+    cols = {k: np.empty(n) for k in names}
     extra = {}
     state = {"iStatus": 1, "t": 0.0, "dt": dt, "bld_pitch": pitch, "gen_torque": gen_torque,
              "gen_speed": omega_g, "gen_eff": gen_eff, "rot_speed": omega, "ws": v0,
              "Y_MeasErr": 0.0, "Yaw_fromNorth": 0.0}
+    # ROSCO's latest commands; what is applied may differ after an event
+    cmd_torque, cmd_pitch = gen_torque, pitch
+    pitch_at_event_deg = None
+    brake_start = event.brake_start if event is not None else None
     report_every = max(1, n_steps // 20)
     wall0 = time.perf_counter()
     try:
         for k in range(n):
             v = float(wind(t[k]))
+            shut = event is not None and t[k] >= event.time - 1e-9 * max(1.0, event.time)
+            if shut:
+                if pitch_at_event_deg is None:
+                    pitch_at_event_deg = float(np.rad2deg(pitch))  # the pitch in force at t_e
+                pitch = float(np.deg2rad(shutdown_pitch_deg(t[k], event.time, pitch_at_event_deg, shutdown)))
+                elec_torque = 0.0
+            else:
+                pitch, elec_torque = cmd_pitch, cmd_torque
             t_aero = rotor.torque(omega, pitch, v)
+            brake_torque, stick = 0.0, False
+            if event is not None:
+                capacity = brake_capacity(t[k], brake_start, shutdown)
+                if capacity > 0.0:
+                    brake_torque, stick = brake.torque(capacity, omega_g, plant.generator_drive_torque(t_aero),
+                                                       plant.generator_inertia(), dt)
+                cols["electrical_torque_n_m"][k] = elec_torque
+                cols["brake_capacity_n_m"][k] = capacity
+                cols["brake_torque_n_m"][k] = brake_torque
+                cols["brake_stick"][k] = float(stick)
+                cols["rosco_generator_torque_n_m"][k] = cmd_torque
+                cols["rosco_pitch_deg"][k] = np.rad2deg(cmd_pitch)
+            gen_torque = elec_torque + brake_torque
             cols["wind_m_s"][k] = v
             cols["rotor_speed_rad_s"][k] = omega
             cols["generator_speed_rad_s"][k] = omega_g
             cols["generator_torque_n_m"][k] = gen_torque
             cols["pitch_deg"][k] = np.rad2deg(pitch)
             cols["aero_torque_n_m"][k] = t_aero
-            cols["electrical_power_w"][k] = gen_eff * gen_torque * omega_g
+            cols["electrical_power_w"][k] = gen_eff * elec_torque * omega_g
             cols["rotor_azimuth_rad"][k] = plant.azimuth()
             for key, value in plant.extra_outputs().items():
                 extra.setdefault(key, np.full(n, np.nan))[k] = value
@@ -165,7 +217,7 @@ def run_closed_loop(plant, wind, t_end: float = 60.0, dt: float = 0.01, workdir:
             state["iStatus"] = 1 if k + 1 < n_steps else -1
             state["t"] = t[k + 1]
             state["bld_pitch"] = pitch
-            state["gen_torque"] = gen_torque
+            state["gen_torque"] = elec_torque
             state["gen_speed"] = omega_g
             state["rot_speed"] = omega
             state["ws"] = float(wind(t[k + 1]))
@@ -173,7 +225,7 @@ def run_closed_loop(plant, wind, t_end: float = 60.0, dt: float = 0.01, workdir:
             if ci.aviFAIL.value < 0:
                 raise RuntimeError(f"ROSCO failed at t = {t[k + 1]:g} s: {_message(ci)}")
             if state["iStatus"] == 1:  # the -1 call computes nothing; keep the held commands
-                gen_torque, pitch = float(tq), float(pc)
+                cmd_torque, cmd_pitch = float(tq), float(pc)
             if progress and (k + 1) % report_every == 0:
                 print(f"  t = {t[k + 1]:7.2f} s  gen speed {omega_g:7.3f} rad/s  "
                       f"pitch {np.rad2deg(pitch):6.2f} deg", flush=True)
@@ -184,6 +236,8 @@ def run_closed_loop(plant, wind, t_end: float = 60.0, dt: float = 0.01, workdir:
 
     ts = {"time_s": t, **cols, **extra}
     summary = summarize(ts, discon, settle_from, wall, t_end)
+    if event is not None:
+        summary.update(event_summary(ts, event, shutdown))
     summary["gearbox_ratio"] = ratio
     summary["initial_region"] = op.region
     summary["initial_rotor_speed_rad_s"] = float(cols["rotor_speed_rad_s"][0])
@@ -225,8 +279,65 @@ def summarize(ts: dict, discon: dict, settle_from: float, wall_s: float, t_end: 
     }
 
 
+def event_summary(ts: dict, event: TransientEvent, shutdown: ShutdownSettings) -> dict:
+    """Scalars of a shutdown: the pitch at the event, the largest pitch rate
+    and when feather is reached; the peak generator speed after the event
+    (the overspeed) and its time; when the brake first holds (the train
+    stopped) and the lowest generator speed after it; the extremes of the
+    shaft torques after the event (a negative one is a torque reversal)."""
+    t = ts["time_s"]
+    after = t >= event.time - 1e-9 * max(1.0, event.time)
+    k0 = int(np.argmax(after))
+    pitch = ts["pitch_deg"]
+    rate = np.diff(pitch[k0:]) / np.diff(t[k0:]) if after.sum() > 1 else np.zeros(0)
+    feathered = after & (pitch >= shutdown.feather_pitch_deg - 1e-9)
+    g = ts["generator_speed_rad_s"]
+    stuck = after & (ts["brake_stick"] > 0.5)
+    k_peak = k0 + int(np.argmax(g[after]))
+    out = {
+        "event": event.kind,
+        "event_time_s": float(event.time),
+        "brake_start_s": None if event.brake_start is None else float(event.brake_start),
+        "pitch_at_event_deg": float(pitch[k0]),
+        "max_pitch_rate_deg_s": float(np.max(rate)) if len(rate) else float("nan"),
+        "feather_time_s": float(t[np.argmax(feathered)]) if feathered.any() else None,
+        "peak_generator_speed_rad_s": float(g[k_peak]),
+        "peak_generator_speed_time_s": float(t[k_peak]),
+        "brake_hold_time_s": float(t[np.argmax(stuck)]) if stuck.any() else None,
+        "min_generator_speed_after_event_rad_s": float(np.min(g[after])),
+        "final_generator_speed_rad_s": float(g[-1]),
+        "final_rotor_speed_rad_s": float(ts["rotor_speed_rad_s"][-1]),
+        "min_aero_torque_n_m": float(np.min(ts["aero_torque_n_m"][after])),
+    }
+    for col in ("input_shaft_torque_n_m", "generator_shaft_torque_n_m"):
+        if col in ts:
+            x = ts[col][after]
+            out[f"min_{col}"] = float(np.min(x))
+            out[f"max_{col}"] = float(np.max(x))
+    return out
+
+
 def format_summary(summary: dict) -> str:
     s = summary
+    if "event" in s:
+        fmt = lambda x, f="{:.2f}": "never" if x is None else f.format(x)  # noqa: E731
+        lines = [
+            f"event: {s['event']} at {s['event_time_s']:g} s, brake from {fmt(s['brake_start_s'], '{:g} s')}",
+            f"  pitch {s['pitch_at_event_deg']:.2f} deg at the event, max rate {s['max_pitch_rate_deg_s']:.3f} deg/s, "
+            f"feathered at {fmt(s['feather_time_s'], '{:.2f} s')}",
+            f"  generator speed: peak {s['peak_generator_speed_rad_s']:.3f} rad/s at "
+            f"{s['peak_generator_speed_time_s']:.2f} s, min after the event "
+            f"{s['min_generator_speed_after_event_rad_s']:+.2e} rad/s, final {s['final_generator_speed_rad_s']:+.3e} "
+            f"rad/s; brake holds from {fmt(s['brake_hold_time_s'], '{:.2f} s')}",
+            f"  min aerodynamic torque {s['min_aero_torque_n_m'] / 1e6:.3f} MN m",
+        ]
+        for col, unit, f in (("input_shaft_torque_n_m", "MN m", 1e-6), ("generator_shaft_torque_n_m", "kN m", 1e-3)):
+            if f"min_{col}" in s:
+                lines.append(f"  {col[:-4].replace('_', ' ')} after the event: min {s['min_' + col] * f:.3f} {unit}, "
+                             f"max {s['max_' + col] * f:.3f} {unit}")
+        lines.append(f"  wall {s['wall_s']:.3f} s for {s['simulated_s']:g} s simulated: "
+                     f"{s['speedup']:.1f}x faster than real time")
+        return "\n".join(lines)
     return "\n".join([
         f"settled window t >= {s['settle_from_s']:g} s (rated generator speed {s['rated_generator_speed_rad_s']:.5f} rad/s)",
         f"  generator speed error: mean {s['mean_speed_error_rad_s']:+.4f} rad/s ({s['mean_speed_error_pct']:+.3f} %), "

@@ -3,7 +3,10 @@
 Aerodynamic torque on the low-speed shaft [N.m]:
     T_aero = 0.5 rho pi R^3 Cq(lambda, beta) v^2,   lambda = omega R / v
 with the Cq surface of ``Cp_Ct_Cq.NREL5MW.txt`` (pitch axis in degrees in
-the file; rosco's ``load_from_txt`` returns it in rad).
+the file; rosco's ``load_from_txt`` returns it in rad) up to its last pitch
+(30 deg), and beyond it, to feather (90 deg), a blade-element strip model of
+the NREL 5-MW blade blended onto the table (:class:`BladeElementRotor`,
+:meth:`RotorModel.cq`).
 """
 
 from __future__ import annotations
@@ -63,18 +66,182 @@ def discon_perf_file(discon_path: str) -> str:
     return perf if os.path.isabs(perf) else os.path.join(os.path.dirname(os.path.abspath(discon_path)), perf)
 
 
-class RotorModel:
-    """Quasi-steady rotor torque from a ROSCO Cp/Ct/Cq table.
+def _keyword_value(path: str, keyword: str) -> str:
+    """The value of an OpenFAST input line ``VALUE  KEYWORD  - comment``."""
+    with open(path) as fh:
+        for line in fh:
+            parts = line.split()
+            if len(parts) >= 2 and parts[1] == keyword:
+                return parts[0].strip('"')
+    raise ValueError(f"{path}: no input line {keyword!r}")
 
-    The Cq surface is interpolated with the same interpolant as rosco's
-    ``turbine.RotorPerformance.interp_surface`` (a cubic
-    ``RectBivariateSpline`` over pitch [rad] and TSR), built once here
-    because rosco rebuilds it on every call.  Outside the table (TSR 2..14.5,
-    pitch -5..30 deg for the NREL-5MW) the edge values are held rather than
-    extrapolated.
+
+def _numbers_after(lines, start: int, count: int, columns: int, path: str) -> np.ndarray:
+    """``count`` rows of at least ``columns`` numbers from line ``start`` on,
+    skipping blank and ``!`` comment lines."""
+    rows, i = [], start
+    while len(rows) < count and i < len(lines):
+        text = lines[i].strip()
+        i += 1
+        if not text or text.startswith("!"):
+            continue
+        try:
+            rows.append([float(x) for x in text.split()[:columns]])
+        except ValueError:
+            raise ValueError(f"{path}:{i}: expected {columns} numbers, got {text!r}") from None
+    if len(rows) < count or any(len(r) < columns for r in rows):
+        raise ValueError(f"{path}: expected {count} rows of {columns} numbers from line {start + 1}")
+    return np.array(rows)
+
+
+def read_airfoil_polar(path: str):
+    """(alpha [deg], C_L, C_D) of the first table of an AeroDyn 15 airfoil file."""
+    with open(path) as fh:
+        lines = fh.read().splitlines()
+    for i, line in enumerate(lines):
+        parts = line.split()
+        if len(parts) >= 2 and parts[1] == "NumAlf":
+            table = _numbers_after(lines, i + 1, int(parts[0]), 3, path)
+            alpha, cl, cd = table.T
+            if np.any(np.diff(alpha) <= 0) or alpha[0] > -180.0 + 1e-9 or alpha[-1] < 180.0 - 1e-9:
+                raise ValueError(f"{path}: the polar must cover -180..180 deg in ascending angle of attack")
+            return alpha, cl, cd
+    raise ValueError(f"{path}: no NumAlf line (not an AeroDyn 15 airfoil file)")
+
+
+class BladeElementRotor:
+    """Torque coefficient of a rotor from blade-element strips without induction.
+
+    Each blade node at radius r (hub radius + span, AeroDyn 15 blade file)
+    with chord c, aerodynamic twist theta_t and airfoil polar (C_L, C_D over
+    -180..180 deg, linear in alpha as AeroDyn's default) sees the free wind
+    v and the rotation omega r, with no axial or tangential induction:
+
+        W^2 = v^2 + (omega r)^2,   phi = atan2(v, omega r),
+        alpha = phi - theta_t - beta,
+        dQ/dr = B 1/2 rho W^2 c (C_L sin phi - C_D cos phi) r,
+
+    Q by the trapezoidal rule over the nodes, Cq = Q / (1/2 rho pi R^3 v^2).
+    Cone and shaft tilt are left out (NREL 5-MW: 2.5 deg and 5 deg; cos
+    2.5 deg = 0.999). Without induction the strips over-predict the torque
+    of a loaded rotor (fine pitch: up to 3x the BEM table at high TSR), but
+    a rotor pitched towards feather carries little load: at 30 deg the strip
+    Cq is within 0.004 (lambda <= 5) to 13 % (lambda = 14.5) of the BEM table.
+
+    :meth:`nrel5mw` builds it from the OpenFAST model of the NREL 5-MW that
+    ROSCO ships beside its DISCON.IN (AeroDyn 15 blade of Jonkman et al.
+    2009, Table 2-1, and its airfoils: DU and NACA 64 polars extended to
+    +-180 deg with the Viterna method by Jonkman in AirfoilPrep).
     """
 
-    def __init__(self, perf_file: str, radius: float = ROTOR_RADIUS_M, rho: float = AIR_DENSITY_KG_M3):
+    def __init__(self, radius_m, chord_m, twist_deg, polars, blades: int = 3, tip_radius_m: float | None = None):
+        self.r = np.asarray(radius_m, dtype=float)
+        self.chord = np.asarray(chord_m, dtype=float)
+        self.twist_deg = np.asarray(twist_deg, dtype=float)
+        self.blades = int(blades)
+        self.radius = float(tip_radius_m if tip_radius_m is not None else self.r[-1])
+        if not (len(self.r) == len(self.chord) == len(self.twist_deg) == len(polars) >= 2):
+            raise ValueError("blade-element rotor: radius, chord, twist and polars need one entry per node (>= 2)")
+        if np.any(np.diff(self.r) < 0):
+            raise ValueError("blade-element rotor: node radii must not decrease")
+        # One angle grid for every node: the union of the polars' angles.
+        # Each polar sampled there is the same piecewise-linear function,
+        # so one searchsorted serves all nodes exactly.
+        grid = np.unique(np.concatenate([np.asarray(p[0], dtype=float) for p in polars]))
+        self._alpha = grid
+        self._cl = np.array([np.interp(grid, a, cl) for a, cl, _ in polars])
+        self._cd = np.array([np.interp(grid, a, cd) for a, _, cd in polars])
+        self._rows = np.arange(len(self.r))
+        # trapezoidal weights of the nodes
+        w = np.zeros_like(self.r)
+        dr = np.diff(self.r)
+        w[:-1] += 0.5 * dr
+        w[1:] += 0.5 * dr
+        self._weights = w
+
+    @classmethod
+    def nrel5mw(cls, folder: str | None = None) -> "BladeElementRotor":
+        """The NREL 5-MW blade from ROSCO's OpenFAST test case (``folder``:
+        default Examples/Test_Cases/NREL-5MW beside the ``rosco`` package)."""
+        folder = folder or rosco_nrel5mw_dir()
+        fst = os.path.join(folder, "NREL-5MW.fst")
+        ed = os.path.join(folder, _keyword_value(fst, "EDFile"))
+        ad = os.path.join(folder, _keyword_value(fst, "AeroFile"))
+        hub, tip = float(_keyword_value(ed, "HubRad")), float(_keyword_value(ed, "TipRad"))
+        blades = int(_keyword_value(ed, "NumBl"))
+        with open(ad) as fh:
+            ad_lines = fh.read().splitlines()
+        names = None
+        for i, line in enumerate(ad_lines):
+            parts = line.split()
+            if len(parts) >= 2 and parts[1] == "NumAFfiles":
+                n = int(parts[0])
+                names = [ad_lines[i + 1 + k].split()[0].strip('"') for k in range(n)]
+                break
+        if not names:
+            raise ValueError(f"{ad}: no NumAFfiles / AFNames list")
+        blade_file = os.path.join(os.path.dirname(ad), _keyword_value(ad, "ADBlFile(1)"))
+        with open(blade_file) as fh:
+            bl_lines = fh.read().splitlines()
+        for i, line in enumerate(bl_lines):
+            parts = line.split()
+            if len(parts) >= 2 and parts[1] == "NumBlNds":
+                # two header lines (names, units) follow the count
+                table = _numbers_after(bl_lines, i + 3, int(parts[0]), 7, blade_file)
+                break
+        else:
+            raise ValueError(f"{blade_file}: no NumBlNds line")
+        span, twist, chord, afid = table[:, 0], table[:, 4], table[:, 5], table[:, 6].astype(int)
+        polars = {k: read_airfoil_polar(os.path.join(os.path.dirname(ad), names[k - 1])) for k in set(afid)}
+        return cls(hub + span, chord, twist, [polars[k] for k in afid], blades=blades, tip_radius_m=tip)
+
+    def cq(self, tsr: float, pitch_rad: float) -> float:
+        """Torque coefficient at tip-speed ratio ``tsr`` (any sign) and pitch [rad]."""
+        # unit wind: Cq does not depend on v or rho without induction
+        u = tsr * self.r / self.radius  # local speed ratio omega r / v
+        phi = np.arctan2(1.0, u)
+        alpha = np.rad2deg(phi) - self.twist_deg - np.rad2deg(pitch_rad)
+        alpha = (alpha + 180.0) % 360.0 - 180.0
+        j = np.clip(np.searchsorted(self._alpha, alpha) - 1, 0, len(self._alpha) - 2)
+        a0, a1 = self._alpha[j], self._alpha[j + 1]
+        f = (alpha - a0) / (a1 - a0)
+        cl = self._cl[self._rows, j] + f * (self._cl[self._rows, j + 1] - self._cl[self._rows, j])
+        cd = self._cd[self._rows, j] + f * (self._cd[self._rows, j + 1] - self._cd[self._rows, j])
+        ct = cl * np.sin(phi) - cd * np.cos(phi)
+        dq = self.blades * (1.0 + u * u) * self.chord * ct * self.r  # / (1/2 rho v^2)
+        return float(np.dot(self._weights, dq) / (np.pi * self.radius**3))
+
+
+class RotorModel:
+    """Quasi-steady rotor torque from a ROSCO Cp/Ct/Cq table, extended to feather.
+
+    In the table (pitch -5..30 deg, TSR 2..14.5 for the NREL-5MW) the Cq
+    surface is interpolated with the same interpolant as rosco's
+    ``turbine.RotorPerformance.interp_surface`` (a cubic
+    ``RectBivariateSpline`` over pitch [rad] and TSR), built once here
+    because rosco rebuilds it on every call; outside its TSR range and below
+    its first pitch the edge values are held.
+
+    Above the table's last pitch beta_e (30 deg) up to feather and beyond,
+    the strip model S of ``beyond_table`` (:class:`BladeElementRotor`;
+    default the NREL 5-MW blade) takes over, blended continuously onto the
+    table:
+
+        Cq(lambda, beta) = S(lambda, beta) + w(beta) [Cq_table(lambda_c, beta_e) - S(lambda, beta_e)],
+        w(beta) = max(0, (beta_f - beta) / (beta_f - beta_e)),   beta_f = 90 deg,
+
+    lambda_c the TSR held inside the table as above. At beta_e this is the
+    table's value (continuous for every TSR); the table's correction of
+    the strips (their missing induction) fades out linearly to feather, where
+    the strips alone hold. For TSR >= 1.5 the result falls monotonically
+    with pitch from 30 to 90 deg and is negative (the rotor brakes) well
+    before feather; for TSR < 1.5 (a rotor nearly stopped) the parked
+    blades' post-stall lift makes it non-monotonic, as it is physically.
+    ``beyond_table=None`` refuses pitches above the table instead.
+    """
+
+    def __init__(self, perf_file: str, radius: float = ROTOR_RADIUS_M, rho: float = AIR_DENSITY_KG_M3,
+                 beyond_table: "BladeElementRotor | str | None" = "nrel5mw"):
         self.perf_file = perf_file
         self.radius = float(radius)
         self.rho = float(rho)
@@ -83,12 +250,34 @@ class RotorModel:
         self._pitch_lim = (float(self.pitch_rad[0]), float(self.pitch_rad[-1]))
         self._tsr_lim = (float(self.tsr[0]), float(self.tsr[-1]))
         self._k = 0.5 * self.rho * np.pi * self.radius**3  # T = k Cq v^2 [N.m per (m/s)^2]
+        if isinstance(beyond_table, str):
+            if beyond_table != "nrel5mw":
+                raise ValueError(f"beyond_table = {beyond_table!r}: expected 'nrel5mw', a BladeElementRotor or None")
+            beyond_table = BladeElementRotor.nrel5mw()
+        if beyond_table is not None and abs(beyond_table.radius / self.radius - 1.0) > 1e-6:
+            raise ValueError(f"beyond_table: strip-model rotor radius {beyond_table.radius:g} m differs from the "
+                             f"table's rotor radius {self.radius:g} m")
+        self.beyond_table = beyond_table
+        #: Pitch [rad] at which the table's correction of the strips has faded out.
+        self.feather_rad = float(np.deg2rad(90.0))
 
-    def cq(self, tsr: float, pitch_rad: float) -> float:
-        """Torque coefficient at tip-speed ratio ``tsr`` and pitch [rad]."""
+    def _cq_table(self, tsr: float, pitch_rad: float) -> float:
         p = min(max(pitch_rad, self._pitch_lim[0]), self._pitch_lim[1])
         lam = min(max(tsr, self._tsr_lim[0]), self._tsr_lim[1])
         return float(self._cq.ev(p, lam))
+
+    def cq(self, tsr: float, pitch_rad: float) -> float:
+        """Torque coefficient at tip-speed ratio ``tsr`` and pitch [rad]."""
+        edge = self._pitch_lim[1]
+        if pitch_rad <= edge:
+            return self._cq_table(tsr, pitch_rad)
+        if self.beyond_table is None:
+            raise ValueError(f"pitch {np.rad2deg(pitch_rad):.6g} deg is beyond the rotor table "
+                             f"{self.perf_file} (last pitch {np.rad2deg(edge):g} deg) and no model extends it")
+        s = self.beyond_table
+        w = max(0.0, (self.feather_rad - pitch_rad) / (self.feather_rad - edge))
+        correction = self._cq_table(tsr, edge) - s.cq(tsr, edge) if w > 0.0 else 0.0
+        return s.cq(tsr, pitch_rad) + w * correction
 
     def torque(self, rotor_speed: float, pitch_rad: float, wind: float) -> float:
         """Aerodynamic torque [N.m] at rotor speed [rad/s], pitch [rad], wind [m/s]."""

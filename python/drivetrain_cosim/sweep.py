@@ -151,10 +151,50 @@ def dlc12_cases(fmu: str, speeds=None, seeds=(1, 2), duration: float = 600.0, tr
                      fmu_parameters=params) for v in speeds for s in seeds]
 
 
+#: NREL 5-MW rated and cut-out wind speeds [m/s] (Jonkman et al. 2009, Table 1-1).
+RATED_WIND_M_S, CUT_OUT_WIND_M_S = 11.4, 25.0
+#: IEC 61400-1 DLC 2.3 and 5.1 wind speeds: V_r - 2, V_r + 2 and V_out [m/s].
+EVENT_WIND_SPEEDS_M_S = (RATED_WIND_M_S - 2.0, RATED_WIND_M_S + 2.0, CUT_OUT_WIND_M_S)
+#: Defaults of the event tables: 60 s per case, the first 10 s left out of
+#: the analysis (the start from the steady operating point settles under
+#: turbulence), the event at 30 s, leaving 30 s for the stop.
+EVENT_DURATION_S, EVENT_TRANSIENT_S, EVENT_TIME_S = 60.0, 10.0, 30.0
+
+
+def event_cases(event: str, fmu: str, speeds=EVENT_WIND_SPEEDS_M_S, seeds=(1, 2),
+                duration: float = EVENT_DURATION_S, transient: float = EVENT_TRANSIENT_S, dt: float = 0.01,
+                i_ref: float = 0.14, fmu_parameters: dict | None = None, event_time: float = EVENT_TIME_S,
+                brake_delay: float | None = None) -> list:
+    """A transient table: ``event`` ('grid_loss', IEC 61400-1 DLC 2.3, or
+    'estop', DLC 5.1) at ``event_time`` in normal turbulence at every wind
+    speed of ``speeds`` (default V_r +- 2 m/s and V_out) and seed. IEC asks
+    for an extreme operating gust in DLC 2.3; this package has no gust
+    model, so both tables use the normal turbulence model (NTM), which is
+    DLC 5.1's wind. ``brake_delay`` None: the grid loss stops by pitch
+    alone, the emergency stop brakes at the event."""
+    params = tuple(sorted((fmu_parameters or {}).items()))
+    return [LoadCase(float(v), int(s), duration=duration, i_ref=i_ref, dt=dt, transient=transient, fmu=fmu,
+                     fmu_parameters=params, event=event, event_time=event_time, brake_delay=brake_delay)
+            for v in speeds for s in seeds]
+
+
+def dlc23_cases(fmu: str, **kw) -> list:
+    """IEC 61400-1 DLC 2.3 (power production with loss of the electrical
+    network): :func:`event_cases` with a grid loss."""
+    return event_cases("grid_loss", fmu, **kw)
+
+
+def dlc51_cases(fmu: str, **kw) -> list:
+    """IEC 61400-1 DLC 5.1 (emergency shutdown): :func:`event_cases` with
+    an emergency stop."""
+    return event_cases("estop", fmu, **kw)
+
+
 def read_cases_csv(path: str, defaults: dict | None = None) -> list:
     """Cases from a CSV with a header naming :class:`LoadCase` fields
-    (``wind_speed`` and ``seed`` at least; ``fmu_parameters`` as JSON);
-    missing fields from ``defaults``."""
+    (``wind_speed`` and ``seed`` at least; ``fmu_parameters`` as JSON;
+    optional ``event``, ``event_time``, ``brake_delay``); missing fields
+    and empty cells from ``defaults``."""
     import csv
 
     with open(path, newline="") as fh:

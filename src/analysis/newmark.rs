@@ -81,6 +81,8 @@ pub struct Contacts {
     /// The Woodbury unknowns of the active columns, in active order.
     z: Vec<f64>,
     active: Vec<usize>,
+    /// The active contact columns with a load g ≠ 0.
+    loaded: Vec<usize>,
     trial: Vec<i8>,
     want: Vec<i8>,
     /// Per term: its flank before its last switch in this step, and whether
@@ -107,6 +109,7 @@ impl Contacts {
             hty: vec![0.0; cols],
             z: vec![0.0; r],
             active: Vec::with_capacity(r),
+            loaded: Vec::with_capacity(r),
             trial: vec![DRIVE; r],
             want: vec![DRIVE; r],
             prev: vec![DRIVE; r],
@@ -158,6 +161,10 @@ pub struct StepFactors {
     back_col: Vec<Option<usize>>,
     /// Per column: (term, back flank?).
     cols: Vec<(usize, bool)>,
+    /// Per column: W (and HᵀW's column) out of date. Only back flanks of
+    /// turned stage springs: they are solved when first needed, so a stage
+    /// that never reaches its back flanks pays nothing for them.
+    stale: Vec<bool>,
 }
 
 /// Newmark state.
@@ -205,7 +212,7 @@ impl LinearSystem {
                 hw[a * rr + b] = mesh_dot(self.column_h(i, bi), &self.meshes[i].dofs, &w[b]);
             }
         }
-        Ok(StepFactors { dt, a0, a1, lu, md_rows: DiagonalPair::from_bands(&self.m, &self.d), w, hw, back_col, cols })
+        Ok(StepFactors { dt, a0, a1, lu, md_rows: DiagonalPair::from_bands(&self.m, &self.d), stale: vec![false; cols.len()], w, hw, back_col, cols })
     }
 
     /// The Woodbury columns: (term, back flank?) in column order, every term
@@ -240,11 +247,16 @@ impl LinearSystem {
     /// changed: a planetary stage's springs turn with the carrier) and HᵀW,
     /// in the buffers `fac` already holds: no allocation, no refactorisation.
     pub fn refresh_woodbury(&self, fac: &mut StepFactors, from: usize) {
-        // Column c is stale when its term is at or after `from`.
+        // Column c is out of date when its term is at or after `from`; a
+        // back flank's waits until a step needs it (`refresh_column`).
         let rr = fac.w.len();
         for c in 0..rr {
             let (i, back) = fac.cols[c];
             if i < from {
+                continue;
+            }
+            if back {
+                fac.stale[c] = true;
                 continue;
             }
             let h = self.column_h(i, back);
@@ -258,11 +270,30 @@ impl LinearSystem {
         for a in 0..rr {
             let (i, bi) = fac.cols[a];
             for b in 0..rr {
-                if i >= from || fac.cols[b].0 >= from {
+                if (i >= from || fac.cols[b].0 >= from) && !fac.stale[b] {
                     fac.hw[a * rr + b] = mesh_dot(self.column_h(i, bi), &self.meshes[i].dofs, &fac.w[b]);
                 }
             }
         }
+    }
+
+    /// Brings column `c` of W and of HᵀW up to date (one banded solve).
+    fn refresh_column(&self, fac: &mut StepFactors, c: usize) {
+        let (i, back) = fac.cols[c];
+        let h = *self.column_h(i, back);
+        let dofs = self.meshes[i].dofs;
+        let col = &mut fac.w[c];
+        col.iter_mut().for_each(|x| *x = 0.0);
+        for k in 0..10 {
+            col[dofs[k]] += h[k];
+        }
+        fac.lu.solve_in_place(col);
+        let rr = fac.cols.len();
+        for a in 0..rr {
+            let (j, bj) = fac.cols[a];
+            fac.hw[a * rr + c] = mesh_dot(self.column_h(j, bj), &self.meshes[j].dofs, &fac.w[c]);
+        }
+        fac.stale[c] = false;
     }
 
     /// Acceleration consistent with the equation of motion at `q`, `v`,
@@ -409,7 +440,7 @@ impl LinearSystem {
     /// A separated term drops out of the Woodbury system; a back flank
     /// takes its own column and the constant `k b` along it. Everything
     /// after the one banded solve is in the r-space of the terms.
-    pub fn step_contact(&self, fac: &StepFactors, s: &mut State, f: &[f64], k: &[f64], ct: &mut Contacts, scratch: &mut Scratch) {
+    pub fn step_contact(&self, fac: &mut StepFactors, s: &mut State, f: &[f64], k: &[f64], ct: &mut Contacts, scratch: &mut Scratch) {
         let (a0, a1, dt) = (fac.a0, fac.a1, fac.dt);
         let a2 = 2.0 * a1;
         let Scratch { u1, u2, rhs, lu: z_lu, work } = scratch;
@@ -441,29 +472,33 @@ impl LinearSystem {
             for (i, mt) in self.meshes.iter().enumerate() {
                 match (mt.backlash.is_some(), ct.trial[i]) {
                     (false, _) | (true, DRIVE) => ct.active.push(i),
-                    (true, BACK) => ct.active.push(fac.back_col[i].expect("a contact term has a back column")),
+                    (true, BACK) => {
+                        let c = fac.back_col[i].expect("a contact term has a back column");
+                        if fac.stale[c] {
+                            self.refresh_column(fac, c);
+                        }
+                        ct.active.push(c)
+                    }
                     _ => {}
                 }
             }
             // Loads of the contact columns in contact: c·h_cᵀu₂ (+ k·b on a
             // back flank), moved to the right-hand side.
-            let mut any_g = false;
+            ct.loaded.clear();
             for &c in &ct.active {
                 let (i, back) = fac.cols[c];
                 if let Some(bl) = &self.meshes[i].backlash {
                     ct.g[c] = self.meshes[i].damping * ct.hu2[c] + if back { k[i] * bl.backlash_m } else { 0.0 };
-                    any_g |= ct.g[c] != 0.0;
+                    if ct.g[c] != 0.0 {
+                        ct.loaded.push(c);
+                    }
                 }
             }
             // Hᵀy for y = y₀ + Σ g_d w_d, in r-space.
             for c in 0..rr {
                 let mut v = ct.hy[c];
-                if any_g {
-                    for &d in &ct.active {
-                        if self.meshes[fac.cols[d].0].backlash.is_some() {
-                            v += fac.hw[c * rr + d] * ct.g[d];
-                        }
-                    }
+                for &d in &ct.loaded {
+                    v += fac.hw[c * rr + d] * ct.g[d];
                 }
                 ct.hty[c] = v;
             }

@@ -574,7 +574,7 @@ impl Simulator {
         self.load_at(phi);
         match self.contacts.as_mut() {
             None => self.sys.step(&self.factors, &mut self.state, &self.f, &self.k, &mut self.scratch),
-            Some(ct) => self.sys.step_contact(&self.factors, &mut self.state, &self.f, &self.k, ct, &mut self.scratch),
+            Some(ct) => self.sys.step_contact(&mut self.factors, &mut self.state, &self.f, &self.k, ct, &mut self.scratch),
         }
         self.phase = phi;
     }
@@ -608,7 +608,7 @@ impl Simulator {
         }
         self.follow_carrier(phi);
         self.load_at(phi);
-        let fac = self.other.as_ref().expect("just set");
+        let fac = self.other.as_mut().expect("just set");
         match self.contacts.as_mut() {
             None => self.sys.step(fac, &mut self.state, &self.f, &self.k, &mut self.scratch),
             Some(ct) => self.sys.step_contact(fac, &mut self.state, &self.f, &self.k, ct, &mut self.scratch),
@@ -871,7 +871,7 @@ impl Simulator {
         let i = self.asm.meshes.len() + j;
         let Some(m) = self.sys.meshes.get(i) else { return f64::NAN };
         if let (Some(ct), Some(_)) = (&self.contacts, &m.backlash) {
-            return ct.force[i];
+            return self.sys.term_force(i, ct.flank[i], self.k[i], &self.state.q, &self.state.v);
         }
         let (d, v) = (mesh_dot(&m.h, &m.dofs, &self.state.q), mesh_dot(&m.h, &m.dofs, &self.state.v));
         let bearing = j % crate::elements::planetary::SPRINGS_PER_PLANET >= 2;
@@ -882,8 +882,10 @@ impl Simulator {
     /// backlash its contact law's (damping included, never pulling,
     /// negative on the back flank), else k(t)·hᵀq at the current phase.
     pub fn mesh_force(&self, i: usize) -> f64 {
+        // From the current state (a torque-drive rebase moves q and q' by
+        // the rigid mode after the step's own force was taken).
         match (&self.contacts, &self.sys.meshes[i].backlash) {
-            (Some(ct), Some(_)) => ct.force[i],
+            (Some(ct), Some(_)) => self.sys.term_force(i, ct.flank[i], self.k[i], &self.state.q, &self.state.v),
             _ => self.mesh_stiffness_of(i) * self.mesh_deflection(i),
         }
     }
