@@ -871,7 +871,7 @@ impl Simulator {
         let i = self.asm.meshes.len() + j;
         let Some(m) = self.sys.meshes.get(i) else { return f64::NAN };
         if let (Some(ct), Some(_)) = (&self.contacts, &m.backlash) {
-            return self.sys.term_force(i, ct.flank[i], self.k[i], &self.state.q, &self.state.v);
+            return ct.force[i];
         }
         let (d, v) = (mesh_dot(&m.h, &m.dofs, &self.state.q), mesh_dot(&m.h, &m.dofs, &self.state.v));
         let bearing = j % crate::elements::planetary::SPRINGS_PER_PLANET >= 2;
@@ -882,10 +882,10 @@ impl Simulator {
     /// backlash its contact law's (damping included, never pulling,
     /// negative on the back flank), else k(t)·hᵀq at the current phase.
     pub fn mesh_force(&self, i: usize) -> f64 {
-        // From the current state (a torque-drive rebase moves q and q' by
-        // the rigid mode after the step's own force was taken).
+        // The last step's (so it agrees with the step's statistics; a
+        // torque-drive rebase then moves the phase by the rigid angle).
         match (&self.contacts, &self.sys.meshes[i].backlash) {
-            (Some(ct), Some(_)) => self.sys.term_force(i, ct.flank[i], self.k[i], &self.state.q, &self.state.v),
+            (Some(ct), Some(_)) => ct.force[i],
             _ => self.mesh_stiffness_of(i) * self.mesh_deflection(i),
         }
     }
@@ -905,9 +905,10 @@ impl Simulator {
         self.contacts.as_ref()
     }
 
-    /// Restores saved contact flanks (one per mesh term), with the forces
-    /// they give at the current state; refused if the count differs.
-    pub fn set_contact_flanks(&mut self, flanks: &[i8]) -> Result<(), String> {
+    /// Restores saved contact flanks (one per mesh term) and the last
+    /// step's forces (`forces` empty: recomputed at the current state);
+    /// refused if a count differs.
+    pub fn set_contact_flanks(&mut self, flanks: &[i8], forces: &[f64]) -> Result<(), String> {
         let Some(ct) = self.contacts.as_mut() else {
             return if flanks.is_empty() {
                 Ok(())
@@ -918,11 +919,18 @@ impl Simulator {
         if flanks.len() != ct.flank.len() || flanks.iter().any(|f| !(-1..=1).contains(f)) {
             return Err(format!("contact flanks: {} values in -1..=1 needed, got {:?}", ct.flank.len(), flanks));
         }
+        if !forces.is_empty() && (forces.len() != flanks.len() || forces.iter().any(|f| !f.is_finite())) {
+            return Err(format!("contact forces: {} finite values needed", flanks.len()));
+        }
         ct.flank.copy_from_slice(flanks);
-        for i in 0..flanks.len() {
-            if self.sys.meshes[i].backlash.is_some() {
-                ct.force[i] = self.sys.term_force(i, ct.flank[i], self.k[i], &self.state.q, &self.state.v);
+        if forces.is_empty() {
+            for i in 0..flanks.len() {
+                if self.sys.meshes[i].backlash.is_some() {
+                    ct.force[i] = self.sys.term_force(i, ct.flank[i], self.k[i], &self.state.q, &self.state.v);
+                }
             }
+        } else {
+            ct.force.copy_from_slice(forces);
         }
         Ok(())
     }

@@ -818,6 +818,7 @@ impl Slave for Drivetrain {
                 built_for: p.built_for,
                 stats: p.stats.clone(),
                 contact_flanks: p.sim.contacts().map_or(Vec::new(), |c| c.flank.clone()),
+                contact_forces: p.sim.contacts().map_or(Vec::new(), |c| c.force.clone()),
                 separated_once: p.separated_once.clone(),
             }),
         }
@@ -849,7 +850,7 @@ impl Slave for Drivetrain {
                 }
                 p.sim.phase = sp.phase;
                 p.sim.set_state(sp.state)?;
-                p.sim.set_contact_flanks(&sp.contact_flanks)?;
+                p.sim.set_contact_flanks(&sp.contact_flanks, &sp.contact_forces)?;
                 if sp.separated_once.len() == p.separated_once.len() {
                     p.separated_once = sp.separated_once;
                 }
@@ -1134,6 +1135,9 @@ pub struct SerialPlant {
     /// Each mesh term's contact flank (empty without backlash).
     #[serde(default)]
     pub contact_flanks: Vec<i8>,
+    /// Each mesh term's force at the last internal step [N].
+    #[serde(default)]
+    pub contact_forces: Vec<f64>,
     #[serde(default)]
     pub separated_once: Vec<bool>,
 }
