@@ -212,7 +212,18 @@ impl LinearSystem {
                 hw[a * rr + b] = mesh_dot(self.column_h(i, bi), &self.meshes[i].dofs, &w[b]);
             }
         }
-        Ok(StepFactors { dt, a0, a1, lu, md_rows: DiagonalPair::from_bands(&self.m, &self.d), stale: vec![false; cols.len()], w, hw, back_col, cols })
+        Ok(StepFactors {
+            dt,
+            a0,
+            a1,
+            lu,
+            md_rows: DiagonalPair::from_bands(&self.m, &self.d),
+            stale: vec![false; cols.len()],
+            w,
+            hw,
+            back_col,
+            cols,
+        })
     }
 
     /// The Woodbury columns: (term, back flank?) in column order, every term
@@ -537,10 +548,15 @@ impl LinearSystem {
                     }
                     d
                 };
-                let (d, db) = (defl(i), defl(cb));
+                let d = defl(i);
                 let fd = k[i] * d + mt.damping * (a1 * d - ct.hu2[i]);
-                let fb = k[i] * (db - bl.backlash_m) + mt.damping * (a1 * db - ct.hu2[cb]);
-                ct.want[i] = flank_of(d, fd, db, fb, bl.backlash_m);
+                ct.want[i] = if d > 0.0 && fd > 0.0 {
+                    DRIVE // the drive flank wins: the back flank need not be looked at
+                } else {
+                    let db = defl(cb);
+                    let fb = k[i] * (db - bl.backlash_m) + mt.damping * (a1 * db - ct.hu2[cb]);
+                    flank_of(d, fd, db, fb, bl.backlash_m)
+                };
                 changed |= ct.want[i] != ct.trial[i] && !ct.pinned[i];
             }
             if !changed {
