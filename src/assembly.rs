@@ -537,11 +537,6 @@ impl Assembly {
         self.model.meshes[i].backlash_m
     }
 
-    /// Total normal backlash [m] of a stage's planet meshes, if given.
-    pub fn stage_backlash(&self, st: &StageCoupling) -> Option<f64> {
-        st.backlash_m
-    }
-
     /// A name for every mesh term of the time integration, in its order:
     /// `mesh_n<driver>_n<driven>` per external mesh, then per stage spring
     /// `[stage<k>_]planet_n<p>_<sun_mesh|ring_mesh|bearing_radial|bearing_tangential>`
@@ -564,11 +559,6 @@ impl Assembly {
             return Some(format!("meshes[{i}].backlash_m"));
         }
         self.model.planetary_stages.iter().position(|s| s.backlash_m.is_some()).map(|i| format!("planetary_stages[{i}].backlash_m"))
-    }
-
-    /// True when some mesh can separate (has a backlash).
-    pub fn has_contact(&self) -> bool {
-        self.model.meshes.iter().any(|m| m.backlash_m.is_some()) || self.model.planetary_stages.iter().any(|s| s.backlash_m.is_some())
     }
 
     /// Name of global DOF `i`: `node23_x` or a stage's `sun stage planet2_eta`.

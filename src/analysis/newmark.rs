@@ -66,8 +66,6 @@ pub struct Contacts {
     pub force: Vec<f64>,
     /// Per term: steps whose active set did not settle within the cap.
     pub unsettled: Vec<u64>,
-    /// Active-set solves of the last step (1 when nothing switched).
-    pub iterations: usize,
     /// Every active-set solve since the start.
     pub total_iterations: u64,
     /// Steps where a term alone toggled between a flank and free play (the
@@ -101,7 +99,6 @@ impl Contacts {
             flank: vec![DRIVE; r],
             force: vec![0.0; r],
             unsettled: vec![0; r],
-            iterations: 0,
             total_iterations: 0,
             hy: vec![0.0; cols],
             hu2: vec![0.0; cols],
@@ -618,7 +615,6 @@ impl LinearSystem {
                 ct.force[i] = self.term_force(i, ct.flank[i], k[i], &s.q, &s.v);
             }
         }
-        ct.iterations = iterations;
         ct.total_iterations += iterations as u64;
     }
 }

@@ -199,7 +199,7 @@ impl Assembly {
         // The stages' springs after the meshes, at carrier angle 0 (a
         // simulator turns them to its own, see `Simulator::refresh_stages`).
         for st in &self.stages {
-            let bl = self.stage_backlash(st);
+            let bl = st.backlash_m;
             let s_drive = if bl.is_some() { st.flank(1.0) } else { st.flank(op.torque_n_m) };
             let back = bl.map(|_| st.springs(0.0, -s_drive));
             for (j, sp) in st.springs(0.0, s_drive).into_iter().enumerate() {

@@ -143,6 +143,8 @@ pub struct Plant {
     pub sim: Simulator,
     /// Per mesh term: it has separated in this run (logged once).
     pub separated_once: Vec<bool>,
+    /// Per mesh term: its name in messages (`mesh_n17_n22`, `planet_n1_sun_mesh`).
+    pub term_names: Arc<Vec<String>>,
     /// The shaft-torque outputs as functionals of the state.
     pub torques: Vec<crate::assembly::TorqueProbe>,
     pub stats: Stats,
@@ -438,12 +440,14 @@ impl Drivetrain {
             );
         }
         let terms = sim.system().meshes.len();
+        let sim_names = sim.assembly().mesh_term_names();
         self.plant = Some(Plant {
             torques: sim.assembly().torque_probes(),
             sim,
             stats: Stats::empty(n_mesh, n_b),
             built_for: self.inputs,
             separated_once: vec![false; terms],
+            term_names: Arc::new(sim_names),
         });
         self.note_journal_hold(log);
         self.reset_stats_to_current();
@@ -596,7 +600,7 @@ impl Slave for Drivetrain {
         }
         // A mesh's first separation in the run, logged once (logEvents).
         if let Some(ct) = plant.sim.contacts() {
-            let names = asm.mesh_term_names();
+            let names = plant.term_names.clone();
             for (i, c) in plant.stats.contact.iter().enumerate() {
                 if (c.separated > 0 || c.back > 0) && !plant.separated_once[i] {
                     plant.separated_once[i] = true;
@@ -897,7 +901,7 @@ fn validity_warnings(p: &Plant) -> Vec<(String, String)> {
         first += per * st.n_planets();
     }
     if let Some(ct) = sim.contacts() {
-        let names = asm.mesh_term_names();
+        let names = &p.term_names;
         for (i, c) in p.stats.contact.iter().enumerate() {
             if sim.contact(i).is_some() && ct.unsettled[i] > c.unsettled_before {
                 w.push((format!("unsettled {i}"), format!(
