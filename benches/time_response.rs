@@ -44,6 +44,7 @@ fn main() {
             mesh: MeshModel::Cai,
             probes,
             torques: Default::default(),
+            scheme: Default::default(),
         };
         let t = Instant::now();
         let (r, red) = asm.simulate_reduced(&opts, DEFAULT_TRUNCATION, |_| {}).unwrap();

@@ -262,6 +262,7 @@ fn short_run(torques: TorqueInputs) -> drivetrain::analysis::time_response::Time
         mesh: MeshModel::Cai,
         probes: vec![Probe { node: 23, dof: 0 }, Probe { node: 34, dof: 4 }],
         torques,
+        scheme: Default::default(),
     };
     asm.simulate(&opts, |_| {}).unwrap()
 }

@@ -71,6 +71,7 @@ fn opts(torque: f64, bearings: BearingKind, mesh: MeshModel, t: f64) -> SimOptio
         mesh,
         probes: probes(),
         torques: Default::default(),
+        scheme: Default::default(),
     }
 }
 

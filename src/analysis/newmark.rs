@@ -1,5 +1,7 @@
-//! Newmark average-acceleration integration (α = 1/4, δ = 1/2; paper §3.2,
-//! SPEC §7) of `M q'' + D q' + (K₀ + Σ k_m(t) h_m h_mᵀ) q = F(t)`.
+//! Implicit integration of `M q'' + D q' + (K₀ + Σ k_m(t) h_m h_mᵀ) q = F(t)`:
+//! Newmark's average acceleration (α = 1/4, δ = 1/2; the paper's §3.2) or the
+//! generalized-α method ([`Scheme`], docs/time_step.md), which damps the
+//! unresolved high modes and keeps second-order accuracy.
 //!
 //! The effective matrix without the meshes, `Â₀ = K₀ + a₀M + a₁D`, is banded
 //! (half-bandwidth 9) and factorised once per operating point and step
@@ -17,6 +19,128 @@
 //! r-space and the step still costs one banded solve.
 
 use crate::linalg::banded::{BandLu, BandMatrix, DiagonalPair};
+
+/// The time-integration scheme of a step.
+///
+/// Generalized-α (Chung & Hulbert, J. Appl. Mech. 60, 1993) takes the
+/// equation of motion at `t_{n+1−α_f}` for the damping, stiffness and load and
+/// at `t_{n+1−α_m}` for the inertia, with Newmark's displacement and velocity
+/// updates. Its one parameter ρ∞ ∈ [0, 1] is the spectral radius at infinite
+/// frequency: `α_m = (2ρ∞−1)/(ρ∞+1)`, `α_f = ρ∞/(ρ∞+1)`,
+/// `γ = ½ − α_m + α_f`, `β = ¼(1 − α_m + α_f)²` (second order, unconditionally
+/// stable, the high-frequency damping at its largest for the least
+/// low-frequency damping). ρ∞ = 1 is Newmark's average acceleration (to
+/// rounding); ρ∞ = 0 annihilates the highest modes in one step.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Scheme {
+    /// Newmark's average acceleration (β = ¼, γ = ½): no numerical damping,
+    /// relative period error (ωΔt)²/12.
+    #[default]
+    Newmark,
+    /// Generalized-α with spectral radius `rho_inf` at infinite frequency.
+    GeneralizedAlpha { rho_inf: f64 },
+}
+
+/// ρ∞ of `generalized-alpha` written without a value.
+pub const DEFAULT_RHO_INF: f64 = 0.9;
+
+impl Scheme {
+    /// Parses `newmark`, `generalized-alpha` (ρ∞ = [`DEFAULT_RHO_INF`]) or
+    /// `generalized-alpha:ρ∞`.
+    pub fn parse(text: &str) -> Result<Scheme, String> {
+        let t = text.trim();
+        let scheme = match t.split_once(':') {
+            None if t == "newmark" => Scheme::Newmark,
+            None if t == "generalized-alpha" => Scheme::GeneralizedAlpha { rho_inf: DEFAULT_RHO_INF },
+            Some(("generalized-alpha", r)) => Scheme::GeneralizedAlpha {
+                rho_inf: r.trim().parse().map_err(|_| format!("integrator `{t}`: ρ∞ `{r}` is not a number"))?,
+            },
+            _ => return Err(format!("integrator `{t}`: expected `newmark`, `generalized-alpha` or `generalized-alpha:RHO_INF`")),
+        };
+        scheme.validate()?;
+        Ok(scheme)
+    }
+
+    /// Refuses ρ∞ outside [0, 1] (beyond 1 the scheme is unstable, below 0
+    /// it is not defined), naming the value.
+    pub fn validate(&self) -> Result<(), String> {
+        match *self {
+            Scheme::GeneralizedAlpha { rho_inf } if !(0.0..=1.0).contains(&rho_inf) => {
+                Err(format!("integrator ρ∞ = {rho_inf}: must lie in [0, 1] (1 = Newmark's average acceleration)"))
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// ρ∞: 1 for Newmark.
+    pub fn rho_inf(&self) -> f64 {
+        match *self {
+            Scheme::Newmark => 1.0,
+            Scheme::GeneralizedAlpha { rho_inf } => rho_inf,
+        }
+    }
+
+    /// (α_m, α_f, β, γ).
+    pub fn parameters(&self) -> (f64, f64, f64, f64) {
+        match *self {
+            Scheme::Newmark => (0.0, 0.0, 0.25, 0.5),
+            Scheme::GeneralizedAlpha { rho_inf: r } => {
+                let (am, af) = ((2.0 * r - 1.0) / (r + 1.0), r / (r + 1.0));
+                (am, af, 0.25 * (1.0 - am + af).powi(2), 0.5 - am + af)
+            }
+        }
+    }
+}
+
+impl std::fmt::Display for Scheme {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Scheme::Newmark => write!(f, "newmark"),
+            Scheme::GeneralizedAlpha { rho_inf } => write!(f, "generalized-alpha:{rho_inf}"),
+        }
+    }
+}
+
+/// The generalized-α step's constants (with α_m, α_f, β, γ of [`Scheme`]):
+/// the predictors `u₁ = a₀q + p_v v + p_a a`, `u₂ = a₁q + r_v v + r_a a` with
+/// `a₀ = (1−α_m)/((1−α_f)βΔt²)`, `a₁ = γ/(βΔt)`; the right-hand side
+/// `F_{n+1} + ρ∞ (F_n − K₀q_n − Dq'_n − Σ f_m h_m)` (ρ∞ = α_f/(1−α_f)); and
+/// Newmark's updates `a' = c₀(q' − q) − c_v v − c_a a`, `v' = v + e_a a + e_n a'`.
+#[derive(Debug, Clone, Copy)]
+struct Alpha {
+    p_v: f64,
+    p_a: f64,
+    r_v: f64,
+    r_a: f64,
+    c0: f64,
+    c_v: f64,
+    c_a: f64,
+    e_a: f64,
+    e_n: f64,
+    lag: f64,
+}
+
+impl Alpha {
+    fn new(scheme: Scheme, dt: f64) -> (f64, f64, Alpha) {
+        let (am, af, b, g) = scheme.parameters();
+        let m = (1.0 - am) / (1.0 - af);
+        let (a0, a1) = (m / (b * dt * dt), g / (b * dt));
+        let al = Alpha {
+            p_v: m / (b * dt),
+            p_a: m * (0.5 / b - 1.0) - am / (1.0 - af),
+            r_v: g / b - 1.0,
+            r_a: -dt * (1.0 - 0.5 * g / b),
+            c0: 1.0 / (b * dt * dt),
+            c_v: 1.0 / (b * dt),
+            c_a: 0.5 / b - 1.0,
+            e_a: dt * (1.0 - g),
+            e_n: dt * g,
+            lag: af / (1.0 - af),
+        };
+        (a0, a1, al)
+    }
+}
 
 /// A rank-one mesh coupling on ten DOFs.
 #[derive(Debug, Clone)]
@@ -145,8 +269,12 @@ pub struct LinearSystem {
 #[derive(Debug, Clone)]
 pub struct StepFactors {
     pub dt: f64,
+    pub scheme: Scheme,
     a0: f64,
     a1: f64,
+    /// Generalized-α's constants and K₀ and D on their merged pattern (for
+    /// the internal force at t_n); `None`: Newmark.
+    alpha: Option<(Alpha, DiagonalPair)>,
     lu: BandLu,
     /// M and D on their merged pattern, for the one fused product per step.
     md_rows: DiagonalPair,
@@ -180,12 +308,25 @@ impl LinearSystem {
         self.m.n
     }
 
-    /// Factorises `Â₀ = K₀ + (4/Δt²) M + (2/Δt) D` and the Woodbury terms.
+    /// Factorises Newmark's `Â₀ = K₀ + (4/Δt²) M + (2/Δt) D` and the Woodbury terms.
     pub fn factorise(&self, dt: f64) -> Result<StepFactors, String> {
+        self.factorise_with(dt, Scheme::Newmark)
+    }
+
+    /// Factorises the step of `scheme` (generalized-α:
+    /// `Â₀ = K₀ + a₀M + a₁D` with its own a₀, a₁; see [`Scheme`]).
+    pub fn factorise_with(&self, dt: f64, scheme: Scheme) -> Result<StepFactors, String> {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(format!("time step {dt} s must be finite and > 0"));
         }
-        let (a0, a1) = (4.0 / (dt * dt), 2.0 / dt);
+        scheme.validate()?;
+        let (a0, a1, alpha) = match scheme {
+            Scheme::Newmark => (4.0 / (dt * dt), 2.0 / dt, None),
+            Scheme::GeneralizedAlpha { .. } => {
+                let (a0, a1, al) = Alpha::new(scheme, dt);
+                (a0, a1, Some((al, DiagonalPair::from_bands(&self.k0, &self.d))))
+            }
+        };
         let eff = self.k0.add_scaled(a0, &self.m).add_scaled(a1, &self.d);
         let lu = eff.lu()?;
         let n = self.n();
@@ -211,8 +352,10 @@ impl LinearSystem {
         }
         Ok(StepFactors {
             dt,
+            scheme,
             a0,
             a1,
+            alpha,
             lu,
             md_rows: DiagonalPair::from_bands(&self.m, &self.d),
             stale: vec![false; cols.len()],
@@ -331,10 +474,9 @@ impl LinearSystem {
     /// if it never separated): [`LinearSystem::step_contact`] follows contact.
     #[inline]
     pub fn step(&self, fac: &StepFactors, s: &mut State, f: &[f64], k: &[f64], scratch: &mut Scratch) {
-        let (a0, a1, dt) = (fac.a0, fac.a1, fac.dt);
-        let a2 = 2.0 * a1; // 4/Δt
+        let (a1, dt) = (fac.a1, fac.dt);
         let Scratch { u1, u2, rhs, lu: z_lu, work } = scratch;
-        predictors((a0, a1, a2), s, u1, u2);
+        fac.predict(s, u1, u2);
         rhs.copy_from_slice(f);
         fac.md_rows.mul_add2(u1, u2, rhs, work);
         for mt in &self.meshes {
@@ -372,7 +514,7 @@ impl LinearSystem {
             }
         }
         // rhs now holds q_{n+1}.
-        correctors((a0, a2, dt), s, rhs);
+        fac.correct(s, rhs);
         s.t += dt;
     }
 }
@@ -449,10 +591,9 @@ impl LinearSystem {
     /// takes its own column and the constant `k b` along it. Everything
     /// after the one banded solve is in the r-space of the terms.
     pub fn step_contact(&self, fac: &mut StepFactors, s: &mut State, f: &[f64], k: &[f64], ct: &mut Contacts, scratch: &mut Scratch) {
-        let (a0, a1, dt) = (fac.a0, fac.a1, fac.dt);
-        let a2 = 2.0 * a1;
+        let (a1, dt) = (fac.a1, fac.dt);
         let Scratch { u1, u2, rhs, lu: z_lu, work } = scratch;
-        predictors((a0, a1, a2), s, u1, u2);
+        fac.predict(s, u1, u2);
         rhs.copy_from_slice(f);
         fac.md_rows.mul_add2(u1, u2, rhs, work);
         for mt in &self.meshes {
@@ -607,7 +748,7 @@ impl LinearSystem {
                 sub_scaled(coef, &fac.w[c], rhs);
             }
         }
-        correctors((a0, a2, dt), s, rhs);
+        fac.correct(s, rhs);
         s.t += dt;
         ct.flank.copy_from_slice(&ct.trial);
         for i in 0..r {
@@ -619,8 +760,89 @@ impl LinearSystem {
     }
 }
 
+impl StepFactors {
+    /// The predictors u₁ (inertia) and u₂ (damping) from the state at t_n.
+    #[inline]
+    fn predict(&self, s: &State, u1: &mut [f64], u2: &mut [f64]) {
+        match &self.alpha {
+            None => predictors((self.a0, self.a1, 2.0 * self.a1), s, u1, u2),
+            Some((al, _)) => alpha_predictors((self.a0, self.a1, al), s, u1, u2),
+        }
+    }
+
+    /// The state at t_{n+1} from its displacement `q_new`.
+    #[inline]
+    fn correct(&self, s: &mut State, q_new: &[f64]) {
+        match &self.alpha {
+            None => correctors((self.a0, 2.0 * self.a1, self.dt), s, q_new),
+            Some((al, _)) => alpha_correctors(al, s, q_new),
+        }
+    }
+}
+
+impl LinearSystem {
+    /// Generalized-α's lagged load `ρ∞ (f_n − K₀q − Dq' − Σ f_m h_m)` into
+    /// `out`, from the state `s`, load `f_n`, mesh stiffnesses `k_n` and
+    /// flanks `ct` at t_n (each contact term's force along its own flank's
+    /// line); the step's load is then `f_{n+1} + out`. Call it before the
+    /// system's terms move on to t_{n+1} (a turning stage). Returns false,
+    /// and leaves `out`, for Newmark (no lagged load).
+    #[allow(clippy::too_many_arguments)]
+    pub fn lagged_load(
+        &self,
+        fac: &StepFactors,
+        s: &State,
+        f_n: &[f64],
+        k_n: &[f64],
+        ct: Option<&Contacts>,
+        scratch: &mut Scratch,
+        out: &mut [f64],
+    ) -> bool {
+        let Some((al, kd)) = &fac.alpha else { return false };
+        let internal = &mut scratch.rhs;
+        internal.fill(0.0);
+        kd.mul_add2(&s.q, &s.v, internal, &mut scratch.work);
+        for (i, mt) in self.meshes.iter().enumerate() {
+            let fl = ct.map_or(DRIVE, |c| c.flank[i]);
+            let f = self.term_force(i, fl, k_n[i], &s.q, &s.v);
+            let (h, f) = match &mt.backlash {
+                Some(bl) if fl == BACK => (&bl.h_back, -f),
+                _ => (&mt.h, f),
+            };
+            for j in 0..10 {
+                internal[mt.dofs[j]] += f * h[j];
+            }
+        }
+        for ((o, fn_), int) in out.iter_mut().zip(f_n).zip(internal.iter()) {
+            *o = al.lag * (fn_ - int);
+        }
+        true
+    }
+}
+
 // The element-wise loops of a step, compiled for wider vectors where the CPU
 // has them (no fused multiply-add: results do not depend on the CPU).
+
+/// Generalized-α's predictors (see [`Alpha`]).
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx2", "x86_64+avx2"))]
+fn alpha_predictors((a0, a1, al): (f64, f64, &Alpha), s: &State, u1: &mut [f64], u2: &mut [f64]) {
+    for (((u1, u2), q), (v, a)) in u1.iter_mut().zip(u2.iter_mut()).zip(&s.q).zip(s.v.iter().zip(&s.a)) {
+        *u1 = a0 * q + al.p_v * v + al.p_a * a;
+        *u2 = a1 * q + al.r_v * v + al.r_a * a;
+    }
+}
+
+/// Newmark's updates with generalized-α's β, γ (see [`Alpha`]).
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx2", "x86_64+avx2"))]
+fn alpha_correctors(al: &Alpha, s: &mut State, q_new: &[f64]) {
+    let State { q, v, a, .. } = s;
+    for (((q, v), a), qn) in q.iter_mut().zip(v.iter_mut()).zip(a.iter_mut()).zip(q_new) {
+        let a_new = al.c0 * (qn - *q) - al.c_v * *v - al.c_a * *a;
+        *v += al.e_a * *a + al.e_n * a_new;
+        *a = a_new;
+        *q = *qn;
+    }
+}
 
 /// `u1 = a0 q + a2 v + a`, `u2 = a1 q + v`.
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx2", "x86_64+avx2"))]

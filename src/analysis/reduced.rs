@@ -273,6 +273,7 @@ impl Assembly {
             return Err("a time-varying torque needs the full-order integrator (the reduced one projects a constant load)".into());
         }
         let mut sim = Simulator::new(self.clone(), opts.op, opts.dt, opts.mesh, opts.start)?;
+        sim.set_scheme(opts.scheme)?;
         let info = sim.reduce(trunc, &[])?;
         let core = sim.reduced_core().expect("just reduced");
         let steps = (opts.t_end / opts.dt).round() as usize;

@@ -7,7 +7,7 @@
 //! state and the input shaft's rotation angle, which it integrates exactly
 //! under piecewise-constant speed.
 
-use super::newmark::{Backlash, Contacts, LinearSystem, MeshTerm, Scratch, State, StepFactors};
+use super::newmark::{Backlash, Contacts, LinearSystem, MeshTerm, Scheme, Scratch, State, StepFactors};
 use super::reduced::{ReducedCore, ReducedModel, Truncation};
 use super::signal::TorqueInputs;
 use crate::assembly::{dof_index, mesh_dot, Assembly, OperatingPoint, UnbalanceLoad};
@@ -119,6 +119,10 @@ pub struct Simulator {
     /// Input and generator torques on top of the operating point's [N·m]
     /// (a time-varying torque without an operating-point change per step).
     torque_offset: (f64, f64),
+    /// The integration scheme (every factorisation is of it).
+    scheme: Scheme,
+    /// The step's load with generalized-α's lagged part.
+    lag: Vec<f64>,
 }
 
 impl Assembly {
@@ -303,6 +307,8 @@ impl Simulator {
             stage_back_buf: sim_asm.stages.iter().flat_map(|st| st.springs(0.0, 1.0)).collect(),
             contacts,
             torque_offset: (0.0, 0.0),
+            scheme: Scheme::Newmark,
+            lag: vec![0.0; n],
         };
         sim.follow_carrier(0.0);
         sim.start(start)?;
@@ -320,6 +326,25 @@ impl Simulator {
     }
     pub fn dt(&self) -> f64 {
         self.dt
+    }
+    pub fn scheme(&self) -> Scheme {
+        self.scheme
+    }
+
+    /// Integrates with `scheme` from the next step on: refactorises, and
+    /// makes q'' the equation of motion's (generalized-α starts from the
+    /// physical acceleration). Full order only.
+    pub fn set_scheme(&mut self, scheme: Scheme) -> Result<(), String> {
+        if scheme == self.scheme {
+            return Ok(());
+        }
+        if self.reduced.is_some() && scheme != Scheme::Newmark {
+            return Err(format!("integrator {scheme}: the reduced integrator is Newmark's; use the full order"));
+        }
+        self.factors = self.sys.factorise_with(self.dt, scheme)?;
+        self.other = None;
+        self.scheme = scheme;
+        self.refresh_acceleration()
     }
     pub fn system(&self) -> &LinearSystem {
         &self.sys
@@ -392,6 +417,9 @@ impl Simulator {
     /// every internal step (for per-step statistics); the whole state is
     /// expanded at the end of each [`Simulator::advance`].
     pub fn reduce(&mut self, trunc: Truncation, watched: &[usize]) -> Result<ReducedModel, String> {
+        if self.scheme != Scheme::Newmark {
+            return Err(format!("integrator {}: the reduced integrator is Newmark's; use the full order", self.scheme));
+        }
         if self.drive == Drive::Torque {
             return Err("the reduced integrator needs the speed drive (its static vectors need a torsionally held train)".into());
         }
@@ -570,11 +598,13 @@ impl Simulator {
             let _ = self.reduced_step(self.dt, phi);
             return;
         }
+        let lagged = self.sys.lagged_load(&self.factors, &self.state, &self.f, &self.k, self.contacts.as_ref(), &mut self.scratch, &mut self.lag);
         self.follow_carrier(phi);
         self.load_at(phi);
+        let f = step_load(lagged, &mut self.lag, &self.f);
         match self.contacts.as_mut() {
-            None => self.sys.step(&self.factors, &mut self.state, &self.f, &self.k, &mut self.scratch),
-            Some(ct) => self.sys.step_contact(&mut self.factors, &mut self.state, &self.f, &self.k, ct, &mut self.scratch),
+            None => self.sys.step(&self.factors, &mut self.state, f, &self.k, &mut self.scratch),
+            Some(ct) => self.sys.step_contact(&mut self.factors, &mut self.state, f, &self.k, ct, &mut self.scratch),
         }
         self.phase = phi;
     }
@@ -604,15 +634,19 @@ impl Simulator {
             return self.reduced_step(h, phi);
         }
         if self.other.as_ref().is_none_or(|f| f.dt != h) {
-            self.other = Some(self.sys.factorise(h)?);
+            self.other = Some(self.sys.factorise_with(h, self.scheme)?);
         }
+        let fac = self.other.as_ref().expect("just set");
+        let lagged = self.sys.lagged_load(fac, &self.state, &self.f, &self.k, self.contacts.as_ref(), &mut self.scratch, &mut self.lag);
         self.follow_carrier(phi);
         self.load_at(phi);
-        let fac = self.other.as_mut().expect("just set");
+        let mut fac = self.other.take().expect("just set");
+        let f = step_load(lagged, &mut self.lag, &self.f);
         match self.contacts.as_mut() {
-            None => self.sys.step(fac, &mut self.state, &self.f, &self.k, &mut self.scratch),
-            Some(ct) => self.sys.step_contact(fac, &mut self.state, &self.f, &self.k, ct, &mut self.scratch),
+            None => self.sys.step(&fac, &mut self.state, f, &self.k, &mut self.scratch),
+            Some(ct) => self.sys.step_contact(&mut fac, &mut self.state, f, &self.k, ct, &mut self.scratch),
         }
+        self.other = Some(fac);
         self.phase = phi;
         Ok(())
     }
@@ -754,7 +788,7 @@ impl Simulator {
         reactions: Option<Vec<nalgebra::Vector2<f64>>>,
     ) -> Result<(), String> {
         let (sys, f_const) = self.asm.linear_system_with(&op, &terms);
-        self.factors = sys.factorise(self.dt)?;
+        self.factors = sys.factorise_with(self.dt, self.scheme)?;
         self.sys = sys;
         self.system_changed = true;
         self.f_const = f_const;
@@ -833,6 +867,19 @@ impl Simulator {
 }
 
 /// Largest |η| of a stage's carrier, 0 without stages.
+/// A step's load: `f` at t_{n+1}, plus generalized-α's lagged part `lag`
+/// when `lagged` (the sum kept in `lag`).
+#[inline]
+fn step_load<'a>(lagged: bool, lag: &'a mut [f64], f: &'a [f64]) -> &'a [f64] {
+    if !lagged {
+        return f;
+    }
+    for (l, f) in lag.iter_mut().zip(f) {
+        *l += f;
+    }
+    lag
+}
+
 fn asm_stage_rate(asm: &Assembly) -> f64 {
     asm.stages.iter().map(|st| st.eta_carrier.abs()).fold(0.0, f64::max)
 }
@@ -964,6 +1011,8 @@ pub struct SimOptions {
     pub probes: Vec<Probe>,
     /// Time-varying input and generator torques (default: constant).
     pub torques: TorqueInputs,
+    /// The integration scheme.
+    pub scheme: Scheme,
 }
 
 /// Stored outputs: uniformly sampled at `dt` from `t0`.
@@ -1032,6 +1081,7 @@ impl Assembly {
         let drive = if self.torsion_is_free() { Drive::Torque } else { Drive::Speed };
         let rebase_every = ((1e-3 / opts.dt).round() as usize).max(1);
         let mut sim = Simulator::with_drive(self.clone(), opts.op, opts.dt, opts.mesh, opts.start, drive)?;
+        sim.set_scheme(opts.scheme)?;
         let steps = (opts.t_end / opts.dt).round() as usize;
         let keep = ((opts.keep_last.min(opts.t_end) / opts.dt).round() as usize).min(steps);
         let first = steps - keep + 1; // step index of the first stored sample

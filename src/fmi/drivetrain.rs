@@ -7,6 +7,7 @@ use super::instance::FmiState;
 use super::logging::{Log, Status};
 use super::slave::{Ctx, Slave, StepError};
 use super::variables::{model_identifier, Causality, Role, StartValue, VariableTable};
+use crate::analysis::newmark::Scheme;
 use crate::analysis::reduced::Truncation;
 use crate::analysis::time_response::{InitialCondition, MeshModel, Simulator};
 use crate::assembly::{dof_index, Assembly, OperatingPoint};
@@ -23,6 +24,9 @@ pub struct Params {
     pub bearing_model: i32,
     pub mesh_stiffness_model: i32,
     pub newmark_step: f64,
+    /// ρ∞ of the internal integrator: 1 Newmark, below 1 generalized-α.
+    #[serde(default = "newmark_rho_inf")]
+    pub integrator_rho_inf: f64,
     pub unbalances: Vec<f64>,
     pub gravity: f64,
     pub support_stiffness: Vec<f64>,
@@ -38,6 +42,10 @@ pub struct Params {
     /// 0 full order, else the reduced integrator with this many modes.
     #[serde(default)]
     pub reduced_modes: i32,
+}
+
+fn newmark_rho_inf() -> f64 {
+    1.0
 }
 
 /// Per-communication-step statistics over the internal steps.
@@ -207,6 +215,7 @@ fn default_params(model: &Model, table: &VariableTable) -> Params {
         bearing_model: int(Role::BearingModel),
         mesh_stiffness_model: int(Role::MeshStiffnessModel),
         newmark_step: real(Role::NewmarkStep),
+        integrator_rho_inf: real(Role::IntegratorRhoInf),
         unbalances: model.unbalances.iter().map(|u| u.magnitude_kg_m).collect(),
         gravity: real(Role::Gravity),
         support_stiffness: model.torsional_supports.iter().map(|t| t.stiffness_n_m_rad).collect(),
@@ -411,6 +420,16 @@ impl Drivetrain {
         self.plant = None;
         let dt = asm.model.newmark_step_s.unwrap_or(self.params.newmark_step);
         let mut sim = Simulator::with_drive(asm, self.operating_point(), dt, mesh, start, self.drive)?;
+        let rho = self.params.integrator_rho_inf;
+        if rho < 1.0 {
+            if self.params.reduced_modes > 0 {
+                return Err(format!(
+                    "integrator_rho_inf = {rho} with reduced_modes = {}: the reduced integrator is Newmark's (rho_inf 1); use one or the other",
+                    self.params.reduced_modes
+                ));
+            }
+            sim.set_scheme(Scheme::GeneralizedAlpha { rho_inf: rho }).map_err(|e| format!("integrator_rho_inf = {rho}: {e}"))?;
+        }
         if self.params.reduced_modes > 0 {
             let asm = sim.assembly().clone();
             let n = asm.n_dof;
@@ -651,6 +670,7 @@ impl Slave for Drivetrain {
             Role::InputTorque | Role::GeneratorTorqueInput => self.inputs.1,
             Role::InitialRotorSpeed => p.initial_rotor_speed,
             Role::NewmarkStep => p.newmark_step,
+            Role::IntegratorRhoInf => p.integrator_rho_inf,
             Role::Unbalance(i) => p.unbalances[i],
             Role::Gravity => p.gravity,
             Role::SupportStiffness(i) => p.support_stiffness[i],
@@ -700,6 +720,12 @@ impl Slave for Drivetrain {
                     return Err(format!("{} = {value} s: must lie in [{lo}, {hi}] s", v.name));
                 }
                 p.newmark_step = value
+            }
+            Role::IntegratorRhoInf => {
+                if !(0.0..=1.0).contains(&value) {
+                    return Err(format!("{} = {value}: must lie in [0, 1] (1 = Newmark average acceleration)", v.name));
+                }
+                p.integrator_rho_inf = value
             }
             Role::Unbalance(i) => p.unbalances[i] = non_negative(value)?,
             Role::Gravity => p.gravity = non_negative(value)?,
@@ -1081,6 +1107,7 @@ fn check_params(p: &Params, model: &Model) -> Result<(), String> {
         return Err(format!("mesh_stiffness_model = {} must be 1 or 2", p.mesh_stiffness_model));
     }
     range("newmark_step", p.newmark_step, NEWMARK_STEP_RANGE.0, NEWMARK_STEP_RANGE.1)?;
+    range("integrator_rho_inf", p.integrator_rho_inf, 0.0, 1.0)?;
     range("gravity", p.gravity, 0.0, f64::MAX)?;
     range("journal_min_speed", p.journal_min_speed, 0.0, f64::MAX)?;
     range("initial_rotor_speed", p.initial_rotor_speed, -f64::MAX, f64::MAX)?;

@@ -38,6 +38,7 @@ pub enum Role {
     BearingModel,
     MeshStiffnessModel,
     NewmarkStep,
+    IntegratorRhoInf,
     /// Unbalance magnitude of the model's unbalance with this index.
     Unbalance(usize),
     Gravity,
@@ -246,11 +247,19 @@ impl VariableTable {
         );
         push(
             "newmark_step".into(),
-            "Internal Newmark average-acceleration step".into(),
+            "Internal integration step".into(),
             Parameter,
             Some("s"),
             StartValue::Real(model.newmark_step_s.unwrap_or(1e-5)),
             Role::NewmarkStep,
+        );
+        push(
+            "integrator_rho_inf".into(),
+            "Internal integrator: 1 Newmark average acceleration (default); below 1 generalized-alpha with this spectral radius at infinite frequency, in [0, 1], damping the modes the step cannot resolve (full order only)".into(),
+            Parameter,
+            None,
+            StartValue::Real(1.0),
+            Role::IntegratorRhoInf,
         );
         for (i, u) in model.unbalances.iter().enumerate() {
             push(

@@ -12,7 +12,7 @@ T_END = 0.2
 NODES = GEAR_NODES + BEARING_NODES
 
 
-def _cli_args(speed, torque, bearings="roller", mesh="cai", dt=DT, model=None, modes=0):
+def _cli_args(speed, torque, bearings="roller", mesh="cai", dt=DT, model=None, modes=0, rho=1.0):
     args = []
     if model:
         args += ["--model", model]
@@ -21,11 +21,13 @@ def _cli_args(speed, torque, bearings="roller", mesh="cai", dt=DT, model=None, m
              "--start", "steady", "--bearings", bearings, "--mesh", mesh]
     if modes:
         args += ["--modes", str(modes), "--check-time", "0.01"]
+    if rho < 1.0:
+        args += ["--integrator", f"generalized-alpha:{rho!r}"]
     return args
 
 
 CASES = {
-    # id: (speed, torque, bearing_model, mesh_stiffness_model, newmark_step, reduced_modes)
+    # id: (speed, torque, bearing_model, mesh_stiffness_model, newmark_step, reduced_modes[, integrator_rho_inf])
     "roller-T0": (100.0, 0.0, 1, 1, DT, 0),
     "roller-T100": (100.0, 100.0, 1, 1, DT, 0),
     "journal-T100": (100.0, 100.0, 2, 1, DT, 0),
@@ -34,19 +36,23 @@ CASES = {
     # the reduced integrator: the FMU's run must be the CLI's `simulate --modes 40`
     "roller-T100-reduced40": (100.0, 100.0, 1, 1, DT, 40),
     "journal-T100-reduced40": (100.0, 100.0, 2, 1, DT, 40),
+    # generalized-alpha: the FMU's integrator_rho_inf is the CLI's --integrator
+    "roller-T100-galpha0.8": (100.0, 100.0, 1, 1, DT, 0, 0.8),
+    "journal-T100-galpha0.5-dt2e-5": (100.0, 100.0, 2, 1, 2e-5, 0, 0.5),
 }
 
 
 @pytest.mark.parametrize("case", list(CASES))
 def test_outputs_equal_cli_simulate(case, fmu, run_cli):
-    speed, torque, bearing_model, mesh_model, dt, modes = CASES[case]
+    speed, torque, bearing_model, mesh_model, dt, modes, *rest = CASES[case]
+    rho = rest[0] if rest else 1.0
     csv = run_cli(_cli_args(speed, torque, "roller" if bearing_model == 1 else "journal",
-                            "cai" if mesh_model == 1 else "mean", dt, modes=modes))
+                            "cai" if mesh_model == 1 else "mean", dt, modes=modes, rho=rho))
     t_csv = csv["time_s"]
     assert t_csv[0] == pytest.approx(dt, rel=1e-12), "CLI's first row is at t = dt"
 
     params = {"bearing_model": bearing_model, "mesh_stiffness_model": mesh_model, "newmark_step": dt,
-              "reduced_modes": modes}
+              "reduced_modes": modes, "integrator_rho_inf": rho}
     names = ([f"gear_n{n}.{q}" for n in GEAR_NODES for q in ("x", "y", "theta_z")]
              + [f"bearing_n{n}.{q}" for n in BEARING_NODES for q in ("x", "y")]
              + ["mesh.force", "mesh.force_max", "mesh.force_rms", "mesh.stiffness", "mesh.deflection"]

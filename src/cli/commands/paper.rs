@@ -130,6 +130,7 @@ pub fn run(c: &Common, a: &PaperArgs) -> Result<String, String> {
             mesh: MeshModel::Cai,
             probes: probes.clone(),
             torques: Default::default(),
+            scheme: Default::default(),
         };
         let pb = progress_bar(&format!("paper: {} bearings", kind_name(kind)));
         let t = Instant::now();

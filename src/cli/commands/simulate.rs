@@ -5,6 +5,7 @@ use super::{load, operating_point, speed_arg};
 use crate::plot::{self, Chart, Series};
 use crate::Common;
 use drivetrain::analysis::reduced::{Truncation, DEFAULT_TRUNCATION};
+use drivetrain::analysis::newmark::Scheme;
 use drivetrain::analysis::signal::{TorqueInputs, TorqueSignal};
 use drivetrain::analysis::time_response::{InitialCondition, MeshModel, Probe, SimOptions, TimeResponse};
 use drivetrain::elements::dof;
@@ -23,9 +24,12 @@ pub struct SimulateArgs {
     /// Store only the last T2 seconds (default: all).
     #[arg(long, allow_hyphen_values = true)]
     pub keep_last: Option<f64>,
-    /// Newmark step [s].
+    /// Integration step [s].
     #[arg(long, allow_hyphen_values = true, default_value_t = 1e-5)]
     pub dt: f64,
+    /// Integration scheme: newmark (average acceleration) or generalized-alpha[:RHO_INF] (RHO_INF in [0, 1], default 0.9; 1 = newmark).
+    #[arg(long, default_value = "newmark")]
+    pub integrator: String,
     /// Output nodes, comma separated [default: the model's disk, gear and bearing nodes].
     #[arg(long, value_delimiter = ',')]
     pub nodes: Option<Vec<usize>>,
@@ -145,6 +149,7 @@ pub fn options(c: &Common, a: &SimulateArgs) -> Result<SimOptions, String> {
             MeshArg::Mean => MeshModel::Mean,
         },
         probes: probes(&nodes, &a.dofs)?,
+        scheme: Scheme::parse(&a.integrator).map_err(|e| format!("--integrator: {e}"))?,
     })
 }
 
