@@ -1,8 +1,10 @@
 //! Analyses on an assembled model: statics, modal analysis and Campbell
-//! diagrams, unbalance response, Newmark time integration and spectra.
+//! diagrams, unbalance response, Newmark time integration (and its
+//! time-step self-check) and spectra.
 
 pub mod api684;
 pub mod campbell;
+pub mod dt_check;
 pub mod eigen;
 pub mod frf;
 pub mod modal;
