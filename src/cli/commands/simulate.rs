@@ -4,6 +4,7 @@ use super::timeseries::{write_csv, Series as TimeSeries};
 use super::{load, operating_point, speed_arg};
 use crate::plot::{self, Chart, Series};
 use crate::Common;
+use drivetrain::analysis::dt_check::{DtCheckError, DtCheckOptions};
 use drivetrain::analysis::reduced::{Truncation, DEFAULT_TRUNCATION};
 use drivetrain::analysis::signal::{TorqueInputs, TorqueSignal};
 use drivetrain::analysis::time_response::{InitialCondition, MeshModel, Probe, SimOptions, TimeResponse};
@@ -53,6 +54,14 @@ pub struct SimulateArgs {
     /// Length of the full-order check run the reduced integrator reports its error against [s] (1x lines need four periods in it).
     #[arg(long, allow_hyphen_values = true, default_value_t = 0.3)]
     pub check_time: f64,
+    /// Time-step self-check: after the run, the same run at --dt/2, compared over the last WINDOW
+    /// seconds [default: the stored window] per output below and above --check-split-hz and at each
+    /// 1x and mesh line; WARNING where the band below changes by more than 1 % (full order only).
+    #[arg(long, value_name = "WINDOW", num_args = 0..=1, allow_negative_numbers = true, conflicts_with_all = ["reduced", "modes", "cutoff_hz"])]
+    pub check_dt: Option<Option<f64>>,
+    /// Split frequency of --check-dt's two bands [Hz] [default: 1.5 x the highest mesh frequency].
+    #[arg(long, allow_hyphen_values = true, requires = "check_dt")]
+    pub check_split_hz: Option<f64>,
     /// A harmonic ripple on the input torque, AMPLITUDE@FREQUENCY [N·m@Hz]: T(t) = T0 + A sin 2πFt, T0 = --torque.
     #[arg(long, allow_hyphen_values = true, conflicts_with = "torque_profile")]
     pub torque_ripple: Option<String>,
@@ -257,6 +266,15 @@ pub fn run(c: &Common, a: &SimulateArgs) -> Result<String, String> {
         eprintln!("{w}");
     }
     let trunc = a.truncation()?;
+    // Refused before the run, not after it.
+    let check = match a.check_dt {
+        None => None,
+        Some(window_s) => {
+            let o = DtCheckOptions { window_s, split_hz: a.check_split_hz };
+            asm.dt_check_plan(&opts, &o).map_err(|e| check_error(&e, window_s))?;
+            Some(o)
+        }
+    };
     let pb = progress_bar(if trunc.is_some() { "simulate (reduced)" } else { "simulate" });
     let t = std::time::Instant::now();
     let (r, reduced) = match trunc {
@@ -291,6 +309,20 @@ pub fn run(c: &Common, a: &SimulateArgs) -> Result<String, String> {
     }
     let series = to_series(&r);
     write_csv(&a.out, &series)?;
+    let mut check_note = String::new();
+    if let Some(o) = check {
+        let pb = progress_bar("simulate --check-dt (dt/2)");
+        let t = std::time::Instant::now();
+        let chk = asm.dt_check_with(&opts, &o, &r, |f| pb.set_position((f * 1000.0) as u64)).map_err(|e| check_error(&e, o.window_s))?;
+        pb.finish_and_clear();
+        check_note = format!(
+            "\n{}\ntime-step check: {} steps of {} s in {:.2} s wall\n",
+            chk.markdown(),
+            2 * r.steps,
+            opts.dt / 2.0,
+            t.elapsed().as_secs_f64()
+        );
+    }
     if let Some(path) = &c.plot {
         plot::draw_stack(&time_charts(&series, &format!("{:.1} rad/s, {:?} bearings", opts.op.speed_rad_s, opts.op.bearings)), path)?;
     }
@@ -305,7 +337,22 @@ pub fn run(c: &Common, a: &SimulateArgs) -> Result<String, String> {
             r.len(),
             r.t0,
             a.out.display()
-        ))
+        )
+        + &check_note)
+}
+
+/// A check refusal with the flag it comes from and the value given.
+fn check_error(e: &DtCheckError, window_s: Option<f64>) -> String {
+    let flag = match window_s {
+        Some(w) => format!("--check-dt {w}"),
+        None => "--check-dt (no WINDOW: the stored window, --keep-last or --t-end)".into(),
+    };
+    match e {
+        DtCheckError::SplitNotPositive(_) | DtCheckError::SplitAboveNyquist { .. } => format!("--check-split-hz: {e}"),
+        DtCheckError::NoDefaultSplit { .. } => format!("{flag}: {e} with --check-split-hz"),
+        DtCheckError::Simulation(_) => format!("--check-dt, the run at --dt/2: {e}"),
+        _ => format!("{flag}: {e}"),
+    }
 }
 
 /// One panel per stored output against time (each on its own scale: the
