@@ -11,6 +11,7 @@ use super::{load, speed_or, speeds_or, RPM_PER_RAD_S};
 use crate::plot;
 use crate::Common;
 use drivetrain::analysis::campbell::Campbell;
+use drivetrain::analysis::dt_check::{DtCheck, DtCheckOptions, WARNING_CHANGE};
 use drivetrain::analysis::modal::ModalOptions;
 use drivetrain::analysis::reduced::{ReductionError, DEFAULT_TRUNCATION};
 use drivetrain::analysis::spectrum::{LineReading, Peak, Window};
@@ -52,6 +53,12 @@ pub struct PaperArgs {
 
 const NODES: [usize; 4] = [1, 23, 34, 56];
 
+/// Length of the time-step check's runs [s] (at most the paper's): the
+/// issue's measurement, 0.5 s analysed after 0.5 s from the steady start.
+/// A separate run, as the reduced order's check is: the paper's 20 s at
+/// Δt/2 would cost twice the paper's own run.
+const CHECK_RUN_S: f64 = 1.0;
+
 struct Run {
     kind: BearingKind,
     series: TimeSeries,
@@ -60,6 +67,9 @@ struct Run {
     steps: usize,
     /// `--reduced`: its error against the full order (Markdown).
     reduction: Option<ReductionError>,
+    /// The time-step check of the case (or why it was not made), its wall time [s].
+    dt_check: Result<DtCheck, String>,
+    check_wall_s: f64,
 }
 
 fn kind_name(k: BearingKind) -> &'static str {
@@ -144,9 +154,19 @@ pub fn run(c: &Common, a: &PaperArgs) -> Result<String, String> {
         // the full order: 0.3 s holds four periods of the slowest 1x line
         // (outside the run's wall time above).
         let reduction = if a.reduced { Some(asm.reduction_error(&opts, DEFAULT_TRUNCATION, 0.3_f64.min(a.t_end))?) } else { None };
+        // The full order's own time-step error, on a check run of the
+        // same case (speed, torque, start, Δt).
+        let check_run = a.t_end.min(CHECK_RUN_S);
+        let check_opts = SimOptions { t_end: check_run, keep_last: check_run / 2.0, ..opts.clone() };
+        let pb = progress_bar(&format!("paper: {} bearings, time-step check", kind_name(kind)));
+        let t = Instant::now();
+        let dt_check =
+            asm.dt_check(&check_opts, &DtCheckOptions::default(), |f| pb.set_position((f * 1000.0) as u64)).map_err(|e| e.to_string());
+        pb.finish_and_clear();
+        let check_wall_s = t.elapsed().as_secs_f64();
         let series = to_series(&r);
         let sp = spectra(&series.names, &series.columns, r.dt, Window::Hann, 12, 1e-7)?;
-        runs.push(Run { kind, series, spectra: sp, wall_s, steps: r.steps, reduction });
+        runs.push(Run { kind, series, spectra: sp, wall_s, steps: r.steps, reduction, dt_check, check_wall_s });
     }
 
     // Figures 7–14: per node, roller above journal.
@@ -210,6 +230,23 @@ pub fn run(c: &Common, a: &PaperArgs) -> Result<String, String> {
     for run in &runs {
         if let Some(red) = run.reduction.as_ref().and_then(|e| e.warning()) {
             warn += &format!("{} bearings, reduced order — {red}", kind_name(run.kind));
+        }
+        if let Ok(chk) = &run.dt_check {
+            let flagged: Vec<_> = chk.flagged().collect();
+            if let Some(worst) = flagged.iter().max_by(|x, y| x.change_below.total_cmp(&y.change_below)) {
+                warn += &format!(
+                    "WARNING: {} bearings: {} of {} outputs change by more than {} % below {:.1} Hz from Δt = {} s to Δt/2 (worst {}: {:.2} %, estimated error of the Δt run {:.2} %); see the time-step check in report.md\n",
+                    kind_name(run.kind),
+                    flagged.len(),
+                    chk.outputs.len(),
+                    100.0 * WARNING_CHANGE,
+                    chk.split_hz,
+                    chk.dt_s,
+                    worst.name,
+                    100.0 * worst.change_below,
+                    100.0 * worst.error_below_dt()
+                );
+            }
         }
     }
     Ok(format!("{}\n{warn}wrote {}/report.md and the figures beside it\n", summary(&runs, a), a.out.display()))
@@ -286,6 +323,26 @@ fn report(asm: &Assembly, a: &PaperArgs, torque: f64, runs: &[Run], camps: &[Cam
         if let Some(red) = &run.reduction {
             let _ = writeln!(s, "## Reduced order: error against the full order, {} bearings\n\n{}", kind_name(run.kind), red.markdown());
         }
+    }
+    let check_run = a.t_end.min(CHECK_RUN_S);
+    for run in runs {
+        let _ = writeln!(s, "## Time-step check, {} bearings\n", kind_name(run.kind));
+        let _ = writeln!(
+            s,
+            "The same case (speed, torque, start `{:?}`, Δt = {} s, full order) on a check run of {} s, its last {} s compared with the run at Δt/2 ({:.1} s wall for both runs; see docs/time_step.md).\n",
+            a.start,
+            a.dt,
+            check_run,
+            check_run / 2.0,
+            run.check_wall_s
+        );
+        match &run.dt_check {
+            Ok(chk) => s += &chk.markdown(),
+            Err(e) => {
+                let _ = writeln!(s, "Not made: {e}.");
+            }
+        }
+        s += "\n";
     }
     let _ = writeln!(s, "## Spectral peaks\n");
     let _ = writeln!(s, "| bearings | output | frequency [Hz] | amplitude | line |\n|---|---|---|---|---|");
