@@ -331,6 +331,18 @@ impl Simulator {
         self.scheme
     }
 
+    /// Integrates with step `dt` [s] from the next step on (refactorises;
+    /// the state is kept). Full order only.
+    pub fn set_step(&mut self, dt: f64) -> Result<(), String> {
+        if self.reduced.is_some() {
+            return Err(format!("time step {dt} s: the reduced integrator's step is fixed by its basis; use the full order"));
+        }
+        self.factors = self.sys.factorise_with(dt, self.scheme)?;
+        self.other = None;
+        self.dt = dt;
+        Ok(())
+    }
+
     /// Integrates with `scheme` from the next step on: refactorises, and
     /// makes q'' the equation of motion's (generalized-α starts from the
     /// physical acceleration). Full order only.

@@ -27,6 +27,9 @@ pub struct Params {
     /// ρ∞ of the internal integrator: 1 Newmark, below 1 generalized-α.
     #[serde(default = "newmark_rho_inf")]
     pub integrator_rho_inf: f64,
+    /// Time-step self-check window [s]; 0 off.
+    #[serde(default)]
+    pub check_dt: f64,
     pub unbalances: Vec<f64>,
     pub gravity: f64,
     pub support_stiffness: Vec<f64>,
@@ -158,6 +161,128 @@ pub struct Plant {
     pub stats: Stats,
     /// Inputs the simulator's operating point was built for.
     pub built_for: (f64, f64),
+    /// The time-step self-check under way (`check_dt`), if any.
+    pub check: Option<Box<ShadowCheck>>,
+}
+
+/// The FMU's time-step self-check: a copy of the plant at half its step,
+/// advanced alongside it over the first `check_dt` seconds, and each
+/// output's samples at the plant's internal steps in both (docs/time_step.md).
+#[derive(Clone)]
+pub struct ShadowCheck {
+    sim: Simulator,
+    plan: crate::analysis::dt_check::DtCheckPlan,
+    /// Output names and SI units, as the variables are named.
+    names: Vec<(String, &'static str)>,
+    /// Per output: samples at the plant's step / the half-step run's.
+    main: Vec<Vec<f64>>,
+    half: Vec<Vec<f64>>,
+    /// The simulator's time at which the check ends and reports [s].
+    end_s: f64,
+}
+
+impl ShadowCheck {
+    /// Refuses a window the check cannot read (shorter than two periods
+    /// of the slowest line, …), naming `check_dt`.
+    fn new(sim: &Simulator, window_s: f64) -> Result<ShadowCheck, String> {
+        use crate::analysis::dt_check::DtCheckOptions;
+        use crate::analysis::time_response::SimOptions;
+        let asm = sim.assembly().clone();
+        let opts = SimOptions {
+            op: sim.operating_point(),
+            t_end: window_s,
+            dt: sim.dt(),
+            keep_last: window_s,
+            start: InitialCondition::Rest,
+            mesh: MeshModel::Cai,
+            probes: Vec::new(),
+            torques: Default::default(),
+            scheme: sim.scheme(),
+        };
+        // The samples are kept in memory: 1e6 steps, 8 MB per output.
+        if window_s / sim.dt() > 1e6 {
+            return Err(format!(
+                "check_dt = {window_s}: {:.0} internal steps of {} s, more than the check keeps (1e6); check a shorter window",
+                window_s / sim.dt(),
+                sim.dt()
+            ));
+        }
+        let plan = asm
+            .dt_check_plan(&opts, &DtCheckOptions { window_s: Some(window_s), split_hz: None })
+            .map_err(|e| format!("check_dt = {window_s}: {e}"))?;
+        let mut half = sim.clone();
+        half.set_step(sim.dt() / 2.0).map_err(|e| format!("check_dt = {window_s}: {e}"))?;
+        let mut names: Vec<(String, &'static str)> = Vec::new();
+        for b in &asm.bearings {
+            names.push((format!("bearing_n{}.x", b.node), "m"));
+            names.push((format!("bearing_n{}.y", b.node), "m"));
+        }
+        for m in &asm.meshes {
+            let prefix = if asm.meshes.len() == 1 { "mesh".to_string() } else { format!("mesh_n{}_n{}", m.driver_node, m.driven_node) };
+            names.push((format!("{prefix}.force"), "N"));
+        }
+        for t in asm.torque_probes() {
+            names.push((t.name.clone(), "N·m"));
+        }
+        let n = names.len();
+        Ok(ShadowCheck {
+            sim: half,
+            plan,
+            names,
+            main: vec![Vec::new(); n],
+            half: vec![Vec::new(); n],
+            end_s: sim.state.t + window_s,
+        })
+    }
+
+    /// Every checked output of `sim` now, in `names` order.
+    fn sample(sim: &Simulator, torques: &[crate::assembly::TorqueProbe], out: &mut [Vec<f64>]) {
+        let asm = sim.assembly();
+        let mut k = 0;
+        for b in &asm.bearings {
+            out[k].push(sim.state.q[dof_index(b.node, dof::X)]);
+            out[k + 1].push(sim.state.q[dof_index(b.node, dof::Y)]);
+            k += 2;
+        }
+        for i in 0..asm.meshes.len() {
+            out[k].push(sim.mesh_force(i));
+            k += 1;
+        }
+        for t in torques {
+            out[k].push(t.value(&sim.state.q, &sim.state.v));
+            k += 1;
+        }
+    }
+
+    /// The check's result over the samples taken (the window's first
+    /// samples are the plant's first internal steps).
+    fn result(&self, dt: f64, speed: f64) -> crate::analysis::dt_check::DtCheck {
+        use crate::analysis::dt_check::{compare_records, DtCheck};
+        let samples = self.main.first().map_or(0, |c| c.len());
+        let outputs = self
+            .names
+            .iter()
+            .zip(self.main.iter().zip(&self.half))
+            .map(|((name, unit), (x, y))| {
+                let mut o = compare_records(name, x, y, dt, self.plan.split_hz, &self.plan.lines);
+                o.unit = unit.to_string();
+                o
+            })
+            .collect();
+        DtCheck {
+            dt_s: dt,
+            window_s: samples as f64 * dt,
+            window_start_s: self.end_s - self.plan.window_s + dt,
+            window_end_s: self.end_s,
+            samples,
+            split_hz: self.plan.split_hz,
+            split_stated: self.plan.split_stated,
+            highest_mesh_hz: self.plan.highest_mesh_hz,
+            speed_rad_s: speed,
+            lines: self.plan.lines.clone(),
+            outputs,
+        }
+    }
 }
 
 /// What an FMU state holds of the drivetrain.
@@ -216,6 +341,7 @@ fn default_params(model: &Model, table: &VariableTable) -> Params {
         mesh_stiffness_model: int(Role::MeshStiffnessModel),
         newmark_step: real(Role::NewmarkStep),
         integrator_rho_inf: real(Role::IntegratorRhoInf),
+        check_dt: real(Role::CheckDt),
         unbalances: model.unbalances.iter().map(|u| u.magnitude_kg_m).collect(),
         gravity: real(Role::Gravity),
         support_stiffness: model.torsional_supports.iter().map(|t| t.stiffness_n_m_rad).collect(),
@@ -458,9 +584,21 @@ impl Drivetrain {
                 ),
             );
         }
+        let check = if self.params.check_dt > 0.0 {
+            if self.params.reduced_modes > 0 {
+                return Err(format!(
+                    "check_dt = {} with reduced_modes = {}: the time-step check is of the full-order integrator",
+                    self.params.check_dt, self.params.reduced_modes
+                ));
+            }
+            Some(Box::new(ShadowCheck::new(&sim, self.params.check_dt)?))
+        } else {
+            None
+        };
         let terms = sim.system().meshes.len();
         let sim_names = sim.assembly().mesh_term_names();
         self.plant = Some(Plant {
+            check,
             torques: sim.assembly().torque_probes(),
             sim,
             stats: Stats::empty(n_mesh, n_b),
@@ -587,8 +725,12 @@ impl Slave for Drivetrain {
             // Masters that connect inputs only after fmi2ExitInitializationMode
             // (SPEC §11.3) get the start equilibrium of those inputs, not a torque step.
             let restart = first && self.params.start_at_equilibrium;
-            let result =
+            let mut result =
                 plant.sim.set_operating_point(op).and_then(|_| if restart { plant.sim.start(InitialCondition::Steady) } else { Ok(()) });
+            if let (Ok(()), Some(c)) = (&result, plant.check.as_mut()) {
+                // The half-step run follows the same inputs.
+                result = c.sim.set_operating_point(op).and_then(|_| if restart { c.sim.start(InitialCondition::Steady) } else { Ok(()) });
+            }
             if let Err(e) = result {
                 return Err(StepError::Failed(format!("fmi2DoStep at t = {t} s: new inputs {} and {}: {e}", inputs.0, inputs.1)));
             }
@@ -610,12 +752,51 @@ impl Slave for Drivetrain {
         let plant = self.plant.as_mut().expect("checked above");
         let asm = plant.sim.assembly().clone();
         let mut st = Stats::starting_at(&plant.sim);
-        let record = |sim: &Simulator| st.record(sim, |i| sim.last_mesh_stiffness()[i], asm.bearings.iter().map(|b| b.node));
+        let whole = {
+            let n = ((h + plant.sim.carry) / dt).round();
+            n >= 1.0 && (h + plant.sim.carry - n * dt).abs() <= 1e-9 * dt
+        };
+        if plant.check.is_some() && !whole {
+            plant.check = None;
+            log.log(
+                Status::Warning,
+                &format!("t = {t} s: time-step check abandoned: the communication step {h} s is not a whole multiple of newmark_step = {dt} s, so the two runs share no sample instants"),
+            );
+        }
+        let mut check = plant.check.take();
+        let torques = plant.torques.clone();
+        let record = |sim: &Simulator| {
+            st.record(sim, |i| sim.last_mesh_stiffness()[i], asm.bearings.iter().map(|b| b.node));
+            if let Some(c) = check.as_mut() {
+                ShadowCheck::sample(sim, &torques, &mut c.main);
+            }
+        };
         if let Err(e) = plant.sim.advance(h, record) {
             return Err(StepError::Failed(format!("fmi2DoStep at t = {t} s, step {h} s: {e}")));
         }
         if st.samples > 0 {
             plant.stats = st;
+        }
+        if let Some(mut c) = check {
+            let mut odd = false;
+            let ShadowCheck { sim: half, half: samples, .. } = &mut *c;
+            let advanced = half.advance(h, |s| {
+                // Every second half step is at one of the plant's steps.
+                if std::mem::replace(&mut odd, !odd) {
+                    ShadowCheck::sample(s, &torques, samples);
+                }
+            });
+            match advanced {
+                Err(e) => log.log(Status::Warning, &format!("t = {t} s: time-step check abandoned: the run at newmark_step/2 failed: {e}")),
+                Ok(()) if plant.sim.state.t >= c.end_s - 1e-9 * dt => {
+                    let r = c.result(dt, plant.sim.operating_point().speed_rad_s);
+                    log.log(Status::Ok, &format!("t = {} s: time-step check over the first {} s:\n{}", t + h, c.plan.window_s, r.markdown()));
+                    for w in r.warnings() {
+                        log.log(Status::Warning, &w);
+                    }
+                }
+                Ok(()) => plant.check = Some(c),
+            }
         }
         // A mesh's first separation in the run, logged once (logEvents).
         if let Some(ct) = plant.sim.contacts() {
@@ -671,6 +852,7 @@ impl Slave for Drivetrain {
             Role::InitialRotorSpeed => p.initial_rotor_speed,
             Role::NewmarkStep => p.newmark_step,
             Role::IntegratorRhoInf => p.integrator_rho_inf,
+            Role::CheckDt => p.check_dt,
             Role::Unbalance(i) => p.unbalances[i],
             Role::Gravity => p.gravity,
             Role::SupportStiffness(i) => p.support_stiffness[i],
@@ -727,6 +909,7 @@ impl Slave for Drivetrain {
                 }
                 p.integrator_rho_inf = value
             }
+            Role::CheckDt => p.check_dt = non_negative(value)?,
             Role::Unbalance(i) => p.unbalances[i] = non_negative(value)?,
             Role::Gravity => p.gravity = non_negative(value)?,
             Role::SupportStiffness(i) => p.support_stiffness[i] = non_negative(value)?,
@@ -886,6 +1069,9 @@ impl Slave for Drivetrain {
                 }
                 p.sim.carry = sp.carry;
                 p.stats = sp.stats;
+                // The half-step run is not part of a state: a restored
+                // plant is not checked.
+                p.check = None;
                 plant
             }
         };

@@ -39,6 +39,7 @@ pub enum Role {
     MeshStiffnessModel,
     NewmarkStep,
     IntegratorRhoInf,
+    CheckDt,
     /// Unbalance magnitude of the model's unbalance with this index.
     Unbalance(usize),
     Gravity,
@@ -260,6 +261,14 @@ impl VariableTable {
             None,
             StartValue::Real(1.0),
             Role::IntegratorRhoInf,
+        );
+        push(
+            "check_dt".into(),
+            "Time-step self-check window: 0 off (default); T > 0: over the first T seconds a second run at newmark_step/2 goes alongside (three times the stepping), and at its end each output's change below and above 1.5 x the highest mesh frequency and at each 1x and mesh line is logged under logEvents, with a Warning for a band below changing by more than 1 % (full order; communication steps whole multiples of newmark_step)".into(),
+            Parameter,
+            Some("s"),
+            StartValue::Real(0.0),
+            Role::CheckDt,
         );
         for (i, u) in model.unbalances.iter().enumerate() {
             push(

@@ -67,3 +67,63 @@ def test_bad_rho_inf_and_reduced_order_are_refused_by_name(fmu):
     raises_error(inst.slave.exitInitializationMode)
     assert any("integrator_rho_inf = 0.8" in m and "reduced_modes = 20" in m for _, _, m in log.messages), log.messages
     inst.free()
+
+
+def _cli_check_row(run_cli_text, name):
+    """change_below_% of `name` in `simulate --check-dt`'s band table."""
+    for line in run_cli_text.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if cells and cells[0] == name:
+            return float(cells[3])
+    raise AssertionError(f"{name} not in the check's table:\n{run_cli_text}")
+
+
+def _fmu_check_row(messages, name):
+    for _, _, m in messages:
+        if "time-step check over the first" in m:
+            return _cli_check_row(m, name)
+    raise AssertionError(f"no time-step check in the log: {messages}")
+
+
+def test_check_dt_logs_the_cli_checks_figures_and_warns(fmu, cli):
+    """check_dt = 0.2 on the paper's operating point: the FMU's own check of
+    its first 0.2 s (logEvents) gives the figures of `drivetrain simulate
+    --check-dt` on the same 0.2 s (the same runs: 1e-9), flags the mesh
+    force (7 % change below the split, docs/time_step.md) with a Warning,
+    and stays silent at newmark_step = 2.5e-6 s."""
+    import subprocess
+    out = subprocess.run([str(cli), "--torque", "100", "--bearings", "roller", "simulate", "--speed", "100",
+                          "--t-end", "0.2", "--nodes", "3,27,30,54", "--dofs", "x,y", "--check-dt", "--out", "/dev/null"],
+                         check=True, capture_output=True, text=True).stdout
+    log = Logger()
+    with fmu.new(params={"check_dt": 0.2}, inputs={"input_speed": 100.0, "input_torque": 100.0},
+                 logger=log, logging_on=True) as inst:
+        inst.run((40, H), ["mesh.force"])
+    for fmu_name, cli_name in (("mesh.force", "mesh_force_n"), ("bearing_n30.y", "node30_y_m"),
+                               ("generator_shaft_torque", "generator_shaft_torque_n_m")):
+        a, b = _fmu_check_row(log.messages, fmu_name), _cli_check_row(out, cli_name)
+        assert abs(a - b) <= 0.01 + 1e-6 * b, (fmu_name, a, b)
+    assert _fmu_check_row(log.messages, "mesh.force") > 1.0
+    warnings = [m for s, _, m in log.messages if s == 1 and m.startswith("WARNING: mesh.force")]
+    assert warnings, log.messages
+
+    log = Logger()
+    with fmu.new(params={"check_dt": 0.2, "newmark_step": 2.5e-6}, inputs={"input_speed": 100.0, "input_torque": 100.0},
+                 logger=log, logging_on=True) as inst:
+        inst.run((40, H), ["mesh.force"])
+    assert _fmu_check_row(log.messages, "mesh.force") < 1.0
+    assert not [m for s, _, m in log.messages if m.startswith("WARNING:")], log.messages
+
+
+def test_check_dt_refusals_name_the_value(fmu):
+    for params, needle in (({"check_dt": 0.05}, "check_dt = 0.05"),
+                           ({"check_dt": 0.2, "reduced_modes": 20}, "check_dt = 0.2 with reduced_modes = 20"),
+                           ({"check_dt": 100.0}, "check_dt = 100")):
+        log = Logger()
+        inst = fmu.new(initialize=False, logger=log, logging_on=True)
+        inst.slave.setupExperiment(startTime=0.0)
+        inst.set(params)
+        inst.slave.enterInitializationMode()
+        raises_error(inst.slave.exitInitializationMode)
+        assert any(needle in m for _, _, m in log.messages), (needle, log.messages)
+        inst.free()
