@@ -778,13 +778,14 @@ impl Slave for Drivetrain {
             plant.stats = st;
         }
         if let Some(mut c) = check {
-            let mut odd = false;
+            let mut odd = false; // true before every second half step's sample
             let ShadowCheck { sim: half, half: samples, .. } = &mut *c;
             let advanced = half.advance(h, |s| {
                 // Every second half step is at one of the plant's steps.
-                if std::mem::replace(&mut odd, !odd) {
+                if odd {
                     ShadowCheck::sample(s, &torques, samples);
                 }
+                odd = !odd;
             });
             match advanced {
                 Err(e) => log.log(Status::Warning, &format!("t = {t} s: time-step check abandoned: the run at newmark_step/2 failed: {e}")),
