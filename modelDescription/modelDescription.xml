@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="GearedDrivetrain" guid="{58a4711a-d5ec-54d4-be9a-f702ce508ede}" description="Finite-element multi-shaft helical-geared drivetrain, speed drive (input speed imposed, torque reacted by the generator support): Paper two-shaft helical-geared drivetrain (SPEC section 8)" generationTool="drivetrain 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="GearedDrivetrain" guid="{247e185a-0f14-5443-8008-6913b2685665}" description="Finite-element multi-shaft helical-geared drivetrain, speed drive (input speed imposed, torque reacted by the generator support): Paper two-shaft helical-geared drivetrain (SPEC section 8)" generationTool="drivetrain 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="GearedDrivetrain" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -66,145 +66,147 @@
     <ScalarVariable name="integrator_rho_inf" valueReference="5" description="Internal integrator: 1 Newmark average acceleration (default); below 1 generalized-alpha with this spectral radius at infinite frequency, in [0, 1], damping the modes the step cannot resolve (full order only)" causality="parameter" variability="fixed" initial="exact">
       <Real start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="unbalance_disk_n1" valueReference="6" description="Unbalance m*e of the body on node 1" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="check_dt" valueReference="6" description="Time-step self-check window: 0 off (default); T &gt; 0: over the first T seconds a second run at newmark_step/2 goes alongside (three times the stepping), and at its end each output&apos;s change below and above 1.5 x the highest mesh frequency and at each 1x and mesh line is logged under logEvents, with a Warning for a band below changing by more than 1 % (full order; communication steps whole multiples of newmark_step)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="unbalance_disk_n1" valueReference="7" description="Unbalance m*e of the body on node 1" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m" start="0.001"/>
     </ScalarVariable>
-    <ScalarVariable name="unbalance_disk_n56" valueReference="7" description="Unbalance m*e of the body on node 56" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="unbalance_disk_n56" valueReference="8" description="Unbalance m*e of the body on node 56" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m" start="0.00025"/>
     </ScalarVariable>
-    <ScalarVariable name="gravity" valueReference="8" description="Gravitational acceleration along -Y" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="gravity" valueReference="9" description="Gravitational acceleration along -Y" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m/s2" start="9.81"/>
     </ScalarVariable>
-    <ScalarVariable name="generator_stiffness" valueReference="9" description="Torsional stiffness to ground at node 56" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="generator_stiffness" valueReference="10" description="Torsional stiffness to ground at node 56" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N.m/rad" start="100000"/>
     </ScalarVariable>
-    <ScalarVariable name="generator_damping" valueReference="10" description="Torsional damping to ground at node 56" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="generator_damping" valueReference="11" description="Torsional damping to ground at node 56" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N.m.s/rad" start="50"/>
     </ScalarVariable>
-    <ScalarVariable name="start_at_equilibrium" valueReference="11" description="Start from the static equilibrium plus the steady unbalance response (false: from rest)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="start_at_equilibrium" valueReference="12" description="Start from the static equilibrium plus the steady unbalance response (false: from rest)" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="journal_min_speed" valueReference="12" description="Below this shaft speed journal coefficients are held at it" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="journal_min_speed" valueReference="13" description="Below this shaft speed journal coefficients are held at it" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad/s" start="10"/>
     </ScalarVariable>
-    <ScalarVariable name="max_internal_steps" valueReference="13" description="Most internal Newmark steps one communication step may take; a longer step is refused with fmi2Error (bounds the work of one call)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="max_internal_steps" valueReference="14" description="Most internal Newmark steps one communication step may take; a longer step is refused with fmi2Error (bounds the work of one call)" causality="parameter" variability="fixed" initial="exact">
       <Integer start="1000000" min="1" max="2147483647"/>
     </ScalarVariable>
-    <ScalarVariable name="reduced_modes" valueReference="14" description="Integrator: 0 full order (default); N &gt; 0 the modal-reduced integrator with the lowest N modes plus static vectors, basis built at the start&apos;s operating point (one mesh at most; its cut-off is logged under logEvents). Mesh-force fluctuations need the full order" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="reduced_modes" valueReference="15" description="Integrator: 0 full order (default); N &gt; 0 the modal-reduced integrator with the lowest N modes plus static vectors, basis built at the start&apos;s operating point (one mesh at most; its cut-off is logged under logEvents). Mesh-force fluctuations need the full order" causality="parameter" variability="fixed" initial="exact">
       <Integer start="0" min="0" max="500000"/>
     </ScalarVariable>
-    <ScalarVariable name="model_file" valueReference="15" description="Model JSON file; empty = the packaged resource" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="model_file" valueReference="16" description="Model JSON file; empty = the packaged resource" causality="parameter" variability="fixed" initial="exact">
       <String start=""/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.x" valueReference="16" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.x" valueReference="17" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.y" valueReference="17" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.y" valueReference="18" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.fx" valueReference="18" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.fx" valueReference="19" description="x force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.fy" valueReference="19" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.fy" valueReference="20" description="y force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.r_max" valueReference="20" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.r_max" valueReference="21" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.x" valueReference="21" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.x" valueReference="22" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.y" valueReference="22" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.y" valueReference="23" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.fx" valueReference="23" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.fx" valueReference="24" description="x force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.fy" valueReference="24" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.fy" valueReference="25" description="y force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.r_max" valueReference="25" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.r_max" valueReference="26" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.x" valueReference="26" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.x" valueReference="27" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.y" valueReference="27" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.y" valueReference="28" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.fx" valueReference="28" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.fx" valueReference="29" description="x force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.fy" valueReference="29" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.fy" valueReference="30" description="y force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.r_max" valueReference="30" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.r_max" valueReference="31" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.x" valueReference="31" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.x" valueReference="32" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.y" valueReference="32" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.y" valueReference="33" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.fx" valueReference="33" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.fx" valueReference="34" description="x force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.fy" valueReference="34" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.fy" valueReference="35" description="y force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.r_max" valueReference="35" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.r_max" valueReference="36" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n23.x" valueReference="36" description="x of the gear node" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n23.x" valueReference="37" description="x of the gear node" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n23.y" valueReference="37" description="y of the gear node" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n23.y" valueReference="38" description="y of the gear node" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n23.theta_z" valueReference="38" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n23.theta_z" valueReference="39" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
       <Real unit="rad" nominal="0.001"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n34.x" valueReference="39" description="x of the gear node" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n34.x" valueReference="40" description="x of the gear node" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n34.y" valueReference="40" description="y of the gear node" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n34.y" valueReference="41" description="y of the gear node" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n34.theta_z" valueReference="41" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n34.theta_z" valueReference="42" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
       <Real unit="rad" nominal="0.001"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.deflection" valueReference="42" description="mesh deflection h&apos;q along the tooth normal, static part included" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.deflection" valueReference="43" description="mesh deflection h&apos;q along the tooth normal, static part included" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.force" valueReference="43" description="mesh force k(t) h&apos;q, positive in compression" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.force" valueReference="44" description="mesh force k(t) h&apos;q, positive in compression" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.stiffness" valueReference="44" description="mesh stiffness k(t)" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.stiffness" valueReference="45" description="mesh stiffness k(t)" causality="output" variability="continuous">
       <Real unit="N/m"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.force_rms" valueReference="45" description="RMS of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.force_rms" valueReference="46" description="RMS of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.force_max" valueReference="46" description="max of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.force_max" valueReference="47" description="max of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="output_speed" valueReference="47" description="Speed of node 56 (signed): its shaft&apos;s ratio times the input shaft&apos;s reference speed plus its torsional velocity" causality="output" variability="continuous">
+    <ScalarVariable name="output_speed" valueReference="48" description="Speed of node 56 (signed): its shaft&apos;s ratio times the input shaft&apos;s reference speed plus its torsional velocity" causality="output" variability="continuous">
       <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
-    <ScalarVariable name="input_shaft_torque" valueReference="48" description="Torque in the input shaft&apos;s element next to node 1 (elastic plus damping), positive transmitting drive torque into the train" causality="output" variability="continuous">
+    <ScalarVariable name="input_shaft_torque" valueReference="49" description="Torque in the input shaft&apos;s element next to node 1 (elastic plus damping), positive transmitting drive torque into the train" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="generator_shaft_torque" valueReference="49" description="Torque in the shaft element next to the generator node 56 (elastic plus damping), positive driving the generator" causality="output" variability="continuous">
+    <ScalarVariable name="generator_shaft_torque" valueReference="50" description="Torque in the shaft element next to the generator node 56 (elastic plus damping), positive driving the generator" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="generator_torque" valueReference="50" description="Reaction torque of the generator support, positive opposing the generator shaft&apos;s rotation" causality="output" variability="continuous">
+    <ScalarVariable name="generator_torque" valueReference="51" description="Reaction torque of the generator support, positive opposing the generator shaft&apos;s rotation" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="17" dependencies=""/>
       <Unknown index="18" dependencies=""/>
       <Unknown index="19" dependencies=""/>
       <Unknown index="20" dependencies=""/>
@@ -239,9 +241,9 @@
       <Unknown index="49" dependencies=""/>
       <Unknown index="50" dependencies=""/>
       <Unknown index="51" dependencies=""/>
+      <Unknown index="52" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="17"/>
       <Unknown index="18"/>
       <Unknown index="19"/>
       <Unknown index="20"/>
@@ -276,6 +278,7 @@
       <Unknown index="49"/>
       <Unknown index="50"/>
       <Unknown index="51"/>
+      <Unknown index="52"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="GearedDrivetrainTorque" guid="{20b5041e-5d94-5413-992f-ba12192c36ea}" description="Finite-element multi-shaft helical-geared drivetrain, torque drive (rotor and generator torques in, free rotation): Paper two-shaft helical-geared drivetrain (SPEC section 8)" generationTool="drivetrain 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="GearedDrivetrainTorque" guid="{2f02faa1-79a5-53b4-94cf-d2205755618a}" description="Finite-element multi-shaft helical-geared drivetrain, torque drive (rotor and generator torques in, free rotation): Paper two-shaft helical-geared drivetrain (SPEC section 8)" generationTool="drivetrain 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="GearedDrivetrainTorque" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -60,148 +60,150 @@
     <ScalarVariable name="integrator_rho_inf" valueReference="5" description="Internal integrator: 1 Newmark average acceleration (default); below 1 generalized-alpha with this spectral radius at infinite frequency, in [0, 1], damping the modes the step cannot resolve (full order only)" causality="parameter" variability="fixed" initial="exact">
       <Real start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="unbalance_disk_n1" valueReference="6" description="Unbalance m*e of the body on node 1" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="check_dt" valueReference="6" description="Time-step self-check window: 0 off (default); T &gt; 0: over the first T seconds a second run at newmark_step/2 goes alongside (three times the stepping), and at its end each output&apos;s change below and above 1.5 x the highest mesh frequency and at each 1x and mesh line is logged under logEvents, with a Warning for a band below changing by more than 1 % (full order; communication steps whole multiples of newmark_step)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="unbalance_disk_n1" valueReference="7" description="Unbalance m*e of the body on node 1" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m" start="0.001"/>
     </ScalarVariable>
-    <ScalarVariable name="unbalance_disk_n56" valueReference="7" description="Unbalance m*e of the body on node 56" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="unbalance_disk_n56" valueReference="8" description="Unbalance m*e of the body on node 56" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m" start="0.00025"/>
     </ScalarVariable>
-    <ScalarVariable name="gravity" valueReference="8" description="Gravitational acceleration along -Y" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="gravity" valueReference="9" description="Gravitational acceleration along -Y" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m/s2" start="9.81"/>
     </ScalarVariable>
-    <ScalarVariable name="initial_rotor_speed" valueReference="9" description="Rotor (input shaft) speed at the start" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="initial_rotor_speed" valueReference="10" description="Rotor (input shaft) speed at the start" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad/s" start="100"/>
     </ScalarVariable>
-    <ScalarVariable name="start_at_equilibrium" valueReference="10" description="Start from the static equilibrium plus the steady unbalance response (false: from rest)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="start_at_equilibrium" valueReference="11" description="Start from the static equilibrium plus the steady unbalance response (false: from rest)" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="journal_min_speed" valueReference="11" description="Below this shaft speed journal coefficients are held at it" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="journal_min_speed" valueReference="12" description="Below this shaft speed journal coefficients are held at it" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad/s" start="10"/>
     </ScalarVariable>
-    <ScalarVariable name="max_internal_steps" valueReference="12" description="Most internal Newmark steps one communication step may take; a longer step is refused with fmi2Error (bounds the work of one call)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="max_internal_steps" valueReference="13" description="Most internal Newmark steps one communication step may take; a longer step is refused with fmi2Error (bounds the work of one call)" causality="parameter" variability="fixed" initial="exact">
       <Integer start="1000000" min="1" max="2147483647"/>
     </ScalarVariable>
-    <ScalarVariable name="model_file" valueReference="13" description="Model JSON file; empty = the packaged resource" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="model_file" valueReference="14" description="Model JSON file; empty = the packaged resource" causality="parameter" variability="fixed" initial="exact">
       <String start=""/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.x" valueReference="14" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.x" valueReference="15" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.y" valueReference="15" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.y" valueReference="16" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.fx" valueReference="16" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.fx" valueReference="17" description="x force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.fy" valueReference="17" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.fy" valueReference="18" description="y force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.r_max" valueReference="18" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.r_max" valueReference="19" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.x" valueReference="19" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.x" valueReference="20" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.y" valueReference="20" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.y" valueReference="21" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.fx" valueReference="21" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.fx" valueReference="22" description="x force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.fy" valueReference="22" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.fy" valueReference="23" description="y force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.r_max" valueReference="23" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.r_max" valueReference="24" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.x" valueReference="24" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.x" valueReference="25" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.y" valueReference="25" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.y" valueReference="26" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.fx" valueReference="26" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.fx" valueReference="27" description="x force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.fy" valueReference="27" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.fy" valueReference="28" description="y force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.r_max" valueReference="28" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.r_max" valueReference="29" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.x" valueReference="29" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.x" valueReference="30" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.y" valueReference="30" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.y" valueReference="31" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.fx" valueReference="31" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.fx" valueReference="32" description="x force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.fy" valueReference="32" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.fy" valueReference="33" description="y force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.r_max" valueReference="33" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.r_max" valueReference="34" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n23.x" valueReference="34" description="x of the gear node" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n23.x" valueReference="35" description="x of the gear node" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n23.y" valueReference="35" description="y of the gear node" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n23.y" valueReference="36" description="y of the gear node" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n23.theta_z" valueReference="36" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n23.theta_z" valueReference="37" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
       <Real unit="rad" nominal="0.001"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n34.x" valueReference="37" description="x of the gear node" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n34.x" valueReference="38" description="x of the gear node" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n34.y" valueReference="38" description="y of the gear node" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n34.y" valueReference="39" description="y of the gear node" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n34.theta_z" valueReference="39" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n34.theta_z" valueReference="40" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
       <Real unit="rad" nominal="0.001"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.deflection" valueReference="40" description="mesh deflection h&apos;q along the tooth normal, static part included" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.deflection" valueReference="41" description="mesh deflection h&apos;q along the tooth normal, static part included" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.force" valueReference="41" description="mesh force k(t) h&apos;q, positive in compression" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.force" valueReference="42" description="mesh force k(t) h&apos;q, positive in compression" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.stiffness" valueReference="42" description="mesh stiffness k(t)" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.stiffness" valueReference="43" description="mesh stiffness k(t)" causality="output" variability="continuous">
       <Real unit="N/m"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.force_rms" valueReference="43" description="RMS of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.force_rms" valueReference="44" description="RMS of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.force_max" valueReference="44" description="max of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.force_max" valueReference="45" description="max of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="output_speed" valueReference="45" description="Speed of node 56 (signed): its shaft&apos;s ratio times the input shaft&apos;s reference speed plus its torsional velocity" causality="output" variability="continuous">
+    <ScalarVariable name="output_speed" valueReference="46" description="Speed of node 56 (signed): its shaft&apos;s ratio times the input shaft&apos;s reference speed plus its torsional velocity" causality="output" variability="continuous">
       <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
-    <ScalarVariable name="input_shaft_torque" valueReference="46" description="Torque in the input shaft&apos;s element next to node 1 (elastic plus damping), positive transmitting drive torque into the train" causality="output" variability="continuous">
+    <ScalarVariable name="input_shaft_torque" valueReference="47" description="Torque in the input shaft&apos;s element next to node 1 (elastic plus damping), positive transmitting drive torque into the train" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="generator_shaft_torque" valueReference="47" description="Torque in the shaft element next to the generator node 56 (elastic plus damping), positive driving the generator" causality="output" variability="continuous">
+    <ScalarVariable name="generator_shaft_torque" valueReference="48" description="Torque in the shaft element next to the generator node 56 (elastic plus damping), positive driving the generator" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="rotor_speed" valueReference="48" description="Absolute speed of the input (rotor) node" causality="output" variability="continuous">
+    <ScalarVariable name="rotor_speed" valueReference="49" description="Absolute speed of the input (rotor) node" causality="output" variability="continuous">
       <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
-    <ScalarVariable name="rotor_azimuth" valueReference="49" description="Absolute angle of the input (rotor) node, continuous (not wrapped)" causality="output" variability="continuous">
+    <ScalarVariable name="rotor_azimuth" valueReference="50" description="Absolute angle of the input (rotor) node, continuous (not wrapped)" causality="output" variability="continuous">
       <Real unit="rad"/>
     </ScalarVariable>
-    <ScalarVariable name="generator_speed" valueReference="50" description="Absolute speed of the generator node, positive in its sense of rotation" causality="output" variability="continuous">
+    <ScalarVariable name="generator_speed" valueReference="51" description="Absolute speed of the generator node, positive in its sense of rotation" causality="output" variability="continuous">
       <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
-    <ScalarVariable name="train_speed" valueReference="51" description="Rigid-body speed of the whole train referred to the input shaft: its angular momentum over J_eq" causality="output" variability="continuous">
+    <ScalarVariable name="train_speed" valueReference="52" description="Rigid-body speed of the whole train referred to the input shaft: its angular momentum over J_eq" causality="output" variability="continuous">
       <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="15" dependencies=""/>
       <Unknown index="16" dependencies=""/>
       <Unknown index="17" dependencies=""/>
       <Unknown index="18" dependencies=""/>
@@ -239,9 +241,9 @@
       <Unknown index="50" dependencies=""/>
       <Unknown index="51" dependencies=""/>
       <Unknown index="52" dependencies=""/>
+      <Unknown index="53" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="15"/>
       <Unknown index="16"/>
       <Unknown index="17"/>
       <Unknown index="18"/>
@@ -279,6 +281,7 @@
       <Unknown index="50"/>
       <Unknown index="51"/>
       <Unknown index="52"/>
+      <Unknown index="53"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>
