@@ -177,8 +177,8 @@ pub struct ShadowCheck {
     /// Per output: samples at the plant's step / the half-step run's.
     main: Vec<Vec<f64>>,
     half: Vec<Vec<f64>>,
-    /// The simulator's time at which the check ends and reports [s].
-    end_s: f64,
+    /// The simulator's time at the check's start [s].
+    start_s: f64,
 }
 
 impl ShadowCheck {
@@ -231,7 +231,7 @@ impl ShadowCheck {
             names,
             main: vec![Vec::new(); n],
             half: vec![Vec::new(); n],
-            end_s: sim.state.t + window_s,
+            start_s: sim.state.t,
         })
     }
 
@@ -272,8 +272,8 @@ impl ShadowCheck {
         DtCheck {
             dt_s: dt,
             window_s: samples as f64 * dt,
-            window_start_s: self.end_s - self.plan.window_s + dt,
-            window_end_s: self.end_s,
+            window_start_s: self.start_s + dt,
+            window_end_s: self.start_s + samples as f64 * dt,
             samples,
             split_hz: self.plan.split_hz,
             split_stated: self.plan.split_stated,
@@ -789,7 +789,8 @@ impl Slave for Drivetrain {
             });
             match advanced {
                 Err(e) => log.log(Status::Warning, &format!("t = {t} s: time-step check abandoned: the run at newmark_step/2 failed: {e}")),
-                Ok(()) if plant.sim.state.t >= c.end_s - 1e-9 * dt => {
+                // Counted in steps: the time summed over 1e5 steps is off by 1e-12 s.
+                Ok(()) if c.main.first().map_or(true, |x| x.len() >= c.plan.samples) => {
                     let r = c.result(dt, plant.sim.operating_point().speed_rad_s);
                     log.log(Status::Ok, &format!("t = {} s: time-step check over the first {} s:\n{}", t + h, c.plan.window_s, r.markdown()));
                     for w in r.warnings() {
