@@ -152,6 +152,7 @@ impl Variable {
 /// Every unit a variable may carry, with its SI base-unit exponents
 /// (kg, m, s, rad) for the UnitDefinitions.
 pub const UNITS: &[(&str, [i32; 4])] = &[
+    ("1", [0, 0, 0, 0]),
     ("m", [0, 1, 0, 0]),
     ("N", [1, 1, -2, 0]),
     ("rad", [0, 0, 0, 1]),
@@ -258,7 +259,7 @@ impl VariableTable {
             "integrator_rho_inf".into(),
             "Internal integrator: 1 Newmark average acceleration (default); below 1 generalized-alpha with this spectral radius at infinite frequency, in [0, 1], damping the modes the step cannot resolve (full order only)".into(),
             Parameter,
-            None,
+            Some("1"),
             StartValue::Real(1.0),
             Role::IntegratorRhoInf,
         );
