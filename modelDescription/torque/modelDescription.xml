@@ -1,7 +1,10 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="GearedDrivetrainTorque" guid="{2f02faa1-79a5-53b4-94cf-d2205755618a}" description="Finite-element multi-shaft helical-geared drivetrain, torque drive (rotor and generator torques in, free rotation): Paper two-shaft helical-geared drivetrain (SPEC section 8)" generationTool="drivetrain 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="GearedDrivetrainTorque" guid="{942ffa6d-6f66-517e-9d3e-30fab5924c1f}" description="Finite-element multi-shaft helical-geared drivetrain, torque drive (rotor and generator torques in, free rotation): Paper two-shaft helical-geared drivetrain (SPEC section 8)" generationTool="drivetrain 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="GearedDrivetrainTorque" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
+    <Unit name="1">
+      <BaseUnit/>
+    </Unit>
     <Unit name="m">
       <BaseUnit m="1"/>
       <DisplayUnit name="um" factor="1000000"/>
@@ -58,7 +61,7 @@
       <Real unit="s" start="1e-5"/>
     </ScalarVariable>
     <ScalarVariable name="integrator_rho_inf" valueReference="5" description="Internal integrator: 1 Newmark average acceleration (default); below 1 generalized-alpha with this spectral radius at infinite frequency, in [0, 1], damping the modes the step cannot resolve (full order only)" causality="parameter" variability="fixed" initial="exact">
-      <Real start="1"/>
+      <Real unit="1" start="1"/>
     </ScalarVariable>
     <ScalarVariable name="check_dt" valueReference="6" description="Time-step self-check window: 0 off (default); T &gt; 0: over the first T seconds a second run at newmark_step/2 goes alongside (three times the stepping), and at its end each output&apos;s change below and above 1.5 x the highest mesh frequency and at each 1x and mesh line is logged under logEvents, with a Warning for a band below changing by more than 1 % (full order; communication steps whole multiples of newmark_step)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" start="0"/>
