@@ -86,6 +86,8 @@ EXPECTED_PARAMETERS = {
     "bearing_model": ("Integer", 1),
     "mesh_stiffness_model": ("Integer", 1),
     "newmark_step": ("Real", 1e-5),
+    "integrator_rho_inf": ("Real", 1.0),
+    "check_dt": ("Real", 0.0),
     "unbalance_disk_n1": ("Real", 1.0e-3),
     "unbalance_disk_n56": ("Real", 2.5e-4),
     "gravity": ("Real", 9.81),
