@@ -141,3 +141,22 @@ fn critical_speeds_do_not_depend_on_the_grid() {
         m.damped_frequency_hz
     );
 }
+
+// The sweep's speeds and the refinements are shared out over threads; the
+// diagram (skipped speeds, tracks, critical speeds, onset) is the same to
+// the bit on one thread or several.
+#[test]
+fn campbell_does_not_depend_on_the_thread_count() {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let asm = Assembly::new(&Model::paper_default()).unwrap();
+    let base = OperatingPoint::new(0.0, 0.0, BearingKind::Journal);
+    let speeds = linspace(0.0, 600.0, 13);
+    let opts = ModalOptions { n_modes: 10, ..Default::default() };
+    let one = asm.campbell_at_threads(&base, &speeds, &opts, 1).unwrap();
+    assert!(!one.skipped_speeds.is_empty() && !one.critical_speeds.is_empty() && one.instability_onset.is_some());
+    let one = serde_json::to_string(&one).unwrap();
+    for threads in [2, 5] {
+        let many = serde_json::to_string(&asm.campbell_at_threads(&base, &speeds, &opts, threads).unwrap()).unwrap();
+        assert!(many == one, "{threads} threads give another diagram than one");
+    }
+}

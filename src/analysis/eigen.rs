@@ -13,7 +13,8 @@
 //!   space grown until every wanted Ritz pair has converged. No Rust crate
 //!   offers a sparse non-symmetric eigensolver, so this small one is ours.
 
-use faer::linalg::solvers::{PartialPivLu, Solve};
+use faer::linalg::solvers::Solve;
+use faer::sparse::{SparseColMat, Triplet};
 use faer::{c64, Mat};
 
 /// An eigenpair in physical units: λ [rad/s] and the displacement part of
@@ -76,11 +77,6 @@ pub fn dense(p: &ScaledPencil) -> Result<Vec<EigenPair>, String> {
     Ok((0..2 * n).map(|c| p.unscale(s[c], |i| u[(i, c)])).collect())
 }
 
-/// Nonzeros of each row of a dense matrix, as (column, value).
-fn sparse_rows(a: &Mat<f64>) -> Vec<Vec<(usize, f64)>> {
-    (0..a.nrows()).map(|i| (0..a.ncols()).filter(|&j| a[(i, j)] != 0.0).map(|j| (j, a[(i, j)])).collect()).collect()
-}
-
 /// Outcome of the Arnoldi solve, with what it cost.
 pub struct ArnoldiResult {
     pub pairs: Vec<EigenPair>,
@@ -97,18 +93,39 @@ pub fn shift_invert_arnoldi(p: &ScaledPencil, sigma: f64, nev: usize, tol: f64) 
     let s = sigma / p.omega_ref;
     // (A - σB) z = B v  ⇔  z1 = -Q⁻¹(M v2 + (D + σM) v1), z2 = v1 + σ z1,
     // with Q = K + σD + σ²M.
-    let q = Mat::from_fn(n, n, |i, j| p.k[(i, j)] + s * p.d[(i, j)] + s * s * p.m[(i, j)]);
-    let dsm = Mat::from_fn(n, n, |i, j| p.d[(i, j)] + s * p.m[(i, j)]);
-    let lu: PartialPivLu<f64> = q.partial_piv_lu();
-    // M and D + σM are banded per shaft: sparse rows make the two matrix–
-    // vector products per step cheap next to the LU solve.
-    let m_rows = sparse_rows(&p.m);
-    let d_rows = sparse_rows(&dsm);
-    let apply = |v: &[f64], out: &mut [f64]| {
-        let mut rhs = Mat::<f64>::from_fn(n, 1, |i, _| {
-            m_rows[i].iter().map(|&(j, a)| a * v[n + j]).sum::<f64>() + d_rows[i].iter().map(|&(j, a)| a * v[j]).sum::<f64>()
-        });
-        lu.solve_in_place(&mut rhs);
+    // Q is banded per shaft plus the meshes' and bearings' blocks: a sparse
+    // LU factors and solves it in a fraction of the dense one's time. M and
+    // D + σM are banded per shaft too: their rows' nonzeros make the two
+    // matrix–vector products per step cheap. One pass gathers all three.
+    let mut entries = Vec::new();
+    let mut m_rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+    let mut d_rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+    for j in 0..n {
+        for i in 0..n {
+            let (m, d) = (p.m[(i, j)], p.d[(i, j)]);
+            let q = p.k[(i, j)] + s * d + s * s * m;
+            if q != 0.0 {
+                entries.push(Triplet::new(i, j, q));
+            }
+            if m != 0.0 {
+                m_rows[i].push((j, m));
+            }
+            let dsm = d + s * m;
+            if dsm != 0.0 {
+                d_rows[i].push((j, dsm));
+            }
+        }
+    }
+    let lu = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &entries)
+        .map_err(|e| format!("shifted stiffness: {e:?}"))?
+        .sp_lu()
+        .map_err(|e| format!("shift-invert: the shifted stiffness cannot be factored ({e:?})"))?;
+    let mut rhs = Mat::<f64>::zeros(n, 1);
+    let mut apply = |v: &[f64], out: &mut [f64]| {
+        for i in 0..n {
+            rhs[(i, 0)] = m_rows[i].iter().map(|&(j, a)| a * v[n + j]).sum::<f64>() + d_rows[i].iter().map(|&(j, a)| a * v[j]).sum::<f64>();
+        }
+        lu.solve_in_place(rhs.as_mut());
         for i in 0..n {
             let z1 = -rhs[(i, 0)];
             out[i] = z1;
@@ -120,8 +137,12 @@ pub fn shift_invert_arnoldi(p: &ScaledPencil, sigma: f64, nev: usize, tol: f64) 
     // convergence is checked at 2·nev columns (enough for the default
     // model), then every `step` columns.
     let step = 20;
-    let mut v = Mat::<f64>::zeros(n2, n2 + 1);
-    let mut h = Mat::<f64>::zeros(n2 + 1, n2);
+    let mut check_at = (2 * nev).min(n2);
+    // Basis and Hessenberg matrix grow with the space: zeroing room for all
+    // 2n columns up front (5 MB on the default model) took several percent
+    // of a solve.
+    let mut v = Mat::<f64>::zeros(n2, check_at + 1);
+    let mut h = Mat::<f64>::zeros(check_at + 1, check_at);
     // Deterministic, generic start vector (no eigenvector is orthogonal to it).
     let start: Vec<f64> = (0..n2).map(|i| 1.0 + ((i * 7919 % 104729) as f64 / 104729.0)).collect();
     let norm = start.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -130,11 +151,10 @@ pub fn shift_invert_arnoldi(p: &ScaledPencil, sigma: f64, nev: usize, tol: f64) 
     }
     let mut w = vec![0.0; n2];
     let mut j = 0;
-    let mut check_at = (2 * nev).min(n2);
     loop {
         let mut exhausted = false;
         while j < check_at {
-            let vj: Vec<f64> = (0..n2).map(|i| v[(i, j)]).collect();
+            let vj: Vec<f64> = v.col(j).iter().copied().collect();
             apply(&vj, &mut w);
             // Classical Gram–Schmidt, twice (CGS2): orthogonal to round-off.
             for _ in 0..2 {
@@ -178,19 +198,24 @@ pub fn shift_invert_arnoldi(p: &ScaledPencil, sigma: f64, nev: usize, tol: f64) 
             if !converged {
                 return Err(format!("Arnoldi did not converge for {nev} eigenvalues at Krylov dimension {m_used}"));
             }
-            let basis = v.as_ref().subcols(0, m_used);
+            // The Ritz vectors' displacement half (the first n rows of z),
+            // all in one product.
+            let basis = v.as_ref().submatrix(0, 0, n, m_used);
+            let yr = Mat::from_fn(m_used, wanted.len(), |r, k| y[(r, wanted[k])].re);
+            let yi = Mat::from_fn(m_used, wanted.len(), |r, k| y[(r, wanted[k])].im);
+            let (zr, zi) = (basis * &yr, basis * &yi);
             let pairs = wanted
                 .iter()
-                .map(|&c| {
-                    let yr = Mat::from_fn(m_used, 1, |r, _| y[(r, c)].re);
-                    let yi = Mat::from_fn(m_used, 1, |r, _| y[(r, c)].im);
-                    let (zr, zi) = (basis * &yr, basis * &yi);
+                .enumerate()
+                .map(|(k, &c)| {
                     let lambda = c64::new(s, 0.0) + c64::new(1.0, 0.0) / mu[c];
-                    p.unscale(lambda, |i| c64::new(zr[(i, 0)], zi[(i, 0)]))
+                    p.unscale(lambda, |i| c64::new(zr[(i, k)], zi[(i, k)]))
                 })
                 .collect();
             return Ok(ArnoldiResult { pairs, krylov_dim: m_used });
         }
         check_at = (check_at + step).min(n2);
+        v.resize_with(n2, check_at + 1, |_, _| 0.0);
+        h.resize_with(check_at + 1, check_at, |_, _| 0.0);
     }
 }
