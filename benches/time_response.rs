@@ -5,7 +5,7 @@
 //! Run: `cargo bench --bench time_response [-- SECONDS]` (default 2 s simulated).
 
 use drivetrain::analysis::reduced::DEFAULT_TRUNCATION;
-use drivetrain::analysis::time_response::{InitialCondition, MeshModel, Probe, SimOptions, Simulator};
+use drivetrain::analysis::time_response::{InitialCondition, MeshModel, Order, Probe, SimOptions, Simulator};
 use drivetrain::assembly::{Assembly, OperatingPoint};
 use drivetrain::elements::bearing::BearingKind;
 use drivetrain::model::Model;
@@ -45,9 +45,11 @@ fn main() {
             probes,
             torques: Default::default(),
             scheme: Default::default(),
+            order: Default::default(),
         };
         let t = Instant::now();
-        let (r, red) = asm.simulate_reduced(&opts, DEFAULT_TRUNCATION, |_| {}).unwrap();
+        let r = asm.simulate(&SimOptions { order: Order::Reduced(DEFAULT_TRUNCATION), ..opts.clone() }, |_| {}).unwrap();
+        let red = r.reduced.clone().unwrap();
         let wall = t.elapsed().as_secs_f64();
         println!(
             "reduced ({} modes + {} static vectors), {kind:?}: {} steps in {wall:.3} s: {:.3} us/step, {:.3} s wall per simulated second (20 s run: {:.1} s)",

@@ -263,6 +263,7 @@ fn short_run(torques: TorqueInputs) -> drivetrain::analysis::time_response::Time
         probes: vec![Probe { node: 23, dof: 0 }, Probe { node: 34, dof: 4 }],
         torques,
         scheme: Default::default(),
+        order: Default::default(),
     };
     asm.simulate(&opts, |_| {}).unwrap()
 }

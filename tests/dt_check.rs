@@ -92,6 +92,7 @@ fn single_oscillator_change_is_the_period_elongation() {
             probes: vec![Probe { node: 1, dof: 1 }],
             torques: Default::default(),
             scheme: Default::default(),
+            order: Default::default(),
         };
         // At rest there is no line, so the split is stated.
         let chk = asm.dt_check(&opts, &DtCheckOptions { window_s: None, split_hz: Some(100.0) }, |_| {}).expect("check");
@@ -143,6 +144,7 @@ fn paper_options(t_end: f64, keep_last: f64, dt: f64) -> SimOptions {
         probes: nodes.iter().flat_map(|&n| [0, 1].map(|d| Probe { node: n, dof: d })).collect(),
         torques: Default::default(),
         scheme: Default::default(),
+        order: Default::default(),
     }
 }
 

@@ -165,7 +165,8 @@ fn forced_damped_oscillator_converges_at_second_order() {
     let (pa, pb) = ((omega * omega - nu * nu) / den, -c * nu / den);
     let wd = omega * (1.0 - zeta * zeta).sqrt();
     let (h1, h2) = (-pb, -(pa * nu + zeta * omega * pb) / wd);
-    let exact = |t: f64| pa * (nu * t).sin() + pb * (nu * t).cos() + (-zeta * omega * t).exp() * (h1 * (wd * t).cos() + h2 * (wd * t).sin());
+    let exact =
+        |t: f64| pa * (nu * t).sin() + pb * (nu * t).cos() + (-zeta * omega * t).exp() * (h1 * (wd * t).cos() + h2 * (wd * t).sin());
     for rho in [0.5, 0.8, 1.0] {
         let mut errs = Vec::new();
         for dt in [2e-3, 1e-3, 5e-4] {
@@ -227,9 +228,13 @@ fn integrator_names_and_bad_rho_are_refused_by_value() {
     assert_eq!(Scheme::parse("newmark").unwrap(), Scheme::Newmark);
     assert_eq!(Scheme::parse("generalized-alpha:0.5").unwrap(), Scheme::GeneralizedAlpha { rho_inf: 0.5 });
     assert_eq!(Scheme::parse("generalized-alpha").unwrap(), Scheme::GeneralizedAlpha { rho_inf: 0.9 });
-    for (text, needle) in
-        [("generalized-alpha:1.5", "1.5"), ("generalized-alpha:-0.1", "-0.1"), ("generalized-alpha:NaN", "NaN"), ("generalized-alpha:x", "`x`"), ("hht", "hht")]
-    {
+    for (text, needle) in [
+        ("generalized-alpha:1.5", "1.5"),
+        ("generalized-alpha:-0.1", "-0.1"),
+        ("generalized-alpha:NaN", "NaN"),
+        ("generalized-alpha:x", "`x`"),
+        ("hht", "hht"),
+    ] {
         let e = Scheme::parse(text).unwrap_err();
         assert!(e.contains(needle), "{text}: {e}");
     }
@@ -251,7 +256,10 @@ fn rattle(scheme: Scheme) -> (Simulator, f64) {
     let asm = Arc::new(Assembly::new(&m).unwrap());
     let g = asm.model.generator_node.unwrap();
     let t1 = 1000.0;
-    let op = OperatingPoint { generator_torque_n_m: t1 / asm.topology.eta_of_node(g).abs(), ..OperatingPoint::new(10.0, t1, BearingKind::Roller) };
+    let op = OperatingPoint {
+        generator_torque_n_m: t1 / asm.topology.eta_of_node(g).abs(),
+        ..OperatingPoint::new(10.0, t1, BearingKind::Roller)
+    };
     let mut sim =
         Simulator::with_drive(asm, op, 1e-5, MeshModel::Mean, InitialCondition::Static, drivetrain::model::Drive::Torque).unwrap();
     sim.set_scheme(scheme).unwrap();

@@ -23,7 +23,7 @@
 use drivetrain::analysis::modal::{ModalOptions, Whirl};
 use drivetrain::analysis::reduced::DEFAULT_TRUNCATION;
 use drivetrain::analysis::spectrum::{Peak, Spectrum, Window};
-use drivetrain::analysis::time_response::{InitialCondition, MeshModel, Probe, SimOptions, TimeResponse};
+use drivetrain::analysis::time_response::{InitialCondition, MeshModel, Order, Probe, SimOptions, TimeResponse};
 use drivetrain::assembly::{dof_index, Assembly, OperatingPoint};
 use drivetrain::elements::bearing::BearingKind;
 use drivetrain::model::Model;
@@ -72,6 +72,7 @@ fn opts(torque: f64, bearings: BearingKind, mesh: MeshModel, t: f64) -> SimOptio
         probes: probes(),
         torques: Default::default(),
         scheme: Default::default(),
+        order: Default::default(),
     }
 }
 
@@ -362,7 +363,8 @@ fn one_x_amplitude_matches_unbalance_response() {
 fn reduced_matches_full_order() {
     let o = opts(100.0, BearingKind::Roller, MeshModel::Cai, common_periods(16));
     let t = Instant::now();
-    let (red, model) = asm().simulate_reduced(&o, DEFAULT_TRUNCATION, |_| {}).unwrap();
+    let red = asm().simulate(&SimOptions { order: Order::Reduced(DEFAULT_TRUNCATION), ..o.clone() }, |_| {}).unwrap();
+    let model = red.reduced.clone().expect("a reduced run");
     println!(
         "reduced: {} modes + {} static vectors (highest mode {:.0} Hz), {} steps in {:.2} s",
         model.modes,
@@ -400,7 +402,10 @@ fn reduced_matches_full_order() {
     let err = asm().reduction_error(&o, DEFAULT_TRUNCATION, check).unwrap();
     println!("reduction_error over {check} s ({:.2} s wall):\n{}", t.elapsed().as_secs_f64(), err.markdown());
     let short = SimOptions { t_end: check, keep_last: check, ..o.clone() };
-    let (f_run, r_run) = (asm().simulate(&short, |_| {}).unwrap(), asm().simulate_reduced(&short, DEFAULT_TRUNCATION, |_| {}).unwrap().0);
+    let (f_run, r_run) = (
+        asm().simulate(&short, |_| {}).unwrap(),
+        asm().simulate(&SimOptions { order: Order::Reduced(DEFAULT_TRUNCATION), ..short.clone() }, |_| {}).unwrap(),
+    );
     let fluct_rms_err = |a: &[f64], b: &[f64]| {
         let n = a.len() as f64;
         let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
@@ -440,7 +445,7 @@ fn reduced_matches_full_order() {
 /// there is none reads near zero.
 #[test]
 fn line_amplitude_reads_an_off_bin_sine() {
-    use drivetrain::analysis::reduced::line_amplitude;
+    use drivetrain::analysis::reduction_check::line_amplitude;
     let dt = 1e-5;
     let x: Vec<f64> = (0..10_000).map(|k| 7.0 + 2.5 * (2.0 * std::f64::consts::PI * 123.4 * k as f64 * dt + 0.3).sin()).collect();
     let a = line_amplitude(&x, dt, 123.4);
@@ -565,34 +570,4 @@ fn unbalance_peaks_at_critical_speeds() {
         }
     }
     assert!(bad.is_empty(), "unbalance peaks and critical speeds disagree: {bad:#?}");
-}
-
-/// `Simulator::reduce` refuses what the reduced integrator cannot carry,
-/// naming why: a gear train with several meshes (the 5 MW example has
-/// three) and the torque drive (a free train has no static vectors).
-#[test]
-fn reduce_refuses_gear_trains_and_the_torque_drive() {
-    use drivetrain::analysis::reduced::Truncation;
-    use drivetrain::analysis::time_response::Simulator;
-    use drivetrain::model::Drive;
-    let mut nrel = Model::from_json(include_str!("../models/nrel5mw_parallel.json")).unwrap();
-    // Its meshes as linear ones: backlash is refused first (tests/backlash.rs).
-    nrel.meshes.iter_mut().for_each(|m| m.backlash_m = None);
-    let a = Arc::new(Assembly::new(&nrel).unwrap());
-    let mut sim =
-        Simulator::new(a, OperatingPoint::new(1.267, 4.18e6, BearingKind::Roller), 4e-5, MeshModel::Cai, InitialCondition::Static).unwrap();
-    let e = sim.reduce(Truncation::Modes(40), &[]).err().expect("three meshes must be refused");
-    assert!(e.contains("one mesh"), "{e}");
-    let free = Arc::new(Assembly::new(&Model::paper_default().for_torque_drive().unwrap()).unwrap());
-    let mut sim = Simulator::with_drive(
-        free,
-        OperatingPoint::new(100.0, 100.0, BearingKind::Roller),
-        1e-5,
-        MeshModel::Cai,
-        InitialCondition::Static,
-        Drive::Torque,
-    )
-    .unwrap();
-    let e = sim.reduce(Truncation::Modes(40), &[]).err().expect("the torque drive must be refused");
-    assert!(e.contains("speed drive"), "{e}");
 }

@@ -393,7 +393,7 @@ fn check_options(opts: &SimOptions, dt: f64, keep: usize) -> SimOptions {
 /// Every output column of a response, named as its CSV column: the probes,
 /// the first mesh's force, the shaft torques and each contact mesh's force
 /// (the applied torques are inputs and the contact states integers: left out).
-fn columns(r: &TimeResponse) -> Vec<(String, &[f64])> {
+pub(crate) fn columns(r: &TimeResponse) -> Vec<(String, &[f64])> {
     let mut out: Vec<(String, &[f64])> = r.probes.iter().zip(&r.values).map(|(p, v)| (p.column(), v.as_slice())).collect();
     if !r.mesh_force.is_empty() {
         out.push(("mesh_force_n".into(), &r.mesh_force));

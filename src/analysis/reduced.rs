@@ -2,20 +2,26 @@
 //!
 //! The displacement is sought in a Ritz basis Φ: the lowest undamped modes
 //! of the mean-stiffness system (symmetric part, so journal films are
-//! allowed) augmented by the static responses K⁻¹b to every load pattern
-//! the run applies — each mesh's h, the static load and the unbalance
-//! directions — so the quasi-static part of the truncated modes is kept.
-//! Φ is M-orthonormal; M, D, K₀ and h are projected, and the same Newmark
-//! average-acceleration scheme as the full model runs on the small dense
-//! system with the mesh again as a rank-one Sherman–Morrison update.
+//! allowed; a free train's rigid rotation among them) augmented by the
+//! static responses K⁻¹b to every load pattern the run applies — each mesh
+//! term's h (external meshes, planet meshes and planet bearings), the static
+//! load and the unbalance directions — so the quasi-static part of the
+//! truncated modes is kept. Φ is M-orthonormal; M, D, K₀ and every term's h
+//! are projected, and the same Newmark average-acceleration scheme as the
+//! full model runs on the small dense system, the time-varying terms again
+//! as a Woodbury update of rank p (p mesh terms) of the factorised
+//! effective matrix.
+//!
+//! [`ReducedCore`] is the integrator alone: it knows the assembly and the
+//! linear system, not the simulator that drives it
+//! ([`crate::analysis::time_response::Simulator`] holds one as its
+//! reduced-order integrator).
 
-use super::newmark::{LinearSystem, State};
-use super::time_response::{Probe, SimOptions, Simulator, TimeResponse};
+use super::newmark::{LinearSystem, MeshTerm, State};
 use crate::assembly::{dof_index, Assembly, OperatingPoint, UnbalanceLoad};
 use crate::elements::dof;
 use faer::linalg::solvers::{DenseSolveCore, Solve};
 use faer::{Mat, Side};
-use std::sync::Arc;
 
 /// How many modes the basis keeps.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -99,6 +105,56 @@ struct Coefficients {
     dt: f64,
 }
 
+/// The mesh terms of one step: each term's projected h (p vectors of r,
+/// one after another), damping c_j and stiffness k_j at the new time, and
+/// the step's W = E H (p columns of r) and G = HᵀW (p × p, row-major).
+struct StepTerms<'a> {
+    h: &'a [f64],
+    damping: &'a [f64],
+    k: &'a [f64],
+    w: &'a [f64],
+    g: &'a [f64],
+}
+
+/// Solves (I + S G) z = S t in place of `t` for the p × p Woodbury system
+/// (S = diag(s)), Gaussian elimination with partial pivoting in `a`
+/// (p × p scratch). p is the number of mesh terms: small.
+fn woodbury_solve(s: &[f64], g: &[f64], t: &mut [f64], a: &mut [f64]) {
+    let p = s.len();
+    for i in 0..p {
+        for j in 0..p {
+            a[i * p + j] = s[i] * g[i * p + j] + if i == j { 1.0 } else { 0.0 };
+        }
+        t[i] *= s[i];
+    }
+    for c in 0..p {
+        let piv = (c..p).max_by(|&x, &y| a[x * p + c].abs().total_cmp(&a[y * p + c].abs())).expect("c < p");
+        if piv != c {
+            for j in 0..p {
+                a.swap(c * p + j, piv * p + j);
+            }
+            t.swap(c, piv);
+        }
+        let d = a[c * p + c];
+        for i in c + 1..p {
+            let f = a[i * p + c] / d;
+            if f != 0.0 {
+                for j in c..p {
+                    a[i * p + j] -= f * a[c * p + j];
+                }
+                t[i] -= f * t[c];
+            }
+        }
+    }
+    for c in (0..p).rev() {
+        let mut x = t[c];
+        for j in c + 1..p {
+            x -= a[c * p + j] * t[j];
+        }
+        t[c] = x / a[c * p + c];
+    }
+}
+
 /// One Newmark step of the dense reduced system, compiled for the widest
 /// SIMD the machine has (chosen at run time) because the two r×r products
 /// are the whole cost of a reduced step.
@@ -109,12 +165,13 @@ fn reduced_step(
     m_r: Option<&Padded>,
     d_r: &Padded,
     e: &Padded,
-    mesh: Option<(&[f64], f64, &[f64], f64)>,
-    k: f64,
+    terms: StepTerms,
     (q, v, a): (&mut [f64], &mut [f64], &mut [f64]),
     (u1, u2, rhs, qn): (&mut [f64], &mut [f64], &mut [f64], &mut [f64]),
+    (ht, sj, lu): (&mut [f64], &mut [f64], &mut [f64]),
 ) {
     let r = q.len();
+    let p = terms.damping.len();
     let (a0, a1) = (c.a0, c.a1);
     let a2 = 2.0 * a1;
     for i in 0..r {
@@ -132,8 +189,10 @@ fn reduced_step(
         Some(m) => m.mul_add(u1, rhs),
     }
     d_r.mul_add(u2, rhs);
-    if let Some((h, cm, _, _)) = mesh {
+    for j in 0..p {
+        let cm = terms.damping[j];
         if cm != 0.0 {
+            let h = &terms.h[j * r..(j + 1) * r];
             let s = cm * h.iter().zip(u2.iter()).map(|(x, y)| x * y).sum::<f64>();
             for i in 0..r {
                 rhs[i] += s * h[i];
@@ -142,12 +201,23 @@ fn reduced_step(
     }
     qn.iter_mut().for_each(|x| *x = 0.0);
     e.mul_add(rhs, qn);
-    if let Some((h, cm, w, gamma)) = mesh {
-        let sc = k + a1 * cm;
-        let hy: f64 = h.iter().zip(qn.iter()).map(|(x, y)| x * y).sum();
-        let coef = sc * hy / (1.0 + sc * gamma);
-        for i in 0..r {
-            qn[i] -= coef * w[i];
+    if p > 0 {
+        // (Ê + H S Hᵀ)⁻¹ rhs = y − W (I + S G)⁻¹ S Hᵀy, y = E rhs, s_j = k_j + a₁c_j.
+        for j in 0..p {
+            ht[j] = terms.h[j * r..(j + 1) * r].iter().zip(qn.iter()).map(|(x, y)| x * y).sum();
+            sj[j] = terms.k[j] + a1 * terms.damping[j];
+        }
+        if p == 1 {
+            // Sherman–Morrison.
+            ht[0] = sj[0] * ht[0] / (1.0 + sj[0] * terms.g[0]);
+        } else {
+            woodbury_solve(&sj[..p], terms.g, &mut ht[..p], lu);
+        }
+        for j in 0..p {
+            let (z, w) = (ht[j], &terms.w[j * r..(j + 1) * r]);
+            for i in 0..r {
+                qn[i] -= z * w[i];
+            }
         }
     }
     for i in 0..r {
@@ -158,7 +228,7 @@ fn reduced_step(
     }
 }
 
-#[derive(Clone)]
+#[derive(Debug, Clone)]
 pub struct ReducedModel {
     /// Basis, n × r.
     pub basis: Mat<f64>,
@@ -169,12 +239,12 @@ pub struct ReducedModel {
 }
 
 impl Assembly {
-    /// The Ritz basis at operating point `op`.
-    pub fn reduced_basis(&self, op: &OperatingPoint, trunc: Truncation) -> Result<ReducedModel, String> {
-        if self.torsion_is_free() {
-            // Its static vectors K⁻¹b need a torsionally held train.
-            return Err("the reduced integrator needs a torsional support (this train turns freely): use the full order".into());
-        }
+    /// The Ritz basis at operating point `op` for a system whose mesh terms
+    /// are `terms` (the simulator's, planetary springs at its carrier angle).
+    /// A free train (the torque drive) keeps its rigid rotation as the
+    /// lowest mode; a basis that cannot represent it is refused.
+    pub fn reduced_basis(&self, op: &OperatingPoint, trunc: Truncation, terms: &[MeshTerm]) -> Result<ReducedModel, String> {
+        let free = self.torsion_is_free();
         let sys = self.system_at(op)?;
         let n = self.n_dof;
         let ks = Mat::from_fn(n, n, |i, j| 0.5 * (sys.k[(i, j)] + sys.k[(j, i)]));
@@ -205,14 +275,34 @@ impl Assembly {
 
         // Static augmentation vectors K⁻¹b.
         let mut loads: Vec<Vec<f64>> = Vec::new();
-        for m in &self.meshes {
+        for t in terms {
             let mut b = vec![0.0; n];
-            for (k, &d) in m.dofs().iter().enumerate() {
-                b[d] += m.h10_for_torque(op.torque_n_m)[k];
+            for (k, &d) in t.dofs.iter().enumerate() {
+                b[d] += t.h[k];
             }
             loads.push(b);
         }
-        loads.push(self.static_load(op.torque_n_m));
+        // Gravity, and the torques each on its own: a rotor torque that varies
+        // loads the meshes and bearings apart from the weight.
+        loads.push(self.gravity_force());
+        let unit = |i: usize| {
+            let mut b = vec![0.0; n];
+            b[i] = 1.0;
+            b
+        };
+        loads.push(unit(dof_index(self.model.input_node, dof::TZ)));
+        if let Some(g) = self.model.generator_node {
+            loads.push(unit(dof_index(g, dof::TZ)));
+        }
+        // A stage's planet springs turn with the carrier: on the fixed-frame
+        // DOFs (sun, carrier, ring translations) their h at angle θ is a
+        // combination of cos θ and sin θ patterns, so unit loads there span
+        // every angle's static vectors, not only those at the basis's angle.
+        for st in &self.stages {
+            let mut dofs = vec![st.sun_dofs[0], st.sun_dofs[1], st.carrier_dofs[0], st.carrier_dofs[1]];
+            dofs.extend([0, 1].into_iter().filter_map(|d| st.ring_dof(d)));
+            loads.extend(dofs.into_iter().map(unit));
+        }
         for u in &self.model.unbalances {
             for d in [dof::X, dof::Y] {
                 let mut b = vec![0.0; n];
@@ -220,112 +310,88 @@ impl Assembly {
                 loads.push(b);
             }
         }
-        let lu = sys.k.partial_piv_lu();
-        let m = &sys.m;
-        let m_dot = |a: &[f64], b: &[f64]| -> f64 {
-            let mut s = 0.0;
-            for i in 0..n {
-                let mut mb = 0.0;
-                for j in i.saturating_sub(9)..(i + 10).min(n) {
-                    mb += m[(i, j)] * b[j];
-                }
-                s += a[i] * mb;
-            }
-            s
+        // A free train's K is singular along its rigid rotation: solve with
+        // K + σM, σ a hundredth of the first flexible eigenvalue. The
+        // M-orthogonalisation below removes the solution's part along the
+        // kept modes (the rigid one among them); what is left, the truncated
+        // modes' static part, is off by σ/λ_i (< 1e-2·(f₁/f_cut)²).
+        let lu = if free && n > 1 {
+            let sigma = 0.01 * s[1].max(0.0);
+            Mat::from_fn(n, n, |i, j| sys.k[(i, j)] + sigma * sys.m[(i, j)]).partial_piv_lu()
+        } else {
+            sys.k.partial_piv_lu()
+        };
+        let band_m = &self.bands.m;
+        let mut mb = vec![0.0; n];
+        let mut m_dot = |a: &[f64], b: &[f64]| -> f64 {
+            mb.iter_mut().for_each(|x| *x = 0.0);
+            band_m.mul_add(b, &mut mb);
+            a.iter().zip(&mb).map(|(x, y)| x * y).sum()
         };
         let mut augmented = 0;
-        for b in loads {
-            let mut rhs = Mat::from_fn(n, 1, |i, _| b[i]);
-            lu.solve_in_place(&mut rhs);
-            let mut v: Vec<f64> = (0..n).map(|i| rhs[(i, 0)]).collect();
-            let norm0 = m_dot(&v, &v).sqrt();
-            if !(norm0 > 0.0) || !norm0.is_finite() {
-                continue;
-            }
-            for _ in 0..2 {
-                for c in &cols {
-                    let p = m_dot(c, &v);
-                    for i in 0..n {
-                        v[i] -= p * c[i];
+        let mut loads = loads;
+        for level in 0..KRYLOV_LEVELS {
+            let mut next = Vec::new();
+            for mut b in std::mem::take(&mut loads) {
+                if free {
+                    // Inertia relief: the load less what accelerates the rigid
+                    // rotation, b − M r (rᵀb)/(rᵀM r), deforms the train alone.
+                    let c = self.rigid_mode.iter().zip(&b).map(|(x, y)| x * y).sum::<f64>() / self.train_inertia;
+                    for (bi, mr) in b.iter_mut().zip(&self.mass_rigid) {
+                        *bi -= c * mr;
                     }
                 }
+                let mut rhs = Mat::from_fn(n, 1, |i, _| b[i]);
+                lu.solve_in_place(&mut rhs);
+                let mut v: Vec<f64> = (0..n).map(|i| rhs[(i, 0)]).collect();
+                let norm0 = m_dot(&v, &v).sqrt();
+                if !(norm0 > 0.0) || !norm0.is_finite() {
+                    continue;
+                }
+                if level + 1 < KRYLOV_LEVELS {
+                    // The damping force of that static shape, D x: the next
+                    // level's load (the shape's motion through stiff,
+                    // damped elements, which the undamped modes miss).
+                    next.push((0..n).map(|i| (0..n).map(|j| sys.d[(i, j)] * v[j]).sum()).collect());
+                }
+                for _ in 0..2 {
+                    for c in &cols {
+                        let p = m_dot(c, &v);
+                        for i in 0..n {
+                            v[i] -= p * c[i];
+                        }
+                    }
+                }
+                let norm = m_dot(&v, &v).sqrt();
+                // Already in the span: nothing new.
+                if norm > 1e-8 * norm0 {
+                    v.iter_mut().for_each(|x| *x /= norm);
+                    cols.push(v);
+                    augmented += 1;
+                }
             }
-            let norm = m_dot(&v, &v).sqrt();
-            // Already in the span: nothing new.
-            if norm > 1e-8 * norm0 {
-                v.iter_mut().for_each(|x| *x /= norm);
-                cols.push(v);
-                augmented += 1;
+            loads = next;
+        }
+        if free {
+            // The rigid rotation r must lie in the span: its residual after
+            // the M-projection on Φ, relative to its M-norm.
+            let r = &self.rigid_mode;
+            let mut res = r.clone();
+            for c in &cols {
+                let p = m_dot(c, r);
+                for i in 0..n {
+                    res[i] -= p * c[i];
+                }
+            }
+            let rel = (m_dot(&res, &res) / m_dot(r, r)).sqrt();
+            if !(rel <= 1e-6) {
+                return Err(format!(
+                    "the reduced basis ({count} modes, {augmented} static vectors) cannot represent the train's rigid rotation (residual {rel:.2e} of its M-norm): keep more modes"
+                ));
             }
         }
         let r = cols.len();
         Ok(ReducedModel { basis: Mat::from_fn(n, r, |i, j| cols[j][i]), modes: count, augmented, highest_mode_hz: freqs[count - 1] })
-    }
-
-    /// Runs the reduced integration with the same options as [`Assembly::simulate`].
-    pub fn simulate_reduced(
-        self: &Arc<Self>,
-        opts: &SimOptions,
-        trunc: Truncation,
-        mut progress: impl FnMut(f64),
-    ) -> Result<(TimeResponse, ReducedModel), String> {
-        if !opts.torques.is_constant() {
-            return Err("a time-varying torque needs the full-order integrator (the reduced one projects a constant load)".into());
-        }
-        let mut sim = Simulator::new(self.clone(), opts.op, opts.dt, opts.mesh, opts.start)?;
-        sim.set_scheme(opts.scheme)?;
-        let info = sim.reduce(trunc, &[])?;
-        let core = sim.reduced_core().expect("just reduced");
-        let steps = (opts.t_end / opts.dt).round() as usize;
-        let keep = ((opts.keep_last.min(opts.t_end) / opts.dt).round() as usize).min(steps);
-        let first = steps - keep + 1;
-        let rows: Vec<Vec<f64>> = opts.probes.iter().map(|p: &Probe| core.row(dof_index(p.node, p.dof))).collect();
-        let mut values: Vec<Vec<f64>> = rows.iter().map(|_| Vec::with_capacity(keep)).collect();
-        let mut mesh_force = Vec::new();
-        // Shaft torques are linear in (q, q'): project their functionals on the basis.
-        let probes = self.torque_probes();
-        let torque_rows: Vec<(Vec<f64>, Vec<f64>)> = probes.iter().map(|p| (core.functional(&p.q), core.functional(&p.v))).collect();
-        let mut torques: Vec<(String, Vec<f64>)> = probes.iter().map(|p| (p.column(), Vec::with_capacity(keep))).collect();
-        let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(a, b)| a * b).sum::<f64>();
-        let tick = (steps / 100).max(1);
-        for step in 1..=steps {
-            sim.step();
-            if step >= first {
-                let core = sim.reduced_core().expect("reduced");
-                let (q, v) = (core.q(), core.v());
-                for (col, row) in values.iter_mut().zip(&rows) {
-                    col.push(dot(row, q));
-                }
-                if let Some(h) = core.mesh_vector() {
-                    mesh_force.push(sim.last_mesh_stiffness()[0] * dot(h, q));
-                }
-                for ((_, col), (lq, lv)) in torques.iter_mut().zip(&torque_rows) {
-                    col.push(dot(lq, q) + dot(lv, v));
-                }
-            }
-            if step % tick == 0 {
-                progress(step as f64 / steps as f64);
-            }
-        }
-        if sim.reduced_core().expect("reduced").q().iter().any(|x| !x.is_finite()) {
-            return Err("the reduced integration produced a non-finite state".into());
-        }
-        Ok((
-            TimeResponse {
-                dt: opts.dt,
-                t0: first as f64 * opts.dt,
-                probes: opts.probes.clone(),
-                values,
-                mesh_force,
-                torques,
-                contacts: Vec::new(),
-                applied_torques: Vec::new(),
-                steps,
-                contact_unsettled_steps: 0,
-                contact_iterations: 0,
-            },
-            info,
-        ))
     }
 }
 
@@ -357,24 +423,55 @@ fn expand_rows(rows: &[f64], q: &[f64], y: &mut [f64]) {
     }
 }
 
+/// Levels of load-dependent Ritz vectors: 1 the static responses K⁻¹b
+/// alone, 2 also K⁻¹D K⁻¹b.
+const KRYLOV_LEVELS: usize = 3;
+
+/// The relative speed change below which [`ReducedCore::set_speed`] keeps
+/// D_r = D₀_r + Ω G_r at its last speed: the gyroscopic term then lags the
+/// speed by at most 1e-4 of itself (the phase and the unbalance loads use
+/// the exact speed).
+pub const SPEED_STEP: f64 = 1e-4;
+
 /// The factors of one reduced step size: E = (K_r + a₀M_r + a₁D_r)⁻¹, and
-/// the Sherman–Morrison terms of the mesh, W = E h and γ = hᵀW.
+/// the Woodbury terms of the mesh terms, W = E H (p columns of r) and
+/// G = HᵀW (p × p, row-major).
 #[derive(Clone)]
 struct Effective {
     dt: f64,
     e: Padded,
+    /// E column-major (r × r), for W's columns when a term turns.
+    e_dense: Vec<f64>,
     w: Vec<f64>,
-    gamma: f64,
+    g: Vec<f64>,
 }
 
-/// The reduced integrator's state and matrices inside a [`Simulator`]
-/// ([`Simulator::reduce`]): the basis Φ (M-orthonormal), the projected
-/// system at the simulator's operating point, and the reduced state
-/// (q_r, q_r', q_r''), with q = Φ q_r. The basis is built once, at the
-/// operating point of the reduction; an operating-point change re-projects
-/// the new system on it (the Ritz subspace stays a good one while the
-/// speed and loads move moderately; the mesh vector's static response is
-/// for the flank loaded then).
+impl Effective {
+    /// W's columns from `from` on and all of G, for the terms' current h.
+    fn refresh(&mut self, h: &[f64], r: usize, from: usize) {
+        let p = if r == 0 { 0 } else { h.len() / r };
+        self.w.resize(p * r, 0.0);
+        for j in from..p {
+            let w = &mut self.w[j * r..(j + 1) * r];
+            w.iter_mut().for_each(|x| *x = 0.0);
+            gemv_add(&self.e_dense, r, &h[j * r..(j + 1) * r], w);
+        }
+        self.g.resize(p * p, 0.0);
+        for i in 0..p {
+            for j in 0..p {
+                self.g[i * p + j] = h[i * r..(i + 1) * r].iter().zip(&self.w[j * r..(j + 1) * r]).map(|(a, b)| a * b).sum();
+            }
+        }
+    }
+}
+
+/// The reduced-order integrator: the basis Φ (M-orthonormal), the
+/// projected system at the operating point it was last given, and the
+/// reduced state (q_r, q_r', q_r''), with q = Φ q_r. The basis is built
+/// once, at the operating point of the reduction; an operating-point change
+/// re-projects the new system on it (the Ritz subspace stays a good one
+/// while the speed and loads move moderately), a speed change alone only
+/// updates D_r = D₀_r + Ω G_r and the step's factors.
 #[derive(Clone)]
 pub struct ReducedCore {
     n: usize,
@@ -383,6 +480,10 @@ pub struct ReducedCore {
     phi: Vec<f64>,
     m_r: Vec<f64>,
     d_r: Vec<f64>,
+    /// Φᵀ[η]GΦ, the gyroscopic part per rad/s of input speed, and the
+    /// speed D_r is at.
+    g_r: Vec<f64>,
+    speed: f64,
     k_r: Vec<f64>,
     m_identity: bool,
     pm: Padded,
@@ -390,9 +491,14 @@ pub struct ReducedCore {
     /// The nominal step's factors, and those of the last other step size.
     nominal: Effective,
     other: Option<Effective>,
-    /// Projected mesh vector and its damping (one mesh at most).
-    mesh: Option<(Vec<f64>, f64)>,
+    /// Every mesh term's projected h (p vectors of r, one after another)
+    /// and damping along it.
+    term_h: Vec<f64>,
+    term_c: Vec<f64>,
     f_const_r: Vec<f64>,
+    /// A load on top of the constant one, projected (the simulator's
+    /// torque offsets).
+    f_extra_r: Vec<f64>,
     /// Each unbalance with its force directions projected: (Φᵀe_x, Φᵀe_y, load).
     unb: Vec<(Vec<f64>, Vec<f64>, UnbalanceLoad)>,
     /// Current direction (cos, sin) of each unbalance, advanced by a fixed
@@ -407,21 +513,28 @@ pub struct ReducedCore {
     v: Vec<f64>,
     a: Vec<f64>,
     work: (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>),
-    /// Full DOFs whose displacement is expanded after every step (the
-    /// rest only at [`ReducedCore::expand`]), their rows of Φ one after
-    /// another, and the results.
+    /// Woodbury scratch: Hᵀy (p), s (p), the p × p system.
+    wb: (Vec<f64>, Vec<f64>, Vec<f64>),
+    /// Full DOFs whose displacement and velocity are expanded after every
+    /// step (the rest only at [`ReducedCore::expand`]), their rows of Φ one
+    /// after another, and the results.
     watched: Vec<usize>,
     watched_t: Vec<f64>,
     watched_q: Vec<f64>,
+    watched_v: Vec<f64>,
     pub info: ReducedModel,
 }
 
 impl ReducedCore {
-    pub(crate) fn new(
+    /// The integrator on `basis` for system `sys` at input speed `speed`
+    /// [rad/s] (its D holds Ω[η]G at that speed) with constant load
+    /// `f_const`, nominal step `dt`.
+    pub fn new(
         basis: ReducedModel,
         sys: &LinearSystem,
         f_const: &[f64],
         asm: &Assembly,
+        speed: f64,
         dt: f64,
         watched: &[usize],
     ) -> Result<ReducedCore, String> {
@@ -435,6 +548,7 @@ impl ReducedCore {
                 (row(u.x), row(u.y), u)
             })
             .collect::<Vec<_>>();
+        let p = sys.meshes.len();
         let empty = Padded::new(&[], 0);
         let mut core = ReducedCore {
             n,
@@ -442,14 +556,18 @@ impl ReducedCore {
             phi,
             m_r: Vec::new(),
             d_r: Vec::new(),
+            g_r: Vec::new(),
+            speed,
             k_r: Vec::new(),
             m_identity: false,
             pm: empty.clone(),
             pd: empty.clone(),
-            nominal: Effective { dt, e: empty, w: Vec::new(), gamma: 0.0 },
+            nominal: Effective { dt, e: empty, e_dense: Vec::new(), w: Vec::new(), g: Vec::new() },
             other: None,
-            mesh: None,
+            term_h: vec![0.0; p * r],
+            term_c: vec![0.0; p],
             f_const_r: vec![0.0; r],
+            f_extra_r: vec![0.0; r],
             dir: vec![(1.0, 0.0); unb.len()],
             unb,
             since_sync: 0,
@@ -459,12 +577,15 @@ impl ReducedCore {
             v: vec![0.0; r],
             a: vec![0.0; r],
             work: (vec![0.0; r], vec![0.0; r], vec![0.0; r], vec![0.0; r]),
+            wb: (vec![0.0; p], vec![0.0; p], vec![0.0; p * p]),
             watched_t: watched.iter().flat_map(|&i| (0..r).map(move |j| (i, j))).map(|(i, j)| basis.basis[(i, j)]).collect(),
             watched_q: vec![0.0; watched.len()],
+            watched_v: vec![0.0; watched.len()],
             watched: watched.to_vec(),
             info: basis,
         };
-        core.project_system(sys, f_const, dt)?;
+        core.g_r = core.project_matrix(&|x, y| asm.bands.g.mul_add(x, y));
+        core.project_system(sys, f_const, speed, dt)?;
         Ok(core)
     }
 
@@ -485,12 +606,20 @@ impl ReducedCore {
     pub fn v(&self) -> &[f64] {
         &self.v
     }
-    /// The mesh deflection hᵀq = (Φᵀh)ᵀq_r of the one mesh, if any.
-    pub fn mesh_deflection(&self) -> Option<f64> {
-        self.mesh.as_ref().map(|(h, _)| h.iter().zip(&self.q).map(|(a, b)| a * b).sum())
+    /// Deflection hᵀq = (Φᵀh)ᵀq_r of mesh term `j` (its h as last given).
+    pub fn term_deflection(&self, j: usize) -> f64 {
+        self.term_h[j * self.r..(j + 1) * self.r].iter().zip(&self.q).map(|(a, b)| a * b).sum()
     }
-    pub fn mesh_vector(&self) -> Option<&[f64]> {
-        self.mesh.as_ref().map(|(h, _)| h.as_slice())
+
+    /// Its rate hᵀq' of mesh term `j`.
+    pub fn term_velocity(&self, j: usize) -> f64 {
+        self.term_h[j * self.r..(j + 1) * self.r].iter().zip(&self.v).map(|(a, b)| a * b).sum()
+    }
+
+    /// A load of (full DOF, value) pairs on top of the constant load from
+    /// the next step on (replacing the last one).
+    pub fn set_extra_load(&mut self, load: &[(usize, f64)]) {
+        self.f_extra_r = self.functional(load);
     }
 
     /// Φᵀ x.
@@ -506,53 +635,171 @@ impl ReducedCore {
         y
     }
 
-    /// Projects the system's M, D, K₀, mesh and constant load on Φ and
-    /// inverts the effective matrix of step `dt`.
-    pub(crate) fn project_system(&mut self, sys: &LinearSystem, f_const: &[f64], dt: f64) -> Result<(), String> {
+    /// Φᵀ A Φ (column-major r × r) of the operator `apply` (y += A x).
+    fn project_matrix(&self, apply: &dyn Fn(&[f64], &mut [f64])) -> Vec<f64> {
         let (n, r) = (self.n, self.r);
         let cols: Vec<Vec<f64>> = (0..r).map(|j| (0..n).map(|i| self.phi[i * r + j]).collect()).collect();
-        let project = |apply: &dyn Fn(&[f64], &mut [f64])| -> Vec<f64> {
-            // Column-major r×r: Φᵀ A Φ.
-            let mut out = vec![0.0; r * r];
-            let mut ax = vec![0.0; n];
-            for (j, col) in cols.iter().enumerate() {
-                ax.iter_mut().for_each(|x| *x = 0.0);
-                apply(col, &mut ax);
-                for (i, ci) in cols.iter().enumerate() {
-                    out[j * r + i] = ci.iter().zip(&ax).map(|(a, b)| a * b).sum();
+        let mut out = vec![0.0; r * r];
+        let mut ax = vec![0.0; n];
+        for (j, col) in cols.iter().enumerate() {
+            ax.iter_mut().for_each(|x| *x = 0.0);
+            apply(col, &mut ax);
+            for (i, ci) in cols.iter().enumerate() {
+                out[j * r + i] = ci.iter().zip(&ax).map(|(a, b)| a * b).sum();
+            }
+        }
+        out
+    }
+
+    /// Φᵀh of a 10-DOF term vector.
+    fn project_term(&self, dofs: &[usize; 10], h: &[f64; 10], out: &mut [f64]) {
+        out.iter_mut().for_each(|x| *x = 0.0);
+        for (&d, &hk) in dofs.iter().zip(h) {
+            if hk != 0.0 {
+                for (o, pj) in out.iter_mut().zip(&self.phi[d * self.r..(d + 1) * self.r]) {
+                    *o += pj * hk;
                 }
             }
-            out
-        };
-        self.d_r = project(&|x, y| sys.d.mul_add(x, y));
-        self.k_r = project(&|x, y| sys.k0.mul_add(x, y));
-        self.m_r = project(&|x, y| sys.m.mul_add(x, y));
-        if sys.meshes.len() > 1 {
-            return Err("the reduced integrator handles one mesh; use the full order for gear trains".into());
         }
-        self.mesh = sys.meshes.first().map(|mt| {
-            let mut h = vec![0.0; n];
-            for k in 0..10 {
-                h[mt.dofs[k]] += mt.h[k];
-            }
-            (self.project(&h), mt.damping)
-        });
+    }
+
+    /// Projects the system's M, D, K₀, mesh terms and constant load on Φ
+    /// (D at input speed `speed`) and inverts the effective matrix of step
+    /// `dt`. Nothing changes if that fails.
+    pub fn project_system(&mut self, sys: &LinearSystem, f_const: &[f64], speed: f64, dt: f64) -> Result<(), String> {
+        if sys.meshes.len() != self.term_c.len() {
+            return Err(format!("the system has {} mesh terms, the reduced basis was built for {}", sys.meshes.len(), self.term_c.len()));
+        }
+        let mut next = self.clone_shallow();
+        next.d_r = next.project_matrix(&|x, y| sys.d.mul_add(x, y));
+        next.k_r = next.project_matrix(&|x, y| sys.k0.mul_add(x, y));
+        next.m_r = next.project_matrix(&|x, y| sys.m.mul_add(x, y));
+        next.speed = speed;
+        next.set_terms(&sys.meshes);
+        let r = next.r;
         // Φ is M-orthonormal, so M_r = I up to round-off: skip that product.
-        self.m_identity = (0..r).all(|j| (0..r).all(|i| (self.m_r[j * r + i] - if i == j { 1.0 } else { 0.0 }).abs() < 1e-10));
-        self.pm = Padded::new(&self.m_r, r);
-        self.pd = Padded::new(&self.d_r, r);
-        self.f_const_r = self.project(f_const);
-        self.nominal = self.effective(dt)?;
+        next.m_identity = (0..r).all(|j| (0..r).all(|i| (next.m_r[j * r + i] - if i == j { 1.0 } else { 0.0 }).abs() < 1e-10));
+        next.pm = Padded::new(&next.m_r, r);
+        next.pd = Padded::new(&next.d_r, r);
+        next.nominal = next.effective(dt)?;
+        next.other = None;
+        next.f_const_r = next.project(f_const);
+        self.m_r = next.m_r;
+        self.d_r = next.d_r;
+        self.k_r = next.k_r;
+        self.speed = speed;
+        self.term_h = next.term_h;
+        self.term_c = next.term_c;
+        self.m_identity = next.m_identity;
+        self.pm = next.pm;
+        self.pd = next.pd;
+        self.nominal = next.nominal;
         self.other = None;
+        self.f_const_r = next.f_const_r;
         Ok(())
     }
 
+    /// The matrices and terms without the state and watch lists (a scratch
+    /// copy for an all-or-nothing update).
+    fn clone_shallow(&self) -> ReducedCore {
+        ReducedCore {
+            n: self.n,
+            r: self.r,
+            phi: self.phi.clone(),
+            m_r: Vec::new(),
+            d_r: Vec::new(),
+            g_r: self.g_r.clone(),
+            speed: self.speed,
+            k_r: self.k_r.clone(),
+            m_identity: self.m_identity,
+            pm: self.pm.clone(),
+            pd: self.pd.clone(),
+            nominal: self.nominal.clone(),
+            other: None,
+            term_h: self.term_h.clone(),
+            term_c: self.term_c.clone(),
+            f_const_r: Vec::new(),
+            f_extra_r: Vec::new(),
+            unb: Vec::new(),
+            dir: Vec::new(),
+            since_sync: 0,
+            rot: Vec::new(),
+            rot_for: (f64::NAN, f64::NAN),
+            q: Vec::new(),
+            v: Vec::new(),
+            a: Vec::new(),
+            work: Default::default(),
+            wb: Default::default(),
+            watched: Vec::new(),
+            watched_t: Vec::new(),
+            watched_q: Vec::new(),
+            watched_v: Vec::new(),
+            info: self.info.clone(),
+        }
+    }
+
+    /// A new input speed [rad/s] with everything else unchanged (roller
+    /// bearings, same flanks): D_r moves by (Ω − Ω_old)·G_r, and the step's
+    /// factors are recomputed (one r × r inversion, no projection). Nothing
+    /// changes if that fails.
+    pub fn set_speed(&mut self, speed: f64) -> Result<(), String> {
+        // A torque-drive rebase moves the speed a little at every
+        // communication point; an r × r inversion each time would cost more
+        // than the steps between. D_r follows in steps of SPEED_STEP.
+        if (speed - self.speed).abs() <= SPEED_STEP * speed.abs().max(self.speed.abs()) {
+            return Ok(());
+        }
+        let dw = speed - self.speed;
+        let old = std::mem::take(&mut self.d_r);
+        self.d_r = old.iter().zip(&self.g_r).map(|(d, g)| d + dw * g).collect();
+        match self.effective(self.nominal.dt) {
+            Ok(e) => {
+                self.nominal = e;
+                self.other = None;
+                self.pd = Padded::new(&self.d_r, self.r);
+                self.speed = speed;
+                Ok(())
+            }
+            Err(e) => {
+                self.d_r = old;
+                Err(e)
+            }
+        }
+    }
+
+    /// The mesh terms' h (dofs, h, damping) as given: re-projects them and
+    /// the Woodbury terms of both step sizes (planetary springs turned with
+    /// the carrier: from term `from` on).
+    pub fn refresh_terms(&mut self, terms: &[MeshTerm], from: usize) {
+        let r = self.r;
+        let mut h = std::mem::take(&mut self.term_h);
+        for (j, t) in terms.iter().enumerate().skip(from) {
+            self.project_term(&t.dofs, &t.h, &mut h[j * r..(j + 1) * r]);
+            self.term_c[j] = t.damping;
+        }
+        self.nominal.refresh(&h, r, from);
+        if let Some(o) = self.other.as_mut() {
+            o.refresh(&h, r, from);
+        }
+        self.term_h = h;
+    }
+
+    fn set_terms(&mut self, terms: &[MeshTerm]) {
+        let r = self.r;
+        let mut h = vec![0.0; terms.len() * r];
+        for (j, t) in terms.iter().enumerate() {
+            self.project_term(&t.dofs, &t.h, &mut h[j * r..(j + 1) * r]);
+            self.term_c[j] = t.damping;
+        }
+        self.term_h = h;
+    }
+
     /// Only the constant load changed.
-    pub(crate) fn project_load(&mut self, f_const: &[f64]) {
+    pub fn project_load(&mut self, f_const: &[f64]) {
         self.f_const_r = self.project(f_const);
     }
 
-    /// E = (K_r + a₀M_r + a₁D_r)⁻¹ for step `dt`, and W = E h, γ = hᵀW.
+    /// E = (K_r + a₀M_r + a₁D_r)⁻¹ for step `dt`, and W = E H, G = HᵀW.
     fn effective(&self, dt: f64) -> Result<Effective, String> {
         let r = self.r;
         let (a0, a1) = (4.0 / (dt * dt), 2.0 / dt);
@@ -560,29 +807,26 @@ impl ReducedCore {
         let inv = eff.partial_piv_lu().inverse();
         let e: Vec<f64> = (0..r * r).map(|k| inv[(k % r, k / r)]).collect();
         if e.iter().any(|x| !x.is_finite()) {
-            return Err("reduced effective matrix is singular".into());
+            return Err(format!("the reduced effective matrix of step {dt} s is singular"));
         }
-        let mut w = vec![0.0; r];
-        let mut gamma = 0.0;
-        if let Some((h, _)) = &self.mesh {
-            gemv_add(&e, r, h, &mut w);
-            gamma = h.iter().zip(&w).map(|(a, b)| a * b).sum();
-        }
-        Ok(Effective { dt, e: Padded::new(&e, r), w, gamma })
+        let mut eff = Effective { dt, e: Padded::new(&e, r), e_dense: e, w: Vec::new(), g: Vec::new() };
+        eff.refresh(&self.term_h, r, 0);
+        Ok(eff)
     }
 
     /// Takes the full state's projection (q_r = ΦᵀMq, likewise q'), the
     /// reduced acceleration from the reduced equation of motion at `phase`
-    /// with mesh stiffness `k` and load speed `omega`, and writes the
-    /// expansion back into `state` (so the full state lies in the basis).
-    /// With `from_equation` false q_r'' is the projection of q'' instead.
-    pub(crate) fn take_state(
+    /// with mesh stiffnesses `k` (one per term) and load speed `omega`, and
+    /// writes the expansion back into `state` (so the full state lies in
+    /// the basis). With `from_equation` false q_r'' is the projection of
+    /// q'' instead.
+    pub fn take_state(
         &mut self,
         state: &mut State,
         m: &crate::linalg::banded::BandMatrix,
         phase: f64,
         omega: f64,
-        k: f64,
+        k: &[f64],
         from_equation: bool,
     ) -> Result<(), String> {
         let r = self.r;
@@ -591,45 +835,63 @@ impl ReducedCore {
             m.mul_add(x, &mut y);
             core.project(&y)
         };
-        self.q = mq(self, &state.q);
-        self.v = mq(self, &state.v);
-        self.sync(phase);
-        if !from_equation {
-            self.a = mq(self, &state.a);
-            self.expand(state);
-            return Ok(());
-        }
-        let mut res = vec![0.0; r];
-        self.load(omega, &mut res);
-        let neg = |a: &[f64], x: &[f64], res: &mut [f64]| {
-            let mut t = vec![0.0; r];
-            gemv_add(a, r, x, &mut t);
-            for i in 0..r {
-                res[i] -= t[i];
+        let (q, v) = (mq(self, &state.q), mq(self, &state.v));
+        let a = if from_equation {
+            let mut res = vec![0.0; r];
+            self.load_into(omega, &mut res, phase);
+            let neg = |a: &[f64], x: &[f64], res: &mut [f64]| {
+                let mut t = vec![0.0; r];
+                gemv_add(a, r, x, &mut t);
+                for i in 0..r {
+                    res[i] -= t[i];
+                }
+            };
+            neg(&self.d_r, &v, &mut res);
+            neg(&self.k_r, &q, &mut res);
+            for (j, (&kj, &cj)) in k.iter().zip(&self.term_c).enumerate() {
+                let h = &self.term_h[j * r..(j + 1) * r];
+                let s = kj * h.iter().zip(&q).map(|(x, y)| x * y).sum::<f64>() + cj * h.iter().zip(&v).map(|(x, y)| x * y).sum::<f64>();
+                for i in 0..r {
+                    res[i] -= s * h[i];
+                }
             }
+            if self.m_identity {
+                res
+            } else {
+                let mm = Mat::from_fn(r, r, |i, j| self.m_r[j * r + i]);
+                let mut b = Mat::from_fn(r, 1, |i, _| res[i]);
+                mm.partial_piv_lu().solve_in_place(&mut b);
+                (0..r).map(|i| b[(i, 0)]).collect()
+            }
+        } else {
+            mq(self, &state.a)
         };
-        neg(&self.d_r, &self.v, &mut res);
-        neg(&self.k_r, &self.q, &mut res);
-        if let Some((h, c)) = &self.mesh {
-            let s = k * h.iter().zip(&self.q).map(|(x, y)| x * y).sum::<f64>() + c * h.iter().zip(&self.v).map(|(x, y)| x * y).sum::<f64>();
-            for i in 0..r {
-                res[i] -= s * h[i];
-            }
-        }
-        let mm = Mat::from_fn(r, r, |i, j| self.m_r[j * r + i]);
-        let mut b = Mat::from_fn(r, 1, |i, _| res[i]);
-        mm.partial_piv_lu().solve_in_place(&mut b);
-        self.a = (0..r).map(|i| b[(i, 0)]).collect();
-        if self.q.iter().chain(&self.v).chain(&self.a).any(|x| !x.is_finite()) {
+        if q.iter().chain(&v).chain(&a).any(|x: &f64| !x.is_finite()) {
             return Err("the reduced start state is not finite".into());
         }
+        (self.q, self.v, self.a) = (q, v, a);
+        self.sync(phase);
         self.expand(state);
         Ok(())
     }
 
+    /// The load f_r at the unbalance directions of `phase`, without
+    /// touching the running directions.
+    fn load_into(&self, omega: f64, f: &mut [f64], phase: f64) {
+        for ((fi, c), e) in f.iter_mut().zip(&self.f_const_r).zip(&self.f_extra_r) {
+            *fi = c + e;
+        }
+        for (rx, ry, u) in &self.unb {
+            let (a, th) = (u.amplitude(omega), u.angle(phase));
+            add_two_scaled(f, (a * th.cos(), rx), (a * th.sin(), ry));
+        }
+    }
+
     /// The load f_r at the current unbalance directions.
     fn load(&self, omega: f64, f: &mut [f64]) {
-        f.copy_from_slice(&self.f_const_r);
+        for ((fi, c), e) in f.iter_mut().zip(&self.f_const_r).zip(&self.f_extra_r) {
+            *fi = c + e;
+        }
         for ((rx, ry, u), d) in self.unb.iter().zip(&self.dir) {
             let a = u.amplitude(omega);
             add_two_scaled(f, (a * d.0, rx), (a * d.1, ry));
@@ -644,12 +906,40 @@ impl ReducedCore {
         self.since_sync = 0;
     }
 
-    /// One step of size `dt` to input angle `phase` (load speed `omega`,
-    /// mesh stiffness `k` at the new time); updates the watched DOFs of
-    /// `full_q`.
-    pub(crate) fn step(&mut self, dt: f64, phase: f64, omega: f64, k: f64, full_q: &mut [f64]) -> Result<(), String> {
-        let nominal = dt == self.nominal.dt;
-        if nominal && self.since_sync < 1023 {
+    /// The nominal step's size [s].
+    pub fn dt(&self) -> f64 {
+        self.nominal.dt
+    }
+
+    /// One step of the nominal size to input angle `phase` (load speed
+    /// `omega`, mesh-term stiffnesses `k` at the new time); updates the
+    /// watched DOFs of `full` (q and q') and its time. Its factors exist:
+    /// it cannot fail.
+    pub fn step(&mut self, phase: f64, omega: f64, k: &[f64], full: &mut State) {
+        self.step_with(false, phase, omega, k, full);
+    }
+
+    /// [`ReducedCore::step`] of size `dt` (its factors made once per size,
+    /// the only part that can fail).
+    pub fn step_by(&mut self, dt: f64, phase: f64, omega: f64, k: &[f64], full: &mut State) -> Result<(), String> {
+        if dt == self.nominal.dt {
+            self.step(phase, omega, k, full);
+            return Ok(());
+        }
+        if self.other.as_ref().is_none_or(|o| o.dt != dt) {
+            self.other = Some(self.effective(dt)?);
+        }
+        self.step_with(true, phase, omega, k, full);
+        Ok(())
+    }
+
+    fn step_with(&mut self, other: bool, phase: f64, omega: f64, k: &[f64], full: &mut State) {
+        let eff = match (other, &self.other) {
+            (true, Some(o)) => o,
+            _ => &self.nominal,
+        };
+        let dt = eff.dt;
+        if !other && self.since_sync < 1023 {
             if self.rot_for != (omega, dt) {
                 self.rot = self.unb.iter().map(|(_, _, u)| ((u.eta * omega * dt).cos(), (u.eta * omega * dt).sin())).collect();
                 self.rot_for = (omega, dt);
@@ -659,37 +949,40 @@ impl ReducedCore {
             }
             self.since_sync += 1;
         } else {
-            self.sync(phase);
+            for (d, (_, _, u)) in self.dir.iter_mut().zip(&self.unb) {
+                let th = u.angle(phase);
+                *d = (th.cos(), th.sin());
+            }
+            self.since_sync = 0;
         }
-        if !nominal && self.other.as_ref().is_none_or(|o| o.dt != dt) {
-            self.other = Some(self.effective(dt)?);
-        }
-        let eff = if nominal { &self.nominal } else { self.other.as_ref().expect("just set") };
         let mut f = std::mem::take(&mut self.work.2);
         self.load(omega, &mut f);
         let (u1, u2, qn) = (&mut self.work.0, &mut self.work.1, &mut self.work.3);
+        let (ht, sj, lu) = (&mut self.wb.0, &mut self.wb.1, &mut self.wb.2);
         reduced_step(
             Coefficients { a0: 4.0 / (dt * dt), a1: 2.0 / dt, dt },
             if self.m_identity { None } else { Some(&self.pm) },
             &self.pd,
             &eff.e,
-            self.mesh.as_ref().map(|(h, c)| (h.as_slice(), *c, eff.w.as_slice(), eff.gamma)),
-            k,
+            StepTerms { h: &self.term_h, damping: &self.term_c, k, w: &eff.w, g: &eff.g },
             (&mut self.q, &mut self.v, &mut self.a),
             (u1, u2, &mut f, qn),
+            (ht, sj, lu),
         );
         self.work.2 = f;
         if !self.watched.is_empty() {
             expand_rows(&self.watched_t, &self.q, &mut self.watched_q);
-            for (&i, &x) in self.watched.iter().zip(&self.watched_q) {
-                full_q[i] = x;
+            expand_rows(&self.watched_t, &self.v, &mut self.watched_v);
+            for ((&i, &x), &y) in self.watched.iter().zip(&self.watched_q).zip(&self.watched_v) {
+                full.q[i] = x;
+                full.v[i] = y;
             }
         }
-        Ok(())
+        full.t += dt;
     }
 
     /// Writes q = Φq_r, q' = Φq_r', q'' = Φq_r'' into `state`.
-    pub(crate) fn expand(&self, state: &mut State) {
+    pub fn expand(&self, state: &mut State) {
         let r = self.r;
         for i in 0..self.n {
             let row = &self.phi[i * r..(i + 1) * r];
@@ -698,241 +991,5 @@ impl ReducedCore {
             state.v[i] = dot(&self.v);
             state.a[i] = dot(&self.a);
         }
-    }
-}
-
-/// Error of the reduced integration against the full order over a check
-/// run, on the part that vibrates: each signal minus its mean over the
-/// window. (Against max|full| the static offset would hide it: a mesh-force
-/// fluctuation off by 100 % can read as 5e-4.)
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct ReductionError {
-    pub check_time_s: f64,
-    /// Every output: the probes, each mesh's force, the shaft torques.
-    pub signals: Vec<SignalError>,
-    /// Largest relative RMS error of the fluctuating part over the signals.
-    pub worst_rms: f64,
-    /// Largest relative line-amplitude error over the listed lines that
-    /// count (see [`LINE_FLOOR`]).
-    pub worst_line: f64,
-    /// Lines off by more than [`LINE_TOLERANCE`]: "signal: line".
-    pub lines_off: Vec<String>,
-}
-
-/// A listed line is flagged when its reduced amplitude is off by more than this.
-pub const LINE_TOLERANCE: f64 = 0.01;
-/// Lines weaker than this fraction of the signal's strongest listed line
-/// are listed but not flagged (their relative error is noise).
-pub const LINE_FLOOR: f64 = 0.01;
-
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct SignalError {
-    pub name: String,
-    /// RMS of the full order's fluctuating part (the scale) [signal unit].
-    pub rms_full: f64,
-    /// RMS of the difference of the fluctuating parts / `rms_full`.
-    pub rms: f64,
-    /// max |difference of the fluctuating parts| / max |full fluctuation|.
-    pub max: f64,
-    /// The reference's own error: the full order at Δt against Δt/2, RMS
-    /// of the difference of the fluctuating parts / `rms_full`. A reduced
-    /// error below it is below what the full order itself resolves.
-    pub full_dt_rms: f64,
-    pub lines: Vec<LineError>,
-}
-
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct LineError {
-    pub line: String,
-    pub frequency_hz: f64,
-    /// Amplitudes (Hann-windowed DFT at the line's exact frequency).
-    pub full: f64,
-    pub reduced: f64,
-    /// |reduced − full| / full.
-    pub rel: f64,
-    /// |full at Δt/2 − full| / full: the reference's own error at the line.
-    pub full_dt_rel: f64,
-    /// Whether the line is strong enough to be flagged ([`LINE_FLOOR`]).
-    pub counts: bool,
-}
-
-/// Amplitude of the component at `f` [Hz] of `x` sampled at `dt`: a
-/// Hann-windowed DFT evaluated at f itself (not at the nearest bin), so a
-/// line is measured where it is; 2|Σ w x e^{−iωt}| / Σ w.
-pub fn line_amplitude(x: &[f64], dt: f64, f: f64) -> f64 {
-    let n = x.len();
-    if n < 2 {
-        return 0.0;
-    }
-    let mean = x.iter().sum::<f64>() / n as f64;
-    let (mut re, mut im, mut sw) = (0.0, 0.0, 0.0);
-    for (k, &v) in x.iter().enumerate() {
-        let w = 0.5 - 0.5 * (2.0 * std::f64::consts::PI * k as f64 / (n - 1) as f64).cos();
-        let ph = 2.0 * std::f64::consts::PI * f * k as f64 * dt;
-        re += w * (v - mean) * ph.cos();
-        im -= w * (v - mean) * ph.sin();
-        sw += w;
-    }
-    2.0 * (re * re + im * im).sqrt() / sw
-}
-
-impl Assembly {
-    /// The lines a reduced run is checked at, at input speed `speed` [rad/s]:
-    /// 1x of every shaft and the first three harmonics of every mesh.
-    pub fn check_lines(&self, speed: f64) -> Vec<(String, f64)> {
-        let mut lines = Vec::new();
-        for (s, eta) in self.topology.speed_ratio.iter().enumerate() {
-            lines.push((format!("1x shaft {}", s + 1), (eta * speed).abs() / (2.0 * std::f64::consts::PI)));
-        }
-        for (i, m) in self.meshes.iter().enumerate() {
-            let fm = m.geometry.mesh_frequency_hz(speed);
-            for h in 1..=3 {
-                let name = if self.meshes.len() == 1 { format!("{h}x mesh") } else { format!("{h}x mesh {}", i + 1) };
-                lines.push((name, h as f64 * fm));
-            }
-        }
-        lines
-    }
-
-    /// Runs the full and the reduced model side by side for `check_time`
-    /// seconds (same options otherwise) and compares every output's
-    /// fluctuating part and its lines ([`Assembly::check_lines`]; lines with
-    /// fewer than four periods in the window are left out).
-    pub fn reduction_error(self: &Arc<Self>, opts: &SimOptions, trunc: Truncation, check_time: f64) -> Result<ReductionError, String> {
-        let short = SimOptions { t_end: check_time, keep_last: check_time, ..opts.clone() };
-        let full = self.simulate(&short, |_| {})?;
-        let (red, _) = self.simulate_reduced(&short, trunc, |_| {})?;
-        // The full order at Δt/2, sampled at the same times (every second step).
-        let fine = self.simulate(&SimOptions { dt: opts.dt / 2.0, ..short.clone() }, |_| {})?;
-        let every2 = |x: &[f64]| -> Vec<f64> { x.iter().skip(1).step_by(2).copied().collect() };
-        let mut fine_cols: Vec<Vec<f64>> = fine.values.iter().map(|v| every2(v)).collect();
-        if !full.mesh_force.is_empty() {
-            fine_cols.push(every2(&fine.mesh_force));
-        }
-        for (_, t) in &fine.torques {
-            fine_cols.push(every2(t));
-        }
-        let lines: Vec<(String, f64)> = self.check_lines(opts.op.speed_rad_s).into_iter().filter(|(_, f)| *f * check_time >= 4.0).collect();
-        let mut pairs: Vec<(String, &[f64], &[f64])> = Vec::new();
-        for (k, p) in short.probes.iter().enumerate() {
-            pairs.push((p.column(), &full.values[k], &red.values[k]));
-        }
-        if !full.mesh_force.is_empty() {
-            pairs.push(("mesh_force_n".into(), &full.mesh_force, &red.mesh_force));
-        }
-        for ((name, a), (_, b)) in full.torques.iter().zip(&red.torques) {
-            pairs.push((name.clone(), a, b));
-        }
-        let mut signals = Vec::new();
-        let (mut worst_rms, mut worst_line, mut lines_off) = (0.0_f64, 0.0_f64, Vec::new());
-        for ((name, a, b), c) in pairs.into_iter().zip(&fine_cols) {
-            let n = a.len().min(b.len()).min(c.len());
-            let (a, b, c) = (&a[..n], &b[..n], &c[..n]);
-            let (ma, mb) = (a.iter().sum::<f64>() / n as f64, b.iter().sum::<f64>() / n as f64);
-            let (mut ss_a, mut ss_d, mut max_a, mut max_d) = (0.0, 0.0, 0.0_f64, 0.0_f64);
-            for (x, y) in a.iter().zip(b) {
-                let (fa, d) = (x - ma, (y - mb) - (x - ma));
-                ss_a += fa * fa;
-                ss_d += d * d;
-                max_a = max_a.max(fa.abs());
-                max_d = max_d.max(d.abs());
-            }
-            let rms_full = (ss_a / n as f64).sqrt();
-            let rel = |num: f64, den: f64| if den > 0.0 { num / den } else { num };
-            let rms = rel((ss_d / n as f64).sqrt(), rms_full);
-            let max = rel(max_d, max_a);
-            let mc = c.iter().sum::<f64>() / n as f64;
-            let ss_c: f64 = a.iter().zip(c).map(|(x, y)| ((y - mc) - (x - ma)).powi(2)).sum();
-            let full_dt_rms = rel((ss_c / n as f64).sqrt(), rms_full);
-            let mut le: Vec<LineError> = lines
-                .iter()
-                .map(|(line, f)| {
-                    let (fa, fr, fc) = (line_amplitude(a, full.dt, *f), line_amplitude(b, red.dt, *f), line_amplitude(c, full.dt, *f));
-                    LineError {
-                        line: line.clone(),
-                        frequency_hz: *f,
-                        full: fa,
-                        reduced: fr,
-                        rel: rel((fr - fa).abs(), fa),
-                        full_dt_rel: rel((fc - fa).abs(), fa),
-                        counts: false,
-                    }
-                })
-                .collect();
-            let strongest = le.iter().fold(0.0_f64, |m, l| m.max(l.full));
-            for l in &mut le {
-                l.counts = strongest > 0.0 && l.full >= LINE_FLOOR * strongest;
-                if l.counts {
-                    worst_line = worst_line.max(l.rel);
-                    if l.rel > LINE_TOLERANCE {
-                        lines_off.push(format!("{name}: {} ({:.1} Hz) off by {:.1} %", l.line, l.frequency_hz, 100.0 * l.rel));
-                    }
-                }
-            }
-            worst_rms = worst_rms.max(rms);
-            signals.push(SignalError { name, rms_full, rms, max, full_dt_rms, lines: le });
-        }
-        Ok(ReductionError { check_time_s: check_time, signals, worst_rms, worst_line, lines_off })
-    }
-}
-
-impl ReductionError {
-    /// The error table as Markdown: per output, the fluctuating part's RMS
-    /// and max error, and each line's amplitudes and error.
-    pub fn markdown(&self) -> String {
-        let mut s = format!(
-            "Reduced against full order over {} s, on the fluctuating part (signal minus its mean); \"full Δt/2\": the full order at half the step against the full order, the reference's own error:\n\n| output | RMS of fluctuation | RMS error | max error | full Δt/2: RMS | lines: full → reduced (error; full Δt/2) |\n|---|---|---|---|---|---|\n",
-            self.check_time_s
-        );
-        for sig in &self.signals {
-            let lines: Vec<String> = sig
-                .lines
-                .iter()
-                .map(|l| {
-                    format!(
-                        "{} {:.3e} → {:.3e} ({:.2} %; {:.2} %{})",
-                        l.line,
-                        l.full,
-                        l.reduced,
-                        100.0 * l.rel,
-                        100.0 * l.full_dt_rel,
-                        if l.counts { "" } else { ", weak" }
-                    )
-                })
-                .collect();
-            s += &format!(
-                "| {} | {:.3e} | {:.2} % | {:.2} % | {:.2} % | {} |\n",
-                sig.name,
-                sig.rms_full,
-                100.0 * sig.rms,
-                100.0 * sig.max,
-                100.0 * sig.full_dt_rms,
-                lines.join("; ")
-            );
-        }
-        s += &format!(
-            "\nWorst: RMS error {:.2} % of the fluctuation; line error {:.2} % (lines at least {} % of the signal's strongest; tolerance {} %).\n",
-            100.0 * self.worst_rms,
-            100.0 * self.worst_line,
-            100.0 * LINE_FLOOR,
-            100.0 * LINE_TOLERANCE
-        );
-        if let Some(w) = self.warning() {
-            s += &format!("\n{w}");
-        }
-        s
-    }
-
-    /// The warning for the lines off by more than [`LINE_TOLERANCE`], one
-    /// per line, if any.
-    pub fn warning(&self) -> Option<String> {
-        if self.lines_off.is_empty() {
-            return None;
-        }
-        let mut s = format!("WARNING: {} listed line(s) off by more than {} %:\n", self.lines_off.len(), 100.0 * LINE_TOLERANCE);
-        for l in &self.lines_off {
-            s += &format!("- {l}\n");
-        }
-        Some(s)
     }
 }

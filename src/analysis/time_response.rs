@@ -9,6 +9,38 @@
 
 use super::newmark::{Backlash, Contacts, LinearSystem, MeshTerm, Scheme, Scratch, State, StepFactors};
 use super::reduced::{ReducedCore, ReducedModel, Truncation};
+
+/// The integrator a [`Simulator`] steps with; the simulator holds the
+/// physics both share (operating point, loads, mesh stiffnesses, carrier
+/// angle, contact states).
+#[derive(Clone)]
+enum Integrator {
+    /// The banded full-order system.
+    Full(FullOrder),
+    /// The modal-reduced one ([`Simulator::reduce`]).
+    Reduced(Box<ReducedCore>),
+}
+
+/// The full order's factors (the nominal step's, and those of one other
+/// size: the FMU's remainder step), its scratch, and the step's load with
+/// generalized-α's lagged part.
+#[derive(Clone)]
+struct FullOrder {
+    factors: StepFactors,
+    other: Option<StepFactors>,
+    scratch: Scratch,
+    lag: Vec<f64>,
+}
+
+/// Which integrator a run ([`SimOptions`]) uses.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Order {
+    /// The banded full-order system.
+    #[default]
+    Full,
+    /// The modal-reduced system with this basis ([`crate::analysis::reduced`]).
+    Reduced(Truncation),
+}
 use super::signal::TorqueInputs;
 use crate::assembly::{dof_index, mesh_dot, Assembly, OperatingPoint, UnbalanceLoad};
 use crate::elements::bearing::{BearingCoefficients, BearingKind};
@@ -81,9 +113,7 @@ pub struct Simulator {
     mesh_model: MeshModel,
     dt: f64,
     sys: LinearSystem,
-    factors: StepFactors,
-    /// Factorisation for a step of another size (the FMU's remainder step).
-    other: Option<StepFactors>,
+    integrator: Integrator,
     /// Gravity, torques and (journal) the films' static terms f₀ + K e₀.
     f_const: Vec<f64>,
     /// (x DOF, y DOF, U [kg·m], phase [rad], η of its shaft).
@@ -99,13 +129,8 @@ pub struct Simulator {
     /// Time accepted by [`Simulator::advance`] but not yet integrated [s]:
     /// a communication step shorter than [`MIN_STEP_FRACTION`]·Δt waits for the next.
     pub carry: f64,
-    scratch: Scratch,
     f: Vec<f64>,
     k: Vec<f64>,
-    /// The reduced-order integrator, when [`Simulator::reduce`] chose it.
-    reduced: Option<Box<ReducedCore>>,
-    /// Set by [`Simulator::install`]: the reduced core must re-project.
-    system_changed: bool,
     /// Turn index (input angle × rate / [`STAGE_TURN_RAD`], rounded) the
     /// stages' springs were last set at; `None`: not yet.
     stage_bin: Option<i64>,
@@ -121,8 +146,6 @@ pub struct Simulator {
     torque_offset: (f64, f64),
     /// The integration scheme (every factorisation is of it).
     scheme: Scheme,
-    /// The step's load with generalized-α's lagged part.
-    lag: Vec<f64>,
 }
 
 impl Assembly {
@@ -289,18 +312,14 @@ impl Simulator {
             mesh_model,
             dt,
             sys,
-            factors,
-            other: None,
+            integrator: Integrator::Full(FullOrder { factors, other: None, scratch: Scratch::new(n, r), lag: vec![0.0; n] }),
             f_const,
             unbalances,
             state: State { t: 0.0, q: vec![0.0; n], v: vec![0.0; n], a: vec![0.0; n] },
             phase: 0.0,
             carry: 0.0,
-            scratch: Scratch::new(n, r),
             f: vec![0.0; n],
             k: vec![0.0; r],
-            reduced: None,
-            system_changed: false,
             stage_bin: None,
             stage_rate: asm_stage_rate(&sim_asm),
             stage_buf: sim_asm.stages.iter().flat_map(|st| st.springs(0.0, 1.0)).collect(),
@@ -308,7 +327,6 @@ impl Simulator {
             contacts,
             torque_offset: (0.0, 0.0),
             scheme: Scheme::Newmark,
-            lag: vec![0.0; n],
         };
         sim.follow_carrier(0.0);
         sim.start(start)?;
@@ -334,11 +352,11 @@ impl Simulator {
     /// Integrates with step `dt` [s] from the next step on (refactorises;
     /// the state is kept). Full order only.
     pub fn set_step(&mut self, dt: f64) -> Result<(), String> {
-        if self.reduced.is_some() {
+        let Integrator::Full(full) = &mut self.integrator else {
             return Err(format!("time step {dt} s: the reduced integrator's step is fixed by its basis; use the full order"));
-        }
-        self.factors = self.sys.factorise_with(dt, self.scheme)?;
-        self.other = None;
+        };
+        full.factors = self.sys.factorise_with(dt, self.scheme)?;
+        full.other = None;
         self.dt = dt;
         Ok(())
     }
@@ -350,11 +368,11 @@ impl Simulator {
         if scheme == self.scheme {
             return Ok(());
         }
-        if self.reduced.is_some() && scheme != Scheme::Newmark {
+        let Integrator::Full(full) = &mut self.integrator else {
             return Err(format!("integrator {scheme}: the reduced integrator is Newmark's; use the full order"));
-        }
-        self.factors = self.sys.factorise_with(self.dt, scheme)?;
-        self.other = None;
+        };
+        full.factors = self.sys.factorise_with(self.dt, scheme)?;
+        full.other = None;
         self.scheme = scheme;
         self.refresh_acceleration()
     }
@@ -406,14 +424,9 @@ impl Simulator {
     /// on the basis, and expands it back).
     pub fn refresh_acceleration(&mut self) -> Result<(), String> {
         self.load_at(self.phase);
-        if let Some(core) = self.reduced.as_mut() {
-            if std::mem::take(&mut self.system_changed) {
-                core.project_system(&self.sys, &self.f_const, self.dt)?;
-            } else {
-                core.project_load(&self.f_const);
-            }
-            let k = self.k.first().copied().unwrap_or(0.0);
-            return core.take_state(&mut self.state, &self.sys.m, self.phase, self.op.speed_rad_s, k, true);
+        if let Integrator::Reduced(core) = &mut self.integrator {
+            core.project_load(&self.f_const);
+            return core.take_state(&mut self.state, &self.sys.m, self.phase, self.op.speed_rad_s, &self.k, true);
         }
         self.state.a = match &self.contacts {
             None => self.sys.initial_acceleration(&self.state.q, &self.state.v, &self.k, &self.f)?,
@@ -423,36 +436,42 @@ impl Simulator {
     }
 
     /// Switches to the reduced-order integrator with a basis of `trunc`
-    /// built at the current operating point (speed drive, one mesh at most;
-    /// see [`crate::analysis::reduced`]). The state is projected on the
-    /// basis. `watched`: full DOFs whose displacement `state.q` carries after
-    /// every internal step (for per-step statistics); the whole state is
-    /// expanded at the end of each [`Simulator::advance`].
+    /// built at the current operating point and carrier angle (either
+    /// drive, any number of meshes and planetary stages; not teeth that
+    /// separate; see [`crate::analysis::reduced`]). The state is projected
+    /// on the basis. `watched`: full DOFs whose displacement and velocity
+    /// `state` carries after every internal step (for per-step outputs);
+    /// the whole state is expanded at the end of each
+    /// [`Simulator::advance`]. Nothing changes if it fails.
     pub fn reduce(&mut self, trunc: Truncation, watched: &[usize]) -> Result<ReducedModel, String> {
         if self.scheme != Scheme::Newmark {
             return Err(format!("integrator {}: the reduced integrator is Newmark's; use the full order", self.scheme));
-        }
-        if self.drive == Drive::Torque {
-            return Err("the reduced integrator needs the speed drive (its static vectors need a torsionally held train)".into());
         }
         if let Some(field) = self.asm.contact_field() {
             return Err(format!(
                 "{field} is set: the reduced integrator's modal basis cannot follow teeth that separate; use the full order"
             ));
         }
-        let basis = self.asm.reduced_basis(&self.op, trunc)?;
-        let mut core = ReducedCore::new(basis, &self.sys, &self.f_const, &self.asm, self.dt, watched)?;
+        if let Some(&i) = watched.iter().find(|&&i| i >= self.asm.n_dof) {
+            return Err(format!("watched DOF {i}: the model has {} DOFs", self.asm.n_dof));
+        }
+        let basis = self.asm.reduced_basis(&self.op, trunc, &self.sys.meshes)?;
+        let mut core = ReducedCore::new(basis, &self.sys, &self.f_const, &self.asm, self.op.speed_rad_s, self.dt, watched)?;
         self.load_at(self.phase);
-        let k = self.k.first().copied().unwrap_or(0.0);
-        core.take_state(&mut self.state, &self.sys.m, self.phase, self.op.speed_rad_s, k, true)?;
+        let mut state = self.state.clone();
+        core.take_state(&mut state, &self.sys.m, self.phase, self.op.speed_rad_s, &self.k, true)?;
+        self.state = state;
         let info = core.info.clone();
-        self.reduced = Some(Box::new(core));
+        self.integrator = Integrator::Reduced(Box::new(core));
         Ok(info)
     }
 
     /// The reduced-order core, if the simulator runs reduced.
     pub fn reduced_core(&self) -> Option<&ReducedCore> {
-        self.reduced.as_deref()
+        match &self.integrator {
+            Integrator::Reduced(c) => Some(c),
+            Integrator::Full(_) => None,
+        }
     }
 
     /// Replaces the state (a saved one); reduced order: projected on the
@@ -464,9 +483,8 @@ impl Simulator {
         self.load_at(self.phase);
         self.state = state;
         self.settle_contacts();
-        if let Some(core) = self.reduced.as_mut() {
-            let k = self.k.first().copied().unwrap_or(0.0);
-            core.take_state(&mut self.state, &self.sys.m, self.phase, self.op.speed_rad_s, k, false)?;
+        if let Integrator::Reduced(core) = &mut self.integrator {
+            core.take_state(&mut self.state, &self.sys.m, self.phase, self.op.speed_rad_s, &self.k, false)?;
         }
         Ok(())
     }
@@ -503,9 +521,17 @@ impl Simulator {
             b += count;
         }
         self.set_stage_gravity(phi);
-        self.sys.refresh_woodbury(&mut self.factors, first);
-        if let Some(o) = self.other.as_mut() {
-            self.sys.refresh_woodbury(o, first);
+        match &mut self.integrator {
+            Integrator::Full(full) => {
+                self.sys.refresh_woodbury(&mut full.factors, first);
+                if let Some(o) = full.other.as_mut() {
+                    self.sys.refresh_woodbury(o, first);
+                }
+            }
+            Integrator::Reduced(core) => {
+                core.refresh_terms(&self.sys.meshes, first);
+                core.project_load(&self.f_const);
+            }
         }
     }
 
@@ -537,6 +563,25 @@ impl Simulator {
 
     /// Mesh stiffnesses and load at input-shaft angle `phi` into `self.k`, `self.f`.
     fn load_at(&mut self, phi: f64) {
+        self.stiffness_at(phi);
+        self.f.copy_from_slice(&self.f_const);
+        if self.torque_offset != (0.0, 0.0) {
+            let (d_in, d_gen) = self.torque_offset;
+            self.f[dof_index(self.asm.model.input_node, dof::TZ)] += d_in;
+            if let Some(g) = self.asm.model.generator_node {
+                self.f[dof_index(g, dof::TZ)] -= self.asm.spin_sense(g) * d_gen;
+            }
+        }
+        let w = self.op.speed_rad_s;
+        for u in &self.unbalances {
+            let (fx, fy) = u.force(w, phi);
+            self.f[u.x] += fx;
+            self.f[u.y] += fy;
+        }
+    }
+
+    /// Every mesh term's stiffness at input-shaft angle `phi` into `self.k`.
+    fn stiffness_at(&mut self, phi: f64) {
         for i in 0..self.asm.meshes.len() {
             self.k[i] = self.asm.mesh_stiffness(i, self.mesh_model, phi);
         }
@@ -551,20 +596,6 @@ impl Simulator {
                     j += 1;
                 }
             }
-        }
-        self.f.copy_from_slice(&self.f_const);
-        if self.torque_offset != (0.0, 0.0) {
-            let (d_in, d_gen) = self.torque_offset;
-            self.f[dof_index(self.asm.model.input_node, dof::TZ)] += d_in;
-            if let Some(g) = self.asm.model.generator_node {
-                self.f[dof_index(g, dof::TZ)] -= self.asm.spin_sense(g) * d_gen;
-            }
-        }
-        let w = self.op.speed_rad_s;
-        for u in &self.unbalances {
-            let (fx, fy) = u.force(w, phi);
-            self.f[u.x] += fx;
-            self.f[u.y] += fy;
         }
     }
 
@@ -582,6 +613,13 @@ impl Simulator {
             return Err("a generator torque needs the model's generator_node".into());
         }
         self.torque_offset = (d_input, d_generator);
+        if let Integrator::Reduced(core) = &mut self.integrator {
+            let mut extra = vec![(dof_index(self.asm.model.input_node, dof::TZ), d_input)];
+            if let Some(g) = self.asm.model.generator_node {
+                extra.push((dof_index(g, dof::TZ), -self.asm.spin_sense(g) * d_generator));
+            }
+            core.set_extra_load(&extra);
+        }
         Ok(())
     }
 
@@ -605,34 +643,34 @@ impl Simulator {
     #[inline]
     pub fn step(&mut self) {
         let phi = self.phase + self.op.speed_rad_s * self.dt;
-        if self.reduced.is_some() {
-            // The nominal step size has its factors: no error is possible.
-            let _ = self.reduced_step(self.dt, phi);
-            return;
-        }
-        let lagged = self.sys.lagged_load(&self.factors, &self.state, &self.f, &self.k, self.contacts.as_ref(), &mut self.scratch, &mut self.lag);
-        self.follow_carrier(phi);
-        self.load_at(phi);
-        let f = step_load(lagged, &mut self.lag, &self.f);
-        match self.contacts.as_mut() {
-            None => self.sys.step(&self.factors, &mut self.state, f, &self.k, &mut self.scratch),
-            Some(ct) => self.sys.step_contact(&mut self.factors, &mut self.state, f, &self.k, ct, &mut self.scratch),
+        match &mut self.integrator {
+            Integrator::Reduced(_) => {
+                self.follow_carrier(phi);
+                self.stiffness_at(phi);
+                let Integrator::Reduced(core) = &mut self.integrator else { unreachable!("matched above") };
+                core.step(phi, self.op.speed_rad_s, &self.k, &mut self.state);
+            }
+            Integrator::Full(full) => {
+                let lagged = self.sys.lagged_load(
+                    &full.factors,
+                    &self.state,
+                    &self.f,
+                    &self.k,
+                    self.contacts.as_ref(),
+                    &mut full.scratch,
+                    &mut full.lag,
+                );
+                self.follow_carrier(phi);
+                self.load_at(phi);
+                let Integrator::Full(full) = &mut self.integrator else { unreachable!("matched above") };
+                let f = step_load(lagged, &mut full.lag, &self.f);
+                match self.contacts.as_mut() {
+                    None => self.sys.step(&full.factors, &mut self.state, f, &self.k, &mut full.scratch),
+                    Some(ct) => self.sys.step_contact(&mut full.factors, &mut self.state, f, &self.k, ct, &mut full.scratch),
+                }
+            }
         }
         self.phase = phi;
-    }
-
-    /// Reduced order: one step of size `h` to input angle `phi`, the mesh
-    /// stiffness at the new time kept for [`Simulator::last_mesh_stiffness`].
-    fn reduced_step(&mut self, h: f64, phi: f64) -> Result<(), String> {
-        if let Some(k) = self.k.first_mut() {
-            *k = self.asm.mesh_stiffness(0, self.mesh_model, phi);
-        }
-        let k = self.k.first().copied().unwrap_or(0.0);
-        let core = self.reduced.as_mut().expect("reduced order");
-        core.step(h, phi, self.op.speed_rad_s, k, &mut self.state.q)?;
-        self.state.t += h;
-        self.phase = phi;
-        Ok(())
     }
 
     /// One step of size `h` (its factorisation cached for repeated use).
@@ -642,23 +680,32 @@ impl Simulator {
             return Ok(());
         }
         let phi = self.phase + self.op.speed_rad_s * h;
-        if self.reduced.is_some() {
-            return self.reduced_step(h, phi);
+        match &mut self.integrator {
+            Integrator::Reduced(_) => {
+                self.follow_carrier(phi);
+                self.stiffness_at(phi);
+                let Integrator::Reduced(core) = &mut self.integrator else { unreachable!("matched above") };
+                core.step_by(h, phi, self.op.speed_rad_s, &self.k, &mut self.state)?;
+            }
+            Integrator::Full(full) => {
+                if full.other.as_ref().is_none_or(|f| f.dt != h) {
+                    full.other = Some(self.sys.factorise_with(h, self.scheme)?);
+                }
+                let fac = full.other.as_ref().expect("just set");
+                let lagged =
+                    self.sys.lagged_load(fac, &self.state, &self.f, &self.k, self.contacts.as_ref(), &mut full.scratch, &mut full.lag);
+                self.follow_carrier(phi);
+                self.load_at(phi);
+                let Integrator::Full(full) = &mut self.integrator else { unreachable!("matched above") };
+                let mut fac = full.other.take().expect("just set");
+                let f = step_load(lagged, &mut full.lag, &self.f);
+                match self.contacts.as_mut() {
+                    None => self.sys.step(&fac, &mut self.state, f, &self.k, &mut full.scratch),
+                    Some(ct) => self.sys.step_contact(&mut fac, &mut self.state, f, &self.k, ct, &mut full.scratch),
+                }
+                full.other = Some(fac);
+            }
         }
-        if self.other.as_ref().is_none_or(|f| f.dt != h) {
-            self.other = Some(self.sys.factorise_with(h, self.scheme)?);
-        }
-        let fac = self.other.as_ref().expect("just set");
-        let lagged = self.sys.lagged_load(fac, &self.state, &self.f, &self.k, self.contacts.as_ref(), &mut self.scratch, &mut self.lag);
-        self.follow_carrier(phi);
-        self.load_at(phi);
-        let mut fac = self.other.take().expect("just set");
-        let f = step_load(lagged, &mut self.lag, &self.f);
-        match self.contacts.as_mut() {
-            None => self.sys.step(&fac, &mut self.state, f, &self.k, &mut self.scratch),
-            Some(ct) => self.sys.step_contact(&mut fac, &mut self.state, f, &self.k, ct, &mut self.scratch),
-        }
-        self.other = Some(fac);
         self.phase = phi;
         Ok(())
     }
@@ -701,7 +748,7 @@ impl Simulator {
             self.step_by(rest).map_err(|e| format!("remainder step {rest} s: {e}"))?;
             each(self);
         }
-        if let Some(core) = &self.reduced {
+        if let Integrator::Reduced(core) = &self.integrator {
             core.expand(&mut self.state);
         }
         if self.state.q.iter().chain(&self.state.v).any(|x| !x.is_finite()) {
@@ -718,6 +765,10 @@ impl Simulator {
     /// `q' −= ω_rb r`, `q −= φ_rb r`, `Ω_ref += ω_rb`, `φ += φ_rb`, and
     /// updates the operating point to the new Ω_ref. Returns ω_rb [rad/s].
     pub fn rebase(&mut self) -> Result<f64, String> {
+        if let Integrator::Reduced(core) = &self.integrator {
+            // Between communication points only the watched DOFs are current.
+            core.expand(&mut self.state);
+        }
         let (w_rb, phi_rb) = (self.rigid_speed(), self.rigid_angle());
         let r = &self.asm.rigid_mode;
         for i in 0..r.len() {
@@ -727,6 +778,13 @@ impl Simulator {
             }
         }
         self.phase += phi_rb;
+        if matches!(self.integrator, Integrator::Reduced(_)) {
+            self.stiffness_at(self.phase);
+        }
+        if let Integrator::Reduced(core) = &mut self.integrator {
+            // The rigid rotation lies in the basis: the state stays in it.
+            core.take_state(&mut self.state, &self.sys.m, self.phase, self.op.speed_rad_s, &self.k, false)?;
+        }
         let speed = self.op.speed_rad_s + w_rb;
         let limit = 10.0 * self.asm.model.rated_input_speed_rad_s.unwrap_or(100.0);
         if !(speed.abs() <= limit) {
@@ -800,11 +858,21 @@ impl Simulator {
         reactions: Option<Vec<nalgebra::Vector2<f64>>>,
     ) -> Result<(), String> {
         let (sys, f_const) = self.asm.linear_system_with(&op, &terms);
-        self.factors = sys.factorise_with(self.dt, self.scheme)?;
+        // A new speed alone on roller bearings with the flanks kept changes
+        // only D = C + Ω[η]G: the reduced core updates its projection.
+        let speed_only = op.bearings == BearingKind::Roller
+            && self.op.bearings == BearingKind::Roller
+            && (op.torque_n_m < 0.0) == (self.op.torque_n_m < 0.0);
+        match &mut self.integrator {
+            Integrator::Full(full) => {
+                full.factors = sys.factorise_with(self.dt, self.scheme)?;
+                full.other = None;
+            }
+            Integrator::Reduced(core) if speed_only => core.set_speed(op.speed_rad_s)?,
+            Integrator::Reduced(core) => core.project_system(&sys, &f_const, op.speed_rad_s, self.dt)?,
+        }
         self.sys = sys;
-        self.system_changed = true;
         self.f_const = f_const;
-        self.other = None;
         self.bearing_terms = terms;
         self.reactions = reactions;
         self.op = op;
@@ -878,7 +946,6 @@ impl Simulator {
     }
 }
 
-/// Largest |η| of a stage's carrier, 0 without stages.
 /// A step's load: `f` at t_{n+1}, plus generalized-α's lagged part `lag`
 /// when `lagged` (the sum kept in `lag`).
 #[inline]
@@ -892,6 +959,7 @@ fn step_load<'a>(lagged: bool, lag: &'a mut [f64], f: &'a [f64]) -> &'a [f64] {
     lag
 }
 
+/// Largest |η| of a stage's carrier, 0 without stages.
 fn asm_stage_rate(asm: &Assembly) -> f64 {
     asm.stages.iter().map(|st| st.eta_carrier.abs()).fold(0.0, f64::max)
 }
@@ -932,7 +1000,10 @@ impl Simulator {
         if let (Some(ct), Some(_)) = (&self.contacts, &m.backlash) {
             return ct.force[i];
         }
-        let (d, v) = (mesh_dot(&m.h, &m.dofs, &self.state.q), mesh_dot(&m.h, &m.dofs, &self.state.v));
+        let (d, v) = match &self.integrator {
+            Integrator::Reduced(core) => (core.term_deflection(i), core.term_velocity(i)),
+            Integrator::Full(_) => (mesh_dot(&m.h, &m.dofs, &self.state.q), mesh_dot(&m.h, &m.dofs, &self.state.v)),
+        };
         let bearing = j % crate::elements::planetary::SPRINGS_PER_PLANET >= 2;
         self.k[i] * d + if bearing { m.damping * v } else { 0.0 }
     }
@@ -996,14 +1067,19 @@ impl Simulator {
 
     /// Deflection bᵀq [m] of planetary spring `j` (as [`Simulator::stage_spring_force`]).
     pub fn stage_spring_deflection(&self, j: usize) -> f64 {
-        self.sys.meshes.get(self.asm.meshes.len() + j).map_or(f64::NAN, |m| mesh_dot(&m.h, &m.dofs, &self.state.q))
+        let i = self.asm.meshes.len() + j;
+        match (&self.integrator, self.sys.meshes.get(i)) {
+            (_, None) => f64::NAN,
+            (Integrator::Reduced(core), Some(_)) => core.term_deflection(i),
+            (Integrator::Full(_), Some(m)) => mesh_dot(&m.h, &m.dofs, &self.state.q),
+        }
     }
 
     /// Mesh deflection hᵀq of mesh `i` [m].
     pub fn mesh_deflection(&self, i: usize) -> f64 {
-        if let Some(d) = self.reduced.as_ref().and_then(|c| c.mesh_deflection()) {
-            // Reduced order (one mesh): (Φᵀh)ᵀq_r, current after every step.
-            return d;
+        if let Integrator::Reduced(core) = &self.integrator {
+            // (Φᵀh)ᵀq_r, current after every step.
+            return core.term_deflection(i);
         }
         let m = &self.sys.meshes[i];
         mesh_dot(&m.h, &m.dofs, &self.state.q)
@@ -1025,6 +1101,8 @@ pub struct SimOptions {
     pub torques: TorqueInputs,
     /// The integration scheme.
     pub scheme: Scheme,
+    /// Full or reduced order.
+    pub order: Order,
 }
 
 /// Stored outputs: uniformly sampled at `dt` from `t0`.
@@ -1044,6 +1122,8 @@ pub struct TimeResponse {
     /// Input and generator torque applied [N·m], when they vary in time.
     pub applied_torques: Vec<(String, Vec<f64>)>,
     pub steps: usize,
+    /// The reduced run's basis, if the run was reduced.
+    pub reduced: Option<ReducedModel>,
     /// Steps whose contact active set did not settle within the cap, and
     /// the active-set solves of the whole run (0 without backlash).
     pub contact_unsettled_steps: u64,
@@ -1074,8 +1154,9 @@ impl TimeResponse {
 }
 
 impl Assembly {
-    /// Runs the full-order time integration; `progress` is called with the
-    /// fraction done about a hundred times.
+    /// Runs the time integration of the options' order (full or reduced:
+    /// one loop, one set of checks); `progress` is called with the fraction
+    /// done about a hundred times.
     pub fn simulate(self: &Arc<Self>, opts: &SimOptions, mut progress: impl FnMut(f64)) -> Result<TimeResponse, String> {
         if !(opts.t_end.is_finite() && opts.t_end > 0.0) {
             return Err(format!("end time {} s must be > 0", opts.t_end));
@@ -1098,10 +1179,22 @@ impl Assembly {
         let keep = ((opts.keep_last.min(opts.t_end) / opts.dt).round() as usize).min(steps);
         let first = steps - keep + 1; // step index of the first stored sample
         let idx: Vec<usize> = opts.probes.iter().map(|p| dof_index(p.node, p.dof)).collect();
+        let probes = self.torque_probes();
+        let reduced = match opts.order {
+            Order::Full => None,
+            Order::Reduced(trunc) => {
+                // The stored outputs read these DOFs of q and q' every step.
+                let mut watched: Vec<usize> = idx.clone();
+                for p in &probes {
+                    watched.extend(p.q.iter().chain(&p.v).map(|&(i, _)| i));
+                }
+                watched.sort_unstable();
+                watched.dedup();
+                Some(sim.reduce(trunc, &watched)?)
+            }
+        };
         let mut values: Vec<Vec<f64>> = idx.iter().map(|_| Vec::with_capacity(keep)).collect();
         let mut mesh_force = Vec::with_capacity(if self.meshes.is_empty() { 0 } else { keep });
-        let mesh = self.meshes.first().map(|m| (m.dofs(), m.h10_for_torque(opts.op.torque_n_m)));
-        let probes = self.torque_probes();
         let mut torques: Vec<(String, Vec<f64>)> = probes.iter().map(|p| (p.column(), Vec::with_capacity(keep))).collect();
         let tick = (steps / 100).max(1);
         let names = self.mesh_term_names();
@@ -1144,12 +1237,11 @@ impl Assembly {
                 for (col, &i) in values.iter_mut().zip(&idx) {
                     col.push(sim.state.q[i]);
                 }
-                if let Some((dofs, h)) = &mesh {
+                if !self.meshes.is_empty() {
                     if sim.contact(0).is_some() {
                         mesh_force.push(sim.mesh_force(0));
                     } else {
-                        let delta = mesh_dot(h, dofs, &sim.state.q);
-                        mesh_force.push(sim.k[0] * delta);
+                        mesh_force.push(sim.k[0] * sim.mesh_deflection(0));
                     }
                 }
                 for ((_, col), p) in torques.iter_mut().zip(&probes) {
@@ -1162,6 +1254,9 @@ impl Assembly {
             if drive == Drive::Torque && n % rebase_every == 0 {
                 sim.rebase().map_err(|e| format!("at t = {} s: {e}", n as f64 * opts.dt))?;
             }
+        }
+        if let Integrator::Reduced(core) = &sim.integrator {
+            core.expand(&mut sim.state);
         }
         if sim.state.q.iter().any(|v| !v.is_finite()) {
             return Err("the time integration produced a non-finite state".into());
@@ -1178,6 +1273,7 @@ impl Assembly {
             contacts,
             applied_torques: applied,
             steps,
+            reduced,
             contact_unsettled_steps,
             contact_iterations,
         })

@@ -13,9 +13,10 @@ use crate::Common;
 use drivetrain::analysis::campbell::Campbell;
 use drivetrain::analysis::dt_check::{DtCheck, DtCheckOptions, WARNING_CHANGE};
 use drivetrain::analysis::modal::ModalOptions;
-use drivetrain::analysis::reduced::{ReductionError, DEFAULT_TRUNCATION};
+use drivetrain::analysis::reduced::DEFAULT_TRUNCATION;
+use drivetrain::analysis::reduction_check::ReductionError;
 use drivetrain::analysis::spectrum::{LineReading, Peak, Window};
-use drivetrain::analysis::time_response::{InitialCondition, MeshModel, Probe, SimOptions};
+use drivetrain::analysis::time_response::{InitialCondition, MeshModel, Order, Probe, SimOptions};
 use drivetrain::assembly::{Assembly, OperatingPoint};
 use drivetrain::elements::bearing::BearingKind;
 use std::fmt::Write as _;
@@ -141,11 +142,13 @@ pub fn run(c: &Common, a: &PaperArgs) -> Result<String, String> {
             probes: probes.clone(),
             torques: Default::default(),
             scheme: Default::default(),
+            order: Default::default(),
         };
         let pb = progress_bar(&format!("paper: {} bearings", kind_name(kind)));
         let t = Instant::now();
         let r = if a.reduced {
-            asm.simulate_reduced(&opts, DEFAULT_TRUNCATION, |f| pb.set_position((f * 1000.0) as u64))?.0
+            let reduced = SimOptions { order: Order::Reduced(DEFAULT_TRUNCATION), ..opts.clone() };
+            asm.simulate(&reduced, |f| pb.set_position((f * 1000.0) as u64))?
         } else {
             asm.simulate(&opts, |f| pb.set_position((f * 1000.0) as u64))?
         };

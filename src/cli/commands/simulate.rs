@@ -5,10 +5,10 @@ use super::{load, operating_point, speed_arg};
 use crate::plot::{self, Chart, Series};
 use crate::Common;
 use drivetrain::analysis::dt_check::{DtCheckError, DtCheckOptions};
-use drivetrain::analysis::reduced::{Truncation, DEFAULT_TRUNCATION};
 use drivetrain::analysis::newmark::Scheme;
+use drivetrain::analysis::reduced::{Truncation, DEFAULT_TRUNCATION};
 use drivetrain::analysis::signal::{TorqueInputs, TorqueSignal};
-use drivetrain::analysis::time_response::{InitialCondition, MeshModel, Probe, SimOptions, TimeResponse};
+use drivetrain::analysis::time_response::{InitialCondition, MeshModel, Order, Probe, SimOptions, TimeResponse};
 use drivetrain::elements::dof;
 use drivetrain::model::Drive;
 use std::path::PathBuf;
@@ -159,6 +159,7 @@ pub fn options(c: &Common, a: &SimulateArgs) -> Result<SimOptions, String> {
         },
         probes: probes(&nodes, &a.dofs)?,
         scheme: Scheme::parse(&a.integrator).map_err(|e| format!("--integrator: {e}"))?,
+        order: Order::Full,
     })
 }
 
@@ -285,7 +286,8 @@ pub fn run(c: &Common, a: &SimulateArgs) -> Result<String, String> {
     let (r, reduced) = match trunc {
         None => (asm.simulate(&opts, |f| pb.set_position((f * 1000.0) as u64))?, None),
         Some(tr) => {
-            let (r, red) = asm.simulate_reduced(&opts, tr, |f| pb.set_position((f * 1000.0) as u64))?;
+            let r = asm.simulate(&SimOptions { order: Order::Reduced(tr), ..opts.clone() }, |f| pb.set_position((f * 1000.0) as u64))?;
+            let red = r.reduced.clone().ok_or("the reduced run returned no basis")?;
             (r, Some((tr, red)))
         }
     };
