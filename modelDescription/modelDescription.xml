@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="GearedDrivetrain" guid="{56d19434-d889-504a-ae50-71cbdf30d459}" description="Finite-element multi-shaft helical-geared drivetrain, speed drive (input speed imposed, torque reacted by the generator support): Paper two-shaft helical-geared drivetrain (SPEC section 8)" generationTool="drivetrain 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="GearedDrivetrain" guid="{af1c74ac-452a-5254-8c15-0691d250d5a9}" description="Finite-element multi-shaft helical-geared drivetrain, speed drive (input speed imposed, torque reacted by the generator support): Paper two-shaft helical-geared drivetrain (SPEC section 8)" generationTool="drivetrain 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="GearedDrivetrain" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -96,7 +96,7 @@
     <ScalarVariable name="max_internal_steps" valueReference="14" description="Most internal Newmark steps one communication step may take; a longer step is refused with fmi2Error (bounds the work of one call)" causality="parameter" variability="fixed" initial="exact">
       <Integer start="1000000" min="1" max="2147483647"/>
     </ScalarVariable>
-    <ScalarVariable name="reduced_modes" valueReference="15" description="Integrator: 0 full order (default); N &gt; 0 the modal-reduced integrator with the lowest N modes plus static vectors, basis built at the start&apos;s operating point (one mesh at most; its cut-off is logged under logEvents). Mesh-force fluctuations need the full order" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="reduced_modes" valueReference="15" description="Integrator: 0 full order (default); N &gt; 0 the modal-reduced integrator with the lowest N modes plus load-dependent Ritz vectors (the static responses to every mesh term, the torques, gravity and the unbalances, and two levels of their damping-driven corrections), basis built at the start&apos;s operating point; any number of meshes and planetary stages, either drive, not backlash; its cut-off is logged under logEvents. Mesh-force fluctuations above the basis need the full order" causality="parameter" variability="fixed" initial="exact">
       <Integer start="0" min="0" max="500000"/>
     </ScalarVariable>
     <ScalarVariable name="model_file" valueReference="16" description="Model JSON file; empty = the packaged resource" causality="parameter" variability="fixed" initial="exact">

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="GearedDrivetrainTorque" guid="{942ffa6d-6f66-517e-9d3e-30fab5924c1f}" description="Finite-element multi-shaft helical-geared drivetrain, torque drive (rotor and generator torques in, free rotation): Paper two-shaft helical-geared drivetrain (SPEC section 8)" generationTool="drivetrain 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="GearedDrivetrainTorque" guid="{212e5575-61c0-5994-9247-0cb31bade538}" description="Finite-element multi-shaft helical-geared drivetrain, torque drive (rotor and generator torques in, free rotation): Paper two-shaft helical-geared drivetrain (SPEC section 8)" generationTool="drivetrain 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="GearedDrivetrainTorque" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -87,127 +87,129 @@
     <ScalarVariable name="max_internal_steps" valueReference="13" description="Most internal Newmark steps one communication step may take; a longer step is refused with fmi2Error (bounds the work of one call)" causality="parameter" variability="fixed" initial="exact">
       <Integer start="1000000" min="1" max="2147483647"/>
     </ScalarVariable>
-    <ScalarVariable name="model_file" valueReference="14" description="Model JSON file; empty = the packaged resource" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="reduced_modes" valueReference="14" description="Integrator: 0 full order (default); N &gt; 0 the modal-reduced integrator with the lowest N modes plus load-dependent Ritz vectors (the static responses to every mesh term, the torques, gravity and the unbalances, and two levels of their damping-driven corrections), basis built at the start&apos;s operating point; any number of meshes and planetary stages, either drive, not backlash; its cut-off is logged under logEvents. Mesh-force fluctuations above the basis need the full order" causality="parameter" variability="fixed" initial="exact">
+      <Integer start="0" min="0" max="500000"/>
+    </ScalarVariable>
+    <ScalarVariable name="model_file" valueReference="15" description="Model JSON file; empty = the packaged resource" causality="parameter" variability="fixed" initial="exact">
       <String start=""/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.x" valueReference="15" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.x" valueReference="16" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.y" valueReference="16" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.y" valueReference="17" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.fx" valueReference="17" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.fx" valueReference="18" description="x force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.fy" valueReference="18" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.fy" valueReference="19" description="y force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n3.r_max" valueReference="19" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n3.r_max" valueReference="20" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.x" valueReference="20" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.x" valueReference="21" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.y" valueReference="21" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.y" valueReference="22" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.fx" valueReference="22" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.fx" valueReference="23" description="x force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.fy" valueReference="23" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.fy" valueReference="24" description="y force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n27.r_max" valueReference="24" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n27.r_max" valueReference="25" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.x" valueReference="25" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.x" valueReference="26" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.y" valueReference="26" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.y" valueReference="27" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.fx" valueReference="27" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.fx" valueReference="28" description="x force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.fy" valueReference="28" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.fy" valueReference="29" description="y force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n30.r_max" valueReference="29" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n30.r_max" valueReference="30" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.x" valueReference="30" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.x" valueReference="31" description="x of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.y" valueReference="31" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.y" valueReference="32" description="y of the node from the bearing centre (static part included)" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.fx" valueReference="32" description="x force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.fx" valueReference="33" description="x force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.fy" valueReference="33" description="y force of the bearing on the shaft" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.fy" valueReference="34" description="y force of the bearing on the shaft" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="bearing_n54.r_max" valueReference="34" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="bearing_n54.r_max" valueReference="35" description="max radial distance from the bearing centre over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n23.x" valueReference="35" description="x of the gear node" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n23.x" valueReference="36" description="x of the gear node" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n23.y" valueReference="36" description="y of the gear node" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n23.y" valueReference="37" description="y of the gear node" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n23.theta_z" valueReference="37" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n23.theta_z" valueReference="38" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
       <Real unit="rad" nominal="0.001"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n34.x" valueReference="38" description="x of the gear node" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n34.x" valueReference="39" description="x of the gear node" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n34.y" valueReference="39" description="y of the gear node" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n34.y" valueReference="40" description="y of the gear node" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="gear_n34.theta_z" valueReference="40" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
+    <ScalarVariable name="gear_n34.theta_z" valueReference="41" description="torsional deflection relative to the spinning frame" causality="output" variability="continuous">
       <Real unit="rad" nominal="0.001"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.deflection" valueReference="41" description="mesh deflection h&apos;q along the tooth normal, static part included" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.deflection" valueReference="42" description="mesh deflection h&apos;q along the tooth normal, static part included" causality="output" variability="continuous">
       <Real unit="m" displayUnit="um" nominal="1e-5"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.force" valueReference="42" description="mesh force k(t) h&apos;q, positive in compression" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.force" valueReference="43" description="mesh force k(t) h&apos;q, positive in compression" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.stiffness" valueReference="43" description="mesh stiffness k(t)" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.stiffness" valueReference="44" description="mesh stiffness k(t)" causality="output" variability="continuous">
       <Real unit="N/m"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.force_rms" valueReference="44" description="RMS of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.force_rms" valueReference="45" description="RMS of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="mesh.force_max" valueReference="45" description="max of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
+    <ScalarVariable name="mesh.force_max" valueReference="46" description="max of the mesh force over the internal steps of the last communication step" causality="output" variability="continuous">
       <Real unit="N" displayUnit="kN"/>
     </ScalarVariable>
-    <ScalarVariable name="output_speed" valueReference="46" description="Speed of node 56 (signed): its shaft&apos;s ratio times the input shaft&apos;s reference speed plus its torsional velocity" causality="output" variability="continuous">
+    <ScalarVariable name="output_speed" valueReference="47" description="Speed of node 56 (signed): its shaft&apos;s ratio times the input shaft&apos;s reference speed plus its torsional velocity" causality="output" variability="continuous">
       <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
-    <ScalarVariable name="input_shaft_torque" valueReference="47" description="Torque in the input shaft&apos;s element next to node 1 (elastic plus damping), positive transmitting drive torque into the train" causality="output" variability="continuous">
+    <ScalarVariable name="input_shaft_torque" valueReference="48" description="Torque in the input shaft&apos;s element next to node 1 (elastic plus damping), positive transmitting drive torque into the train" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="generator_shaft_torque" valueReference="48" description="Torque in the shaft element next to the generator node 56 (elastic plus damping), positive driving the generator" causality="output" variability="continuous">
+    <ScalarVariable name="generator_shaft_torque" valueReference="49" description="Torque in the shaft element next to the generator node 56 (elastic plus damping), positive driving the generator" causality="output" variability="continuous">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="rotor_speed" valueReference="49" description="Absolute speed of the input (rotor) node" causality="output" variability="continuous">
+    <ScalarVariable name="rotor_speed" valueReference="50" description="Absolute speed of the input (rotor) node" causality="output" variability="continuous">
       <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
-    <ScalarVariable name="rotor_azimuth" valueReference="50" description="Absolute angle of the input (rotor) node, continuous (not wrapped)" causality="output" variability="continuous">
+    <ScalarVariable name="rotor_azimuth" valueReference="51" description="Absolute angle of the input (rotor) node, continuous (not wrapped)" causality="output" variability="continuous">
       <Real unit="rad"/>
     </ScalarVariable>
-    <ScalarVariable name="generator_speed" valueReference="51" description="Absolute speed of the generator node, positive in its sense of rotation" causality="output" variability="continuous">
+    <ScalarVariable name="generator_speed" valueReference="52" description="Absolute speed of the generator node, positive in its sense of rotation" causality="output" variability="continuous">
       <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
-    <ScalarVariable name="train_speed" valueReference="52" description="Rigid-body speed of the whole train referred to the input shaft: its angular momentum over J_eq" causality="output" variability="continuous">
+    <ScalarVariable name="train_speed" valueReference="53" description="Rigid-body speed of the whole train referred to the input shaft: its angular momentum over J_eq" causality="output" variability="continuous">
       <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="16" dependencies=""/>
       <Unknown index="17" dependencies=""/>
       <Unknown index="18" dependencies=""/>
       <Unknown index="19" dependencies=""/>
@@ -245,9 +247,9 @@
       <Unknown index="51" dependencies=""/>
       <Unknown index="52" dependencies=""/>
       <Unknown index="53" dependencies=""/>
+      <Unknown index="54" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="16"/>
       <Unknown index="17"/>
       <Unknown index="18"/>
       <Unknown index="19"/>
@@ -285,6 +287,7 @@
       <Unknown index="51"/>
       <Unknown index="52"/>
       <Unknown index="53"/>
+      <Unknown index="54"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -172,8 +172,8 @@ pub struct Plant {
 pub struct ShadowCheck {
     sim: Simulator,
     plan: crate::analysis::dt_check::DtCheckPlan,
-    /// Output names and SI units, as the variables are named.
-    names: Vec<(String, &'static str)>,
+    /// The checked outputs: (variable name, SI unit, role), from the table.
+    outputs: Vec<(String, &'static str, Role)>,
     /// Per output: samples at the plant's step / the half-step run's.
     main: Vec<Vec<f64>>,
     half: Vec<Vec<f64>>,
@@ -184,7 +184,7 @@ pub struct ShadowCheck {
 impl ShadowCheck {
     /// Refuses a window the check cannot read (shorter than two periods
     /// of the slowest line, …), naming `check_dt`.
-    fn new(sim: &Simulator, window_s: f64) -> Result<ShadowCheck, String> {
+    fn new(sim: &Simulator, table: &VariableTable, window_s: f64) -> Result<ShadowCheck, String> {
         use crate::analysis::dt_check::DtCheckOptions;
         use crate::analysis::time_response::SimOptions;
         let asm = sim.assembly().clone();
@@ -198,6 +198,7 @@ impl ShadowCheck {
             probes: Vec::new(),
             torques: Default::default(),
             scheme: sim.scheme(),
+            order: Default::default(),
         };
         // The samples are kept in memory: 1e6 steps, 8 MB per output.
         if window_s / sim.dt() > 1e6 {
@@ -212,45 +213,30 @@ impl ShadowCheck {
             .map_err(|e| format!("check_dt = {window_s}: {e}"))?;
         let mut half = sim.clone();
         half.set_step(sim.dt() / 2.0).map_err(|e| format!("check_dt = {window_s}: {e}"))?;
-        let mut names: Vec<(String, &'static str)> = Vec::new();
-        for b in &asm.bearings {
-            names.push((format!("bearing_n{}.x", b.node), "m"));
-            names.push((format!("bearing_n{}.y", b.node), "m"));
-        }
-        for m in &asm.meshes {
-            let prefix = if asm.meshes.len() == 1 { "mesh".to_string() } else { format!("mesh_n{}_n{}", m.driver_node, m.driven_node) };
-            names.push((format!("{prefix}.force"), "N"));
-        }
-        for t in asm.torque_probes() {
-            names.push((t.name.clone(), "N·m"));
-        }
-        let n = names.len();
-        Ok(ShadowCheck {
-            sim: half,
-            plan,
-            names,
-            main: vec![Vec::new(); n],
-            half: vec![Vec::new(); n],
-            start_s: sim.state.t,
-        })
+        // Every bearing's x and y, each mesh's force and the shaft torques.
+        let outputs: Vec<(String, &'static str, Role)> = table
+            .variables
+            .iter()
+            .filter(|v| {
+                matches!(
+                    v.role,
+                    Role::Bearing(_, 0 | 1)
+                        | Role::Mesh(_, 1)
+                        | Role::InputShaftTorque
+                        | Role::GeneratorShaftTorque
+                        | Role::GeneratorTorqueOutput
+                )
+            })
+            .map(|v| (v.name.clone(), v.unit.unwrap_or(""), v.role))
+            .collect();
+        let n = outputs.len();
+        Ok(ShadowCheck { sim: half, plan, outputs, main: vec![Vec::new(); n], half: vec![Vec::new(); n], start_s: sim.state.t })
     }
 
-    /// Every checked output of `sim` now, in `names` order.
-    fn sample(sim: &Simulator, torques: &[crate::assembly::TorqueProbe], out: &mut [Vec<f64>]) {
-        let asm = sim.assembly();
-        let mut k = 0;
-        for b in &asm.bearings {
-            out[k].push(sim.state.q[dof_index(b.node, dof::X)]);
-            out[k + 1].push(sim.state.q[dof_index(b.node, dof::Y)]);
-            k += 2;
-        }
-        for i in 0..asm.meshes.len() {
-            out[k].push(sim.mesh_force(i));
-            k += 1;
-        }
-        for t in torques {
-            out[k].push(t.value(&sim.state.q, &sim.state.v));
-            k += 1;
+    /// Every checked output of `sim` now, in `outputs` order, onto `out`.
+    fn sample(outputs: &[(String, &'static str, Role)], sim: &Simulator, torques: &[crate::assembly::TorqueProbe], out: &mut [Vec<f64>]) {
+        for ((_, _, role), col) in outputs.iter().zip(out) {
+            col.push(state_output(sim, torques, *role).expect("the check samples state outputs only"));
         }
     }
 
@@ -260,10 +246,10 @@ impl ShadowCheck {
         use crate::analysis::dt_check::{compare_records, DtCheck};
         let samples = self.main.first().map_or(0, |c| c.len());
         let outputs = self
-            .names
+            .outputs
             .iter()
             .zip(self.main.iter().zip(&self.half))
-            .map(|((name, unit), (x, y))| {
+            .map(|((name, unit, _), (x, y))| {
                 let mut o = compare_records(name, x, y, dt, self.plan.split_hz, &self.plan.lines);
                 o.unit = unit.to_string();
                 o
@@ -591,7 +577,7 @@ impl Drivetrain {
                     self.params.check_dt, self.params.reduced_modes
                 ));
             }
-            Some(Box::new(ShadowCheck::new(&sim, self.params.check_dt)?))
+            Some(Box::new(ShadowCheck::new(&sim, &self.table, self.params.check_dt)?))
         } else {
             None
         };
@@ -764,11 +750,11 @@ impl Slave for Drivetrain {
             );
         }
         let mut check = plant.check.take();
-        let torques = plant.torques.clone();
+        let torques = &plant.torques;
         let record = |sim: &Simulator| {
             st.record(sim, |i| sim.last_mesh_stiffness()[i], asm.bearings.iter().map(|b| b.node));
             if let Some(c) = check.as_mut() {
-                ShadowCheck::sample(sim, &torques, &mut c.main);
+                ShadowCheck::sample(&c.outputs, sim, torques, &mut c.main);
             }
         };
         if let Err(e) = plant.sim.advance(h, record) {
@@ -779,11 +765,11 @@ impl Slave for Drivetrain {
         }
         if let Some(mut c) = check {
             let mut odd = false; // true before every second half step's sample
-            let ShadowCheck { sim: half, half: samples, .. } = &mut *c;
+            let ShadowCheck { sim: half, half: samples, outputs, .. } = &mut *c;
             let advanced = half.advance(h, |s| {
                 // Every second half step is at one of the plant's steps.
                 if odd {
-                    ShadowCheck::sample(s, &torques, samples);
+                    ShadowCheck::sample(outputs, s, &plant.torques, samples);
                 }
                 odd = !odd;
             });
@@ -792,7 +778,10 @@ impl Slave for Drivetrain {
                 // Counted in steps: the time summed over 1e5 steps is off by 1e-12 s.
                 Ok(()) if c.main.first().map_or(true, |x| x.len() >= c.plan.samples) => {
                     let r = c.result(dt, plant.sim.operating_point().speed_rad_s);
-                    log.log(Status::Ok, &format!("t = {} s: time-step check over the first {} s:\n{}", t + h, c.plan.window_s, r.markdown()));
+                    log.log(
+                        Status::Ok,
+                        &format!("t = {} s: time-step check over the first {} s:\n{}", t + h, c.plan.window_s, r.markdown()),
+                    );
                     for w in r.warnings() {
                         log.log(Status::Warning, &w);
                     }
@@ -1162,48 +1151,14 @@ fn validity_warnings(p: &Plant) -> Vec<(String, String)> {
 
 /// An output's value from the plant.
 fn output(p: &Plant, role: Role) -> f64 {
+    if let Some(x) = state_output(&p.sim, &p.torques, role) {
+        return x;
+    }
     let sim = &p.sim;
-    let asm = sim.assembly();
-    let q = |node: usize, d: usize| sim.state.q[dof_index(node, d)];
     match role {
-        Role::Bearing(i, k) => {
-            let node = asm.bearings[i].node;
-            match k {
-                0 => q(node, dof::X),
-                1 => q(node, dof::Y),
-                2 => sim.bearing_force(i).0,
-                3 => sim.bearing_force(i).1,
-                _ => p.stats.r_max[i],
-            }
-        }
-        Role::Gear(node, k) => q(node, [dof::X, dof::Y, dof::TZ][k as usize]),
-        Role::Mesh(i, k) => match k {
-            0 => sim.mesh_deflection(i),
-            1 => sim.mesh_force(i),
-            2 => sim.mesh_stiffness_of(i),
-            3 => (p.stats.force_sq_sum[i] / p.stats.samples.max(1) as f64).sqrt(),
-            _ => p.stats.force_max[i],
-        },
-        Role::OutputSpeed => {
-            let node = asm.model.generator_node_or_support().expect("the table has output_speed only with a generator node");
-            asm.topology.eta_of_node(node) * sim.operating_point().speed_rad_s + sim.state.v[dof_index(node, dof::TZ)]
-        }
-        Role::InputShaftTorque | Role::GeneratorShaftTorque | Role::GeneratorTorqueOutput => {
-            let name = match role {
-                Role::InputShaftTorque => "input_shaft_torque",
-                Role::GeneratorShaftTorque => "generator_shaft_torque",
-                _ => "generator_torque",
-            };
-            p.torques.iter().find(|t| t.name == name).map_or(f64::NAN, |t| t.value(&sim.state.q, &sim.state.v))
-        }
-        Role::StageSpring(j) => sim.stage_spring_force(j),
-        Role::RotorSpeed => sim.node_speed(asm.model.input_node),
-        Role::RotorAzimuth => sim.input_angle(),
-        Role::GeneratorSpeed => {
-            let node = asm.model.generator_node_or_support().expect("the torque drive has a generator node");
-            sim.node_speed(node)
-        }
-        Role::TrainSpeed => sim.train_speed(),
+        Role::Bearing(i, _) => p.stats.r_max[i],
+        Role::Mesh(i, 3) => (p.stats.force_sq_sum[i] / p.stats.samples.max(1) as f64).sqrt(),
+        Role::Mesh(i, _) => p.stats.force_max[i],
         Role::Contact(i, k) => {
             let Some(c) = p.stats.contact.get(i) else { return f64::NAN };
             let n = p.stats.samples.max(1) as f64;
@@ -1219,6 +1174,52 @@ fn output(p: &Plant, role: Role) -> f64 {
         }
         _ => f64::NAN,
     }
+}
+
+/// An output that follows from the simulator's state (and the shaft-torque
+/// probes) alone, with no per-step statistics: what the time-step check
+/// can sample in its half-step run too; `None` for the other roles.
+fn state_output(sim: &Simulator, torques: &[crate::assembly::TorqueProbe], role: Role) -> Option<f64> {
+    let asm = sim.assembly();
+    let q = |node: usize, d: usize| sim.state.q[dof_index(node, d)];
+    Some(match role {
+        Role::Bearing(i, k @ 0..=3) => {
+            let node = asm.bearings[i].node;
+            match k {
+                0 => q(node, dof::X),
+                1 => q(node, dof::Y),
+                2 => sim.bearing_force(i).0,
+                _ => sim.bearing_force(i).1,
+            }
+        }
+        Role::Gear(node, k) => q(node, [dof::X, dof::Y, dof::TZ][k as usize]),
+        Role::Mesh(i, k @ 0..=2) => match k {
+            0 => sim.mesh_deflection(i),
+            1 => sim.mesh_force(i),
+            _ => sim.mesh_stiffness_of(i),
+        },
+        Role::OutputSpeed => {
+            let node = asm.model.generator_node_or_support().expect("the table has output_speed only with a generator node");
+            asm.topology.eta_of_node(node) * sim.operating_point().speed_rad_s + sim.state.v[dof_index(node, dof::TZ)]
+        }
+        Role::InputShaftTorque | Role::GeneratorShaftTorque | Role::GeneratorTorqueOutput => {
+            let name = match role {
+                Role::InputShaftTorque => "input_shaft_torque",
+                Role::GeneratorShaftTorque => "generator_shaft_torque",
+                _ => "generator_torque",
+            };
+            torques.iter().find(|t| t.name == name).map_or(f64::NAN, |t| t.value(&sim.state.q, &sim.state.v))
+        }
+        Role::StageSpring(j) => sim.stage_spring_force(j),
+        Role::RotorSpeed => sim.node_speed(asm.model.input_node),
+        Role::RotorAzimuth => sim.input_angle(),
+        Role::GeneratorSpeed => {
+            let node = asm.model.generator_node_or_support().expect("the torque drive has a generator node");
+            sim.node_speed(node)
+        }
+        Role::TrainSpeed => sim.train_speed(),
+        _ => return None,
+    })
 }
 
 impl Drivetrain {

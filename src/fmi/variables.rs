@@ -347,16 +347,14 @@ impl VariableTable {
             StartValue::Integer(1_000_000),
             Role::MaxInternalSteps,
         );
-        if drive == Drive::Speed {
-            push(
-                "reduced_modes".into(),
-                "Integrator: 0 full order (default); N > 0 the modal-reduced integrator with the lowest N modes plus static vectors, basis built at the start's operating point (one mesh at most; its cut-off is logged under logEvents). Mesh-force fluctuations need the full order".into(),
-                Parameter,
-                None,
-                StartValue::Integer(0),
-                Role::ReducedModes,
-            );
-        }
+        push(
+            "reduced_modes".into(),
+            "Integrator: 0 full order (default); N > 0 the modal-reduced integrator with the lowest N modes plus load-dependent Ritz vectors (the static responses to every mesh term, the torques, gravity and the unbalances, and two levels of their damping-driven corrections), basis built at the start's operating point; any number of meshes and planetary stages, either drive, not backlash; its cut-off is logged under logEvents. Mesh-force fluctuations above the basis need the full order".into(),
+            Parameter,
+            None,
+            StartValue::Integer(0),
+            Role::ReducedModes,
+        );
         push(
             "model_file".into(),
             "Model JSON file; empty = the packaged resource".into(),

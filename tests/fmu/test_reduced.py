@@ -22,12 +22,13 @@ def _run(fmu, modes, steps=100, logger=None):
     return y
 
 
-def test_reduced_modes_is_a_speed_drive_parameter_defaulting_to_full_order(fmu, torque_fmu):
+def test_reduced_modes_is_a_parameter_of_both_drives_defaulting_to_full_order(fmu, torque_fmu):
     v = fmu.vars["reduced_modes"]
     assert (v.causality, v.variability, v.type, int(v.start)) == ("parameter", "fixed", "Integer", 0)
     assert int(v.min) == 0
-    # the torque drive's train turns freely: the basis's static vectors need a held train
-    assert "reduced_modes" not in torque_fmu.vars
+    # the torque drive has it too: the train's rigid rotation is a basis vector
+    t = torque_fmu.vars["reduced_modes"]
+    assert (t.causality, t.variability, t.type, int(t.start)) == ("parameter", "fixed", "Integer", 0)
 
 
 def test_reduced_run_logs_its_cut_off_and_keeps_the_static_load_path(fmu):
@@ -35,7 +36,7 @@ def test_reduced_run_logs_its_cut_off_and_keeps_the_static_load_path(fmu):
     full = _run(fmu, 0)
     red = _run(fmu, 40, logger=log)
     lines = [m for _, c, m in log.messages if c == "logEvents" and m.startswith("reduced order:")]
-    assert lines and "40 modes (cut-off 2272.1 Hz) + 6 static vectors = 46 DOFs of 280" in lines[0], lines
+    assert lines and "40 modes (cut-off 2272.1 Hz) + 22 static vectors = 62 DOFs of 280" in lines[0], lines
     # the mean mesh force (the static load path) is kept; its fluctuation is not (see module doc)
     k = OUTS.index("mesh.force")
     assert abs(red[20:, k].mean() - full[20:, k].mean()) <= 1e-3 * abs(full[20:, k].mean())
