@@ -11,7 +11,16 @@ use std::path::Path;
 pub fn write_fmu(out: &Path, library: &Path, model: &Model, drive: Drive) -> Result<String, String> {
     model.validate().map_err(|e| e.to_string())?;
     // A model the drive refuses is refused here, not at the user's first run.
-    model.for_drive(drive).map_err(|e| format!("{} drive: {e}", drive.name()))?;
+    let driven = model.for_drive(drive).map_err(|e| format!("{} drive: {e}", drive.name()))?;
+    let with_step;
+    let model = if model.newmark_step_s.is_some() {
+        model
+    } else {
+        // No step in the model: the step rule's at the rated (else 100 rad/s)
+        // input speed, recorded in the packaged model and the start value.
+        with_step = Model { newmark_step_s: Some(rule_step(&driven)?), ..model.clone() };
+        &with_step
+    };
     let table = VariableTable::for_model(model, drive);
     let id = model_identifier(drive);
     let xml = model_description(&table, &model.name);
@@ -31,6 +40,18 @@ pub fn write_fmu(out: &Path, library: &Path, model: &Model, drive: Drive) -> Res
     put("documentation/index.html", documentation(&table, model, id).as_bytes())?;
     zip.finish().map_err(io)?;
     Ok(xml)
+}
+
+/// The step rule's internal step for `model` (in its drive) at its rated
+/// input speed, or 100 rad/s, roller bearings, no torque
+/// ([`crate::analysis::step_rule`]).
+pub fn rule_step(model: &Model) -> Result<f64, String> {
+    use crate::analysis::step_rule::DEFAULT_TOLERANCE;
+    use crate::assembly::{Assembly, OperatingPoint};
+    use crate::elements::bearing::BearingKind;
+    let asm = Assembly::new(model).map_err(|e| e.to_string())?;
+    let op = OperatingPoint::new(model.rated_input_speed_rad_s.unwrap_or(100.0), 0.0, BearingKind::Roller);
+    asm.default_time_step(&op, DEFAULT_TOLERANCE).map(|r| r.step_s).map_err(|e| format!("newmark_step_s from the step rule: {e}"))
 }
 
 fn esc(s: &str) -> String {
