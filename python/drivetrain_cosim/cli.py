@@ -36,6 +36,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--main-bearings", default=None, metavar="K,K",
                    help="FMU bearing node numbers to report as main bearings (default: those on the input shaft)")
     r.add_argument("--progress", action="store_true", help="print progress during the run")
+    r.add_argument("--fmu-parameters", default="{}", metavar="JSON",
+                   help='FMU parameters, e.g. \'{"reduced_modes": 40}\' for the reduced integrator (default none)')
     r.add_argument("--event", default=None, metavar="KIND@T",
                    help="transient event: estop@T (emergency stop) or grid_loss@T at T [s] (0 < T < t_end): "
                         "generator torque 0, pitch to 90 deg at 8 deg/s, HSS brake (default: none)")
@@ -142,17 +144,23 @@ def _post(args) -> int:
     return 0
 
 
+def _fmu_parameters(text: str) -> dict:
+    """The ``--fmu-parameters`` JSON object (name: value), refused by name when it is not one."""
+    try:
+        params = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise ValueError(f"--fmu-parameters {text!r}: not JSON ({err})") from None
+    if not isinstance(params, dict):
+        raise ValueError(f"--fmu-parameters {text!r}: expected a JSON object of name: value")
+    return params
+
+
 def _sweep(args) -> int:
     from .sweep import EVENT_DURATION_S, EVENT_TRANSIENT_S, dlc12_cases, event_cases, read_cases_csv, run_sweep
 
     if not os.path.isfile(args.fmu):
         raise FileNotFoundError(f"--fmu {args.fmu}: no such file (build it with scripts/build-fmu)")
-    try:
-        params = json.loads(args.fmu_parameters)
-    except json.JSONDecodeError as err:
-        raise ValueError(f"--fmu-parameters {args.fmu_parameters!r}: not JSON ({err})") from None
-    if not isinstance(params, dict):
-        raise ValueError(f"--fmu-parameters {args.fmu_parameters!r}: expected a JSON object of name: value")
+    params = _fmu_parameters(args.fmu_parameters)
     fmu = os.path.abspath(args.fmu)
     if args.cases:
         if args.dlc12 or args.dlc23 or args.dlc51:
@@ -206,8 +214,10 @@ def main(argv=None) -> int:
                              f"(need 0 < T < --t-end {args.t_end:g} s)")
         if args.fmu:
             main_bearings = [int(k) for k in args.main_bearings.split(",")] if args.main_bearings else None
-            plant = FmuPlant(args.fmu, main_bearings=main_bearings)
+            plant = FmuPlant(args.fmu, main_bearings=main_bearings, parameters=_fmu_parameters(args.fmu_parameters))
         else:
+            if args.fmu_parameters.strip() not in ("", "{}"):
+                raise ValueError("--fmu-parameters: the rigid drivetrain has no FMU (give --fmu)")
             plant = RigidPlant()
         os.makedirs(args.out, exist_ok=True)
         ts, summary = run_closed_loop(plant, wind, t_end=args.t_end, dt=args.dt, workdir=args.out,
