@@ -40,9 +40,8 @@ fn head_files() -> Vec<PathBuf> {
     if let Ok(h) = std::fs::read_to_string(&head) {
         if let Some(r) = h.trim().strip_prefix("ref: ") {
             // A worktree's branch refs live in the common git dir.
-            let common = std::fs::read_to_string(git_dir.join("commondir"))
-                .map(|c| git_dir.join(c.trim()))
-                .unwrap_or_else(|_| git_dir.clone());
+            let common =
+                std::fs::read_to_string(git_dir.join("commondir")).map(|c| git_dir.join(c.trim())).unwrap_or_else(|_| git_dir.clone());
             out.push(common.join(r));
             out.push(common.join("packed-refs"));
         }
