@@ -330,7 +330,14 @@ impl Assembly {
         };
         let mut augmented = 0;
         let mut loads = loads;
-        for level in 0..KRYLOV_LEVELS {
+        // The damping-driven levels pay in the torque drive only (measured:
+        // docs/reduced_order.md): there the 5 MW examples' main-bearing
+        // displacements are 4 % off below 50 Hz with the static vectors
+        // alone, 0.5 % with three levels; in the speed drive one level
+        // leaves the default model's outputs as close (worst 0.96 % against
+        // 1.01 %) at a 48- instead of 62-DOF step.
+        let levels = if free { KRYLOV_LEVELS } else { 1 };
+        for level in 0..levels {
             let mut next = Vec::new();
             for mut b in std::mem::take(&mut loads) {
                 if free {
@@ -348,7 +355,7 @@ impl Assembly {
                 if !(norm0 > 0.0) || !norm0.is_finite() {
                     continue;
                 }
-                if level + 1 < KRYLOV_LEVELS {
+                if level + 1 < levels {
                     // The damping force of that static shape, D x: the next
                     // level's load (the shape's motion through stiff,
                     // damped elements, which the undamped modes miss).
@@ -423,8 +430,8 @@ fn expand_rows(rows: &[f64], q: &[f64], y: &mut [f64]) {
     }
 }
 
-/// Levels of load-dependent Ritz vectors: 1 the static responses K⁻¹b
-/// alone, 2 also K⁻¹D K⁻¹b.
+/// Levels of load-dependent Ritz vectors of a free train (the torque
+/// drive): 1 the static responses K⁻¹b alone, 2 also K⁻¹D K⁻¹b, …
 const KRYLOV_LEVELS: usize = 3;
 
 /// The relative speed change below which [`ReducedCore::set_speed`] keeps

@@ -349,7 +349,7 @@ impl VariableTable {
         );
         push(
             "reduced_modes".into(),
-            "Integrator: 0 full order (default); N > 0 the modal-reduced integrator with the lowest N modes plus load-dependent Ritz vectors (the static responses to every mesh term, the torques, gravity and the unbalances, and two levels of their damping-driven corrections), basis built at the start's operating point; any number of meshes and planetary stages, either drive, not backlash; its cut-off is logged under logEvents. Mesh-force fluctuations above the basis need the full order".into(),
+            "Integrator: 0 full order (default); N > 0 the modal-reduced integrator with the lowest N modes plus load-dependent Ritz vectors (the static responses to every mesh term, the torques, gravity and the unbalances, and, in the torque drive, two levels of their damping-driven corrections), basis built at the start's operating point; any number of meshes and planetary stages, either drive, not backlash; its cut-off is logged under logEvents. Mesh-force fluctuations above the basis need the full order".into(),
             Parameter,
             None,
             StartValue::Integer(0),

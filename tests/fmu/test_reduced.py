@@ -36,7 +36,7 @@ def test_reduced_run_logs_its_cut_off_and_keeps_the_static_load_path(fmu):
     full = _run(fmu, 0)
     red = _run(fmu, 40, logger=log)
     lines = [m for _, c, m in log.messages if c == "logEvents" and m.startswith("reduced order:")]
-    assert lines and "40 modes (cut-off 2272.1 Hz) + 22 static vectors = 62 DOFs of 280" in lines[0], lines
+    assert lines and "40 modes (cut-off 2272.1 Hz) + 8 static vectors = 48 DOFs of 280" in lines[0], lines
     # the mean mesh force (the static load path) is kept; its fluctuation is not (see module doc)
     k = OUTS.index("mesh.force")
     assert abs(red[20:, k].mean() - full[20:, k].mean()) <= 1e-3 * abs(full[20:, k].mean())
