@@ -2,6 +2,9 @@
 //! internal Newmark steps of 1e-5 s, Cai mesh, roller bearings) through the
 //! C ABI, on one core, at full order and with the reduced integrator
 //! (`reduced_modes` = 40); issue 10 targets: 2.5 ms full, 0.5 ms reduced.
+//! `newmark_step` is set to 1e-5 s, the paper's step, so the figures stay
+//! comparable across revisions: the FMU's default is the step rule's
+//! 2.5e-6 s (docs/time_step.md), four times the steps.
 //! Run: `cargo bench --bench fmu_step [-- full|reduced]`.
 
 use drivetrain::fmi::abi::*;
@@ -15,22 +18,24 @@ fn main() {
     let guid = CString::new(VariableTable::for_model(&Model::paper_default(), Drive::Speed).guid()).unwrap();
     let table = VariableTable::for_model(&Model::paper_default(), Drive::Speed);
     let modes_vr = table.variables.iter().find(|v| v.name == "reduced_modes").expect("reduced_modes").vr;
+    let dt_vr = table.variables.iter().find(|v| v.name == "newmark_step").expect("newmark_step").vr;
     // `-- full` or `-- reduced` runs one case only (for profiling).
     let only = std::env::args().skip(1).find(|a| a == "full" || a == "reduced");
     for modes in [0, 40] {
         if only.as_deref().is_none_or(|o| (o == "full") == (modes == 0)) {
-            step_cost(&guid, modes_vr, modes);
+            step_cost(&guid, modes_vr, dt_vr, modes);
         }
     }
 }
 
-fn step_cost(guid: &CString, modes_vr: u32, modes: i32) {
+fn step_cost(guid: &CString, modes_vr: u32, dt_vr: u32, modes: i32) {
     let name = CString::new("bench").unwrap();
     unsafe {
         let c = fmi2Instantiate(name.as_ptr(), fmi2CoSimulation, guid.as_ptr(), std::ptr::null(), std::ptr::null(), 0, 0);
         assert!(!c.is_null());
         assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), 0);
         assert_eq!(fmi2SetInteger(c, [modes_vr].as_ptr(), 1, [modes].as_ptr()), 0);
+        assert_eq!(fmi2SetReal(c, [dt_vr].as_ptr(), 1, [1e-5].as_ptr()), 0);
         assert_eq!(fmi2EnterInitializationMode(c), 0);
         // 100 N·m on the input, as in the paper's run.
         assert_eq!(fmi2SetReal(c, [1u32].as_ptr(), 1, [100.0].as_ptr()), 0);

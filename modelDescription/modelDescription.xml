@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="GearedDrivetrain" guid="{af1c74ac-452a-5254-8c15-0691d250d5a9}" description="Finite-element multi-shaft helical-geared drivetrain, speed drive (input speed imposed, torque reacted by the generator support): Paper two-shaft helical-geared drivetrain (SPEC section 8)" generationTool="drivetrain 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="GearedDrivetrain" guid="{896966c6-3297-5cfe-b334-cfa33be67842}" description="Finite-element multi-shaft helical-geared drivetrain, speed drive (input speed imposed, torque reacted by the generator support): Paper two-shaft helical-geared drivetrain (SPEC section 8)" generationTool="drivetrain 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="GearedDrivetrain" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -64,7 +64,7 @@
       <Integer start="1" min="1" max="2"/>
     </ScalarVariable>
     <ScalarVariable name="newmark_step" valueReference="4" description="Internal integration step" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="s" start="1e-5"/>
+      <Real unit="s" start="2.5e-6"/>
     </ScalarVariable>
     <ScalarVariable name="integrator_rho_inf" valueReference="5" description="Internal integrator: 1 Newmark average acceleration (default); below 1 generalized-alpha with this spectral radius at infinite frequency, in [0, 1], damping the modes the step cannot resolve (full order only)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" start="1"/>

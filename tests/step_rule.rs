@@ -240,7 +240,9 @@ fn shipped_models_carry_the_rules_step() {
         let rule = rule_step(&m.for_drive(Drive::Torque).unwrap()).unwrap();
         assert_eq!(m.newmark_step_s, Some(rule), "{}: newmark_step_s against the rule's {rule} s", m.name);
     }
+    // The default model too (the paper job keeps the paper's 1e-5 s on its
+    // own: `paper --dt`).
     let paper = Model::paper_default();
-    assert_eq!(paper.newmark_step_s, Some(1e-5));
     assert_eq!(rule_step(&paper).unwrap(), 2.5e-6);
+    assert_eq!(paper.newmark_step_s, Some(2.5e-6));
 }

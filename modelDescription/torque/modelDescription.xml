@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="GearedDrivetrainTorque" guid="{212e5575-61c0-5994-9247-0cb31bade538}" description="Finite-element multi-shaft helical-geared drivetrain, torque drive (rotor and generator torques in, free rotation): Paper two-shaft helical-geared drivetrain (SPEC section 8)" generationTool="drivetrain 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="GearedDrivetrainTorque" guid="{4d175009-766a-555b-82af-d01f001d1c49}" description="Finite-element multi-shaft helical-geared drivetrain, torque drive (rotor and generator torques in, free rotation): Paper two-shaft helical-geared drivetrain (SPEC section 8)" generationTool="drivetrain 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="GearedDrivetrainTorque" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -58,7 +58,7 @@
       <Integer start="1" min="1" max="2"/>
     </ScalarVariable>
     <ScalarVariable name="newmark_step" valueReference="4" description="Internal integration step" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="s" start="1e-5"/>
+      <Real unit="s" start="2.5e-6"/>
     </ScalarVariable>
     <ScalarVariable name="integrator_rho_inf" valueReference="5" description="Internal integrator: 1 Newmark average acceleration (default); below 1 generalized-alpha with this spectral radius at infinite frequency, in [0, 1], damping the modes the step cannot resolve (full order only)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" start="1"/>

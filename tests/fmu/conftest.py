@@ -35,7 +35,7 @@ FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = range(5)
 # SPEC §8/§9: the default model's bearing and gear nodes.
 BEARING_NODES = (3, 27, 30, 54)
 GEAR_NODES = (23, 34)
-DT = 1e-5  # default newmark_step
+DT = 2.5e-6  # default newmark_step (the step rule's, docs/time_step.md)
 H = 0.005  # default communication step
 
 BEARING_OUTPUTS = [f"bearing_n{n}.{q}" for n in BEARING_NODES for q in ("x", "y", "fx", "fy", "r_max")]

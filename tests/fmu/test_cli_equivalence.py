@@ -104,7 +104,10 @@ def test_initial_state_is_the_static_equilibrium(bearing_model, torque, fmu, cli
     `drivetrain static` (positions, bearing forces = reactions, mesh deflection)."""
     bearings = "roller" if bearing_model == 1 else "journal"
     st = cli_json(["--bearings", bearings, "--torque", repr(torque), "static", "--speed", "100"])
-    params = {"bearing_model": bearing_model, "unbalance_disk_n1": 0.0, "unbalance_disk_n56": 0.0}
+    # At 1e-5 s: the drift bound below is round-off summed over the steps of 0.1 s
+    # (1.1e-9 to 1.6e-9 at the default 2.5e-6 s, four times the steps).
+    params = {"bearing_model": bearing_model, "unbalance_disk_n1": 0.0, "unbalance_disk_n56": 0.0,
+              "newmark_step": 1e-5}
     with fmu.new(params=params, inputs={"input_speed": 100.0, "input_torque": torque}) as inst:
         scale_x = max(max(abs(b["x_m"]), abs(b["y_m"])) for b in st["bearings"])
         scale_f = max(max(abs(b["reaction_x_n"]), abs(b["reaction_y_n"])) for b in st["bearings"])
@@ -210,7 +213,7 @@ def test_model_file_parameter(fmu, cli, run_cli, tmp_path):
     f_stiff.write_text(json.dumps(stiff))
     csv = run_cli(["--model", str(f_stiff), "simulate", "--speed", "100", "--torque", "0", "--t-end", "0.1",
                    "--dt", "1e-5", "--nodes", "3", "--dofs", "x,y", "--start", "steady"])
-    with fmu.new(params={"model_file": str(f_stiff)}) as inst:
+    with fmu.new(params={"model_file": str(f_stiff), "newmark_step": 1e-5}) as inst:
         _, y = inst.run((20, H), ["bearing_n3.x", "bearing_n3.y"])
     idx = np.arange(1, 21) * 500 - 1
     assert_close_columns(y, np.array([csv["node3_x_m"][idx], csv["node3_y_m"][idx]]).T, 1e-9, "stiff model file")

@@ -66,7 +66,8 @@ def test_custom_fmu_equals_cli_with_the_model(three_shaft, run_cli):
                    "--start", "steady"])
     names = ["gear_n62.x", "gear_n62.y", "gear_n62.theta_z", "bearing_n58.x", "bearing_n58.y",
              "gear_n34.theta_z", "mesh_n23_n34.force", "mesh_n34_n62.force"]
-    with f.new(inputs={"input_speed": 100.0, "input_torque": 100.0}) as inst:
+    # the CLI's --dt 1e-5 (the model carries the step rule's 2.5e-6 s)
+    with f.new(params={"newmark_step": 1e-5}, inputs={"input_speed": 100.0, "input_torque": 100.0}) as inst:
         _, y = inst.run((n, H), names)
     idx = np.arange(1, n + 1) * 500 - 1
     cli_cols = np.array([csv["node62_x_m"][idx], csv["node62_y_m"][idx], csv["node62_theta_z_rad"][idx],

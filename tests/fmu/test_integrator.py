@@ -92,13 +92,14 @@ def test_check_dt_logs_the_cli_checks_figures_and_warns(fmu, cli):
     its first 0.2 s (logEvents) gives the figures of `drivetrain simulate
     --check-dt` on the same 0.2 s (the same runs: 1e-9), flags the mesh
     force (7 % change below the split, docs/time_step.md) with a Warning,
-    and stays silent at newmark_step = 2.5e-6 s."""
+    at newmark_step = 1e-5 s (the paper's step), and stays silent at the
+    default, the step rule's 2.5e-6 s."""
     import subprocess
     out = subprocess.run([str(cli), "--torque", "100", "--bearings", "roller", "simulate", "--speed", "100",
                           "--t-end", "0.2", "--nodes", "3,27,30,54", "--dofs", "x,y", "--check-dt", "--out", "/dev/null"],
                          check=True, capture_output=True, text=True).stdout
     log = Logger()
-    with fmu.new(params={"check_dt": 0.2}, inputs={"input_speed": 100.0, "input_torque": 100.0},
+    with fmu.new(params={"check_dt": 0.2, "newmark_step": 1e-5}, inputs={"input_speed": 100.0, "input_torque": 100.0},
                  logger=log, logging_on=True) as inst:
         inst.run((40, H), ["mesh.force"])
     for fmu_name, cli_name in (("mesh.force", "mesh_force_n"), ("bearing_n30.y", "node30_y_m"),
@@ -110,7 +111,7 @@ def test_check_dt_logs_the_cli_checks_figures_and_warns(fmu, cli):
     assert warnings, log.messages
 
     log = Logger()
-    with fmu.new(params={"check_dt": 0.2, "newmark_step": 2.5e-6}, inputs={"input_speed": 100.0, "input_torque": 100.0},
+    with fmu.new(params={"check_dt": 0.2}, inputs={"input_speed": 100.0, "input_torque": 100.0},
                  logger=log, logging_on=True) as inst:
         inst.run((40, H), ["mesh.force"])
     assert _fmu_check_row(log.messages, "mesh.force") < 1.0

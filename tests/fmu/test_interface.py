@@ -85,7 +85,7 @@ EXPECTED_PARAMETERS = {
     # name: (type, start)
     "bearing_model": ("Integer", 1),
     "mesh_stiffness_model": ("Integer", 1),
-    "newmark_step": ("Real", 1e-5),
+    "newmark_step": ("Real", 2.5e-6),
     "integrator_rho_inf": ("Real", 1.0),
     "check_dt": ("Real", 0.0),
     "unbalance_disk_n1": ("Real", 1.0e-3),

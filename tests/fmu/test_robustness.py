@@ -10,7 +10,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from conftest import FMI2_ERROR, FMU_PATH, H, Logger, raises_error
+from conftest import DT, FMI2_ERROR, FMU_PATH, H, Logger, raises_error
 
 FMI2_WARNING = 1
 
@@ -44,8 +44,8 @@ def test_unbounded_work_is_refused(fmu):
 
 def test_max_internal_steps_bounds_a_step(fmu):
     with fmu.new(params={"max_internal_steps": 1000}) as inst:
-        inst.step(0.01)  # 1000 steps: allowed
-        raises_error(inst.slave.doStep, inst.t, 0.0101)
+        inst.step(1000 * DT)  # 1000 steps: allowed
+        raises_error(inst.slave.doStep, inst.t, 1010 * DT)
 
 
 def test_speed_drive_without_support_stiffness_is_refused(fmu):

@@ -41,7 +41,7 @@ def test_get_set_state_rolls_back_and_replays_identically(fmu):
 
 def test_set_state_with_different_step_pattern(fmu):
     """A rolled-back instance can continue with other step sizes; 5 x 1 ms equals 1 x 5 ms
-    (both are 500 sub-steps of 1e-5 s)."""
+    (both are 2000 sub-steps of 2.5e-6 s)."""
     with fmu.new(inputs=INPUTS_T) as inst:
         inst.run((4, H))
         t1 = inst.t

@@ -12,7 +12,7 @@ INPUTS_T = {"input_speed": 100.0, "input_torque": 100.0}
 
 
 def test_one_5ms_step_equals_five_1ms_steps(fmu):
-    """Both are 500 sub-steps of 1e-5 s: identical, including the statistics, which
+    """Both are 2000 sub-steps of 2.5e-6 s: identical, including the statistics, which
     combine: max of maxima, rms from the mean of squares of equal-length pieces."""
     with fmu.new(inputs=INPUTS_T) as big, fmu.new(inputs=INPUTS_T) as small:
         for k in range(8):
@@ -31,9 +31,9 @@ def test_one_5ms_step_equals_five_1ms_steps(fmu):
 
 
 def test_near_multiples_are_rounded_within_1e_minus_9_dt(fmu):
-    """h = 0.005 + 4e-15 s differs from 500 dt by 0.4e-9 dt: 500 sub-steps, no remainder,
-    so the run is identical to steps of exactly 0.005 s."""
-    eps = 4e-15
+    """h = 0.005 + 0.4e-9 dt differs from 2000 dt by 0.4e-9 dt: 2000 sub-steps, no
+    remainder, so the run is identical to steps of exactly 0.005 s."""
+    eps = 0.4e-9 * DT
     with fmu.new(inputs=INPUTS_T) as exact, fmu.new(inputs=INPUTS_T) as near:
         _, ye = exact.run((10, H))
         _, yn = near.run((10, H + eps))
@@ -48,11 +48,17 @@ def test_steps_that_are_not_multiples_of_newmark_step(fmu):
     same times t = 2k * 250.25 dt. The mesh phase integrates the speed exactly, so the
     Cai stiffness there must agree however the steps were split (a rounded sub-step count
     would shift it); the states differ only by the Newmark error of the short sub-steps
-    (second order, small at 126 steps per mesh period)."""
-    h1 = 250.25 * DT
-    h2 = 500.5 * DT
+    (second order, small at 503 steps per mesh period)."""
+    # At 1e-5 s, not the default 2.5e-6 s: 2 x 250.25 x 2.5e-6 s = 1.251 ms lies within
+    # 0.4 % of the 1.2566 ms mesh period, so those sample points barely see the
+    # stiffness vary; at 1e-5 s they are 5.005 ms apart, 3.98 periods.
+    dt = 1e-5
+    h1 = 250.25 * dt
+    h2 = 500.5 * dt
     names = ["mesh.stiffness"] + STATE
-    with fmu.new(inputs=INPUTS_T) as a, fmu.new(inputs=INPUTS_T) as b, fmu.new(inputs=INPUTS_T) as ref:
+    p = {"newmark_step": dt}
+    with fmu.new(params=p, inputs=INPUTS_T) as a, fmu.new(params=p, inputs=INPUTS_T) as b, \
+            fmu.new(params=p, inputs=INPUTS_T) as ref:
         ya, yb = [], []
         for k in range(20):
             a.step(h1)
