@@ -95,6 +95,17 @@ fn low_band_errors(full: &TimeResponse, red: &TimeResponse) -> Vec<(String, f64,
         let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| y - x).collect();
         let (scale, _) = band_rms(a, full.dt, SPLIT_HZ);
         let (err, _) = band_rms(&d, full.dt, SPLIT_HZ);
+        // What a master sees: instantaneous samples every 10 ms, where
+        // content above 50 Hz (the mesh lines) folds into the band.
+        let every = (0.01 / full.dt).round() as usize;
+        let fluct = |x: &[f64]| {
+            let s: Vec<f64> = x.iter().skip(every - 1).step_by(every).copied().collect();
+            let mean = s.iter().sum::<f64>() / s.len() as f64;
+            s.into_iter().map(|v| v - mean).collect::<Vec<f64>>()
+        };
+        let (fa, fd) = (fluct(a), fluct(&d));
+        let rms = |x: &[f64]| (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
+        println!("  {name}: sampled every 10 ms, reduced error {:.4} % of the samples' fluctuation", 100.0 * rms(&fd) / rms(&fa));
         out.push((name, scale, err / scale));
     }
     out
