@@ -79,6 +79,17 @@ impl BandMatrix {
         self.data[i * W + (j + BW - i)] = v;
     }
 
+    /// The nonzero entries (i, j, a_ij), row by row.
+    pub fn nonzeros(&self) -> impl Iterator<Item = (usize, usize, f64)> + '_ {
+        let n = self.n;
+        self.data.iter().enumerate().filter(|(_, v)| **v != 0.0).filter_map(move |(k, &v)| {
+            let (i, p) = (k / W, k % W);
+            // Band positions outside 0..n hold zeros; `+ i` first keeps it unsigned.
+            let j = (p + i).checked_sub(BW).filter(|&j| j < n)?;
+            Some((i, j, v))
+        })
+    }
+
     /// `self + alpha·other`.
     pub fn add_scaled(&self, alpha: f64, other: &BandMatrix) -> BandMatrix {
         BandMatrix { n: self.n, data: self.data.iter().zip(&other.data).map(|(a, b)| a + alpha * b).collect() }

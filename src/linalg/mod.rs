@@ -2,3 +2,4 @@
 //! loops need.
 
 pub mod banded;
+pub mod nodal;

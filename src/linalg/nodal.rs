@@ -1,0 +1,743 @@
+//! The system matrices by node blocks: a block-tridiagonal LU solve and a
+//! block product for the Newmark inner loop, with the band kernels of
+//! [`super::banded`] as the fallback for any matrix whose structure they
+//! do not fit.
+//!
+//! The assembly numbers 5 DOFs per node `[x, y, θx, θy, θz]` and every
+//! element couples at most two consecutive nodes, so a system matrix is
+//! block tridiagonal in 5×5 node blocks. Moreover no element couples torsion
+//! (θz) with the bending DOFs (x, y, θx, θy): each node block splits into a
+//! 4×4 bending block and a 1×1 torsion entry, and the two families can be
+//! eliminated separately, 4×4 blocks with fixed-size loops and scalars. The
+//! scalar band LU instead runs one dependency chain through all 280 rows of
+//! the default model; here, consecutive nodes that no element joins (another
+//! shaft) start independent chains, and the solve runs two such chains in
+//! lockstep so that their latencies overlap.
+//!
+//! The structure is checked when the matrices are built, not assumed:
+//! entries coupling non-adjacent nodes or the two families, or off-diagonal
+//! entries among the DOFs after the last full node block (a planetary
+//! stage's own DOFs), make the constructors return `None`.
+//!
+//! No fused multiply-add (results do not depend on the CPU); the kernels
+//! are compiled for wider vectors where the CPU has them.
+
+use super::banded::{BandLu, BandMatrix, DiagonalPair, BW};
+
+/// DOFs per node (the assembly's `DOF_PER_NODE`).
+pub const NODE: usize = 5;
+/// The bending family: offsets 0..4 of a node; offset 4 is torsion.
+const FAM: usize = 4;
+
+/// A 4×4 block stored by columns (`b[c][r]`), so that a product is four
+/// column vectors times broadcast scalars.
+type Blk = [[f64; FAM]; FAM];
+type V4 = [f64; FAM];
+
+const ZERO: Blk = [[0.0; FAM]; FAM];
+
+/// `A x` with the columns summed pairwise: ((c₀x₀ + c₁x₁) + (c₂x₂ + c₃x₃)).
+#[inline(always)]
+fn mv(a: &Blk, x: &V4) -> V4 {
+    let mut s = [0.0; FAM];
+    for r in 0..FAM {
+        s[r] = (a[0][r] * x[0] + a[1][r] * x[1]) + (a[2][r] * x[2] + a[3][r] * x[3]);
+    }
+    s
+}
+
+// Plain loops, not `array::from_fn`: its closure may stay out of line,
+// compiled without the caller's vector features (so may any closure).
+#[inline(always)]
+fn sub(a: &V4, b: &V4) -> V4 {
+    let mut s = [0.0; FAM];
+    for r in 0..FAM {
+        s[r] = a[r] - b[r];
+    }
+    s
+}
+
+#[inline(always)]
+fn add(a: &V4, b: &V4) -> V4 {
+    let mut s = [0.0; FAM];
+    for r in 0..FAM {
+        s[r] = a[r] + b[r];
+    }
+    s
+}
+
+#[inline(always)]
+fn load4(x: &[f64], o: usize) -> V4 {
+    [x[o], x[o + 1], x[o + 2], x[o + 3]]
+}
+
+fn mm(a: &Blk, b: &Blk) -> Blk {
+    std::array::from_fn(|c| mv(a, &b[c]))
+}
+
+/// The node-block structure of a set of matrices of one size.
+#[derive(Debug, Clone, Copy)]
+struct Layout {
+    n: usize,
+    /// Full node blocks 0..groups; DOFs groups·5..n are the tail.
+    groups: usize,
+}
+
+impl Layout {
+    /// `None` unless every matrix couples only equal or adjacent node
+    /// blocks, never bending with torsion, and the tail only diagonally.
+    fn of(mats: &[&BandMatrix]) -> Option<Layout> {
+        let n = mats.first()?.n;
+        let groups = n / NODE;
+        for m in mats {
+            if m.n != n {
+                return None;
+            }
+            for (i, j, _) in m.nonzeros() {
+                let (gi, gj) = (i / NODE, j / NODE);
+                let tail = gi >= groups || gj >= groups;
+                if (tail && i != j) || gi.abs_diff(gj) > 1 || (i % NODE == FAM) != (j % NODE == FAM) {
+                    return None;
+                }
+            }
+        }
+        Some(Layout { n, groups })
+    }
+
+    fn tail(&self) -> std::ops::Range<usize> {
+        self.groups * NODE..self.n
+    }
+}
+
+/// The bending block (g, h) and torsion entry (g, h) of `a`.
+fn block(a: &BandMatrix, g: usize, h: usize) -> (Blk, f64) {
+    let (i, j) = (g * NODE, h * NODE);
+    (std::array::from_fn(|c| std::array::from_fn(|r| a.get(i + r, j + c))), a.get(i + FAM, j + FAM))
+}
+
+/// The inverse of a 4×4 block by Gauss–Jordan elimination with partial
+/// pivoting; `None` for a pivot at or below `tiny`.
+fn inverse(a: &Blk, tiny: f64) -> Option<Blk> {
+    // Row-major working copy [a | I].
+    let mut m = [[0.0; 2 * FAM]; FAM];
+    for r in 0..FAM {
+        for c in 0..FAM {
+            m[r][c] = a[c][r];
+        }
+        m[r][FAM + r] = 1.0;
+    }
+    for k in 0..FAM {
+        let p = (k..FAM).max_by(|&x, &y| m[x][k].abs().total_cmp(&m[y][k].abs())).expect("k < FAM");
+        if !(m[p][k].abs() > tiny) || !m[p][k].is_finite() {
+            return None;
+        }
+        m.swap(k, p);
+        let inv = 1.0 / m[k][k];
+        for c in 0..2 * FAM {
+            m[k][c] *= inv;
+        }
+        for r in 0..FAM {
+            if r != k {
+                let f = m[r][k];
+                for c in 0..2 * FAM {
+                    m[r][c] -= f * m[k][c];
+                }
+            }
+        }
+    }
+    Some(std::array::from_fn(|c| std::array::from_fn(|r| m[r][FAM + c])))
+}
+
+/// Forward data of one node block of a chain: `w = b − L w_prev` (bending)
+/// and `w_t = b_t − l_t w_t,prev` (torsion), then `D⁻¹ w` into `b`.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(32))]
+struct Fwd {
+    l: Blk,
+    dinv: Blk,
+    lt: f64,
+    dt: f64,
+    /// First DOF of the node block.
+    off: u32,
+    /// First block of its chain: nothing to carry in.
+    start: bool,
+}
+
+/// Backward data: `x = y − E x_next`, `x_t = y_t − e_t x_t,next`.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(32))]
+struct Bwd {
+    e: Blk,
+    et: f64,
+    off: u32,
+    /// Last block of its chain.
+    end: bool,
+}
+
+/// Lanes the solve runs in lockstep: chains are dealt to them, so two
+/// independent dependency chains overlap in the CPU.
+const LANES: usize = 2;
+
+/// Block LU (without pivoting between node blocks) of a matrix with the
+/// node-block structure; solves in place without allocating.
+///
+/// Per chain of coupled node blocks 0..m: `S₀ = A₀₀`,
+/// `L_k = A_{k,k−1} S_{k−1}⁻¹`, `S_k = A_kk − L_k A_{k−1,k}`,
+/// `E_k = S_k⁻¹ A_{k,k+1}`. Like the band LU's, the elimination order needs
+/// no pivoting for the Newmark matrix, whose symmetric positive definite
+/// part dominates; within a 4×4 block the inverse pivots partially.
+#[derive(Debug, Clone)]
+pub struct NodalLu {
+    n: usize,
+    /// Per lane: forward data in chain order, backward data the same order.
+    fwd: [Vec<Fwd>; LANES],
+    bwd: [Vec<Bwd>; LANES],
+    /// 1 / a_ii of the tail DOFs.
+    tail_inv: Vec<f64>,
+}
+
+impl NodalLu {
+    /// `None` if `a` lacks the node-block structure or a pivot is not
+    /// safely non-zero (the band LU then decides).
+    pub fn new(a: &BandMatrix) -> Option<NodalLu> {
+        let lay = Layout::of(&[a])?;
+        let scale = a.nonzeros().fold(0.0_f64, |m, (_, _, v)| m.max(v.abs()));
+        let tiny = 1e-13 * scale;
+        let ok = |p: f64| p.abs() > tiny && p.is_finite();
+        // Chains: maximal runs of node blocks joined by a nonzero coupling.
+        let joined = |g: usize| {
+            let (b1, t1) = block(a, g, g + 1);
+            let (b2, t2) = block(a, g + 1, g);
+            t1 != 0.0 || t2 != 0.0 || b1.iter().chain(&b2).flatten().any(|&v| v != 0.0)
+        };
+        let mut chains: Vec<std::ops::Range<usize>> = Vec::new();
+        let mut start = 0;
+        for g in 0..lay.groups {
+            if g + 1 == lay.groups || !joined(g) {
+                chains.push(start..g + 1);
+                start = g + 1;
+            }
+        }
+        // Longest first, each to the lane with less work so far.
+        chains.sort_by_key(|c| std::cmp::Reverse(c.len()));
+        let mut fwd: [Vec<Fwd>; LANES] = Default::default();
+        let mut bwd: [Vec<Bwd>; LANES] = Default::default();
+        for ch in chains {
+            let lane = (0..LANES).min_by_key(|&l| fwd[l].len()).expect("LANES > 0");
+            let (mut s, mut st) = block(a, ch.start, ch.start);
+            for g in ch.clone() {
+                let (l, lt) = if g == ch.start {
+                    (ZERO, 0.0)
+                } else {
+                    // S was the previous block's Schur complement, now inverted.
+                    let prev = fwd[lane].last().expect("not the chain's first block");
+                    let (alow, tlow) = block(a, g, g - 1);
+                    let (aup, tup) = block(a, g - 1, g);
+                    let (l, lt) = (mm(&alow, &prev.dinv), tlow * prev.dt);
+                    let (d, dt) = block(a, g, g);
+                    let lu = mm(&l, &aup);
+                    s = std::array::from_fn(|c| sub(&d[c], &lu[c]));
+                    st = dt - lt * tup;
+                    (l, lt)
+                };
+                let dinv = inverse(&s, tiny)?;
+                if !ok(st) {
+                    return None;
+                }
+                let dt = 1.0 / st;
+                let (e, et) = if g + 1 == ch.end {
+                    (ZERO, 0.0)
+                } else {
+                    let (aup, tup) = block(a, g, g + 1);
+                    (mm(&dinv, &aup), dt * tup)
+                };
+                let off = u32::try_from(g * NODE).ok()?;
+                fwd[lane].push(Fwd { l, dinv, lt, dt, off, start: g == ch.start });
+                bwd[lane].push(Bwd { e, et, off, end: g + 1 == ch.end });
+            }
+        }
+        let mut tail_inv = Vec::new();
+        for i in lay.tail() {
+            let p = a.get(i, i);
+            if !ok(p) {
+                return None;
+            }
+            tail_inv.push(1.0 / p);
+        }
+        Some(NodalLu { n: lay.n, fwd, bwd, tail_inv })
+    }
+
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Solves `A x = b` in place.
+    #[inline]
+    pub fn solve_in_place(&self, b: &mut [f64]) {
+        assert_eq!(b.len(), self.n, "right-hand side of the wrong length");
+        nodal_solve(self, b);
+    }
+}
+
+/// One forward block: `w ← b − L w`, `b ← D⁻¹ w` (and torsion alike).
+#[inline(always)]
+fn fwd_block(f: &Fwd, b: &mut [f64], w: &mut V4, wt: &mut f64) {
+    let o = f.off as usize;
+    let x = &mut b[o..o + NODE];
+    if f.start {
+        // Nothing carried in: no wait for the previous chain either.
+        *w = [0.0; FAM];
+        *wt = 0.0;
+    }
+    let bb: V4 = [x[0], x[1], x[2], x[3]];
+    *w = sub(&bb, &mv(&f.l, w));
+    *wt = x[FAM] - f.lt * *wt;
+    let y = mv(&f.dinv, w);
+    x[..FAM].copy_from_slice(&y);
+    x[FAM] = *wt * f.dt;
+}
+
+/// One backward block: `x ← y − E x`.
+#[inline(always)]
+fn bwd_block(e: &Bwd, b: &mut [f64], x: &mut V4, xt: &mut f64) {
+    let o = e.off as usize;
+    let y = &mut b[o..o + NODE];
+    if e.end {
+        *x = [0.0; FAM];
+        *xt = 0.0;
+    }
+    let yy: V4 = [y[0], y[1], y[2], y[3]];
+    *x = sub(&yy, &mv(&e.e, x));
+    *xt = y[FAM] - e.et * *xt;
+    y[..FAM].copy_from_slice(x);
+    y[FAM] = *xt;
+}
+
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx2", "x86_64+avx2"))]
+fn nodal_solve(lu: &NodalLu, b: &mut [f64]) {
+    let [fa, fb] = &lu.fwd;
+    let [ba, bb] = &lu.bwd;
+    // Lane a is the longer (chains were dealt longest first).
+    let (fa, fb, ba, bb) = if fa.len() >= fb.len() { (fa, fb, ba, bb) } else { (fb, fa, bb, ba) };
+    let common = fb.len();
+    let (mut wa, mut wb, mut ta, mut tb) = ([0.0; FAM], [0.0; FAM], 0.0, 0.0);
+    for (f0, f1) in fa[..common].iter().zip(fb) {
+        fwd_block(f0, b, &mut wa, &mut ta);
+        fwd_block(f1, b, &mut wb, &mut tb);
+    }
+    for f0 in &fa[common..] {
+        fwd_block(f0, b, &mut wa, &mut ta);
+    }
+    for e0 in ba[common..].iter().rev() {
+        bwd_block(e0, b, &mut wa, &mut ta);
+    }
+    for (e0, e1) in ba[..common].iter().rev().zip(bb.iter().rev()) {
+        bwd_block(e0, b, &mut wa, &mut ta);
+        bwd_block(e1, b, &mut wb, &mut tb);
+    }
+    let tail = b.len() - lu.tail_inv.len();
+    for (x, d) in b[tail..].iter_mut().zip(&lu.tail_inv) {
+        *x *= d;
+    }
+}
+
+/// One node block's column of a pair of matrices: blocks (h−1, h), (h, h),
+/// (h+1, h). By columns, each x_h, z_h is loaded and broadcast once for
+/// all three blocks it multiplies.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(32))]
+struct PairCol {
+    a: [Blk; 3],
+    b: [Blk; 3],
+    at: [f64; 3],
+    bt: [f64; 3],
+}
+
+/// Two matrices with the node-block structure, for `y += A x + B z` in one
+/// pass over the node blocks (the Newmark right-hand side `M u₁ + D u₂`).
+#[derive(Debug, Clone)]
+pub struct NodalPair {
+    n: usize,
+    cols: Vec<PairCol>,
+    /// Diagonals of A and B on the tail DOFs.
+    tail: Vec<(f64, f64)>,
+}
+
+impl NodalPair {
+    /// `None` unless both matrices have the node-block structure.
+    pub fn new(a: &BandMatrix, b: &BandMatrix) -> Option<NodalPair> {
+        let lay = Layout::of(&[a, b])?;
+        let g_n = lay.groups;
+        let cols = (0..g_n)
+            .map(|h| {
+                let mut c = PairCol { a: [ZERO; 3], b: [ZERO; 3], at: [0.0; 3], bt: [0.0; 3] };
+                for k in 0..3 {
+                    let Some(g) = (h + k).checked_sub(1).filter(|&g| g < g_n) else { continue };
+                    (c.a[k], c.at[k]) = block(a, g, h);
+                    (c.b[k], c.bt[k]) = block(b, g, h);
+                }
+                c
+            })
+            .collect();
+        let tail = lay.tail().map(|i| (a.get(i, i), b.get(i, i))).collect();
+        Some(NodalPair { n: lay.n, cols, tail })
+    }
+
+    /// `y += A x + B z`.
+    #[inline]
+    pub fn mul_add2(&self, x: &[f64], z: &[f64], y: &mut [f64]) {
+        assert!(x.len() == self.n && z.len() == self.n && y.len() == self.n, "vectors of the wrong length");
+        nodal_mul_add2(self, x, z, y);
+    }
+}
+
+#[inline(always)]
+fn col_term(c: &PairCol, k: usize, xh: &V4, zh: &V4, xt: f64, zt: f64) -> (V4, f64) {
+    (add(&mv(&c.a[k], xh), &mv(&c.b[k], zh)), c.at[k] * xt + c.bt[k] * zt)
+}
+
+/// Column h's three contributions `A_k x_h + B_k z_h` (bending, torsion),
+/// to the node blocks h − 1, h, h + 1.
+#[inline(always)]
+fn pair_col(c: &PairCol, x: &[f64], z: &[f64], h: usize) -> [(V4, f64); 3] {
+    let xs: &[f64; NODE] = x[h * NODE..(h + 1) * NODE].try_into().expect("a node block");
+    let zs: &[f64; NODE] = z[h * NODE..(h + 1) * NODE].try_into().expect("a node block");
+    let (xh, zh) = (load4(xs, 0), load4(zs, 0));
+    [col_term(c, 0, &xh, &zh, xs[FAM], zs[FAM]), col_term(c, 1, &xh, &zh, xs[FAM], zs[FAM]), col_term(c, 2, &xh, &zh, xs[FAM], zs[FAM])]
+}
+
+#[inline(always)]
+fn add_to(y: &mut [f64], g: usize, (s, st): (V4, f64)) {
+    let yy: &mut [f64; NODE] = (&mut y[g * NODE..(g + 1) * NODE]).try_into().expect("a node block");
+    for r in 0..FAM {
+        yy[r] += s[r];
+    }
+    yy[FAM] += st;
+}
+
+#[inline(always)]
+fn add5((a, at): (V4, f64), (b, bt): (V4, f64)) -> (V4, f64) {
+    (add(&a, &b), at + bt)
+}
+
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx2", "x86_64+avx2"))]
+fn nodal_mul_add2(p: &NodalPair, x: &[f64], z: &[f64], y: &mut [f64]) {
+    let cols = &p.cols;
+    if let Some(c0) = cols.first() {
+        // Running sums of node blocks h − 1 and h from the columns so far;
+        // block h − 1 is complete once column h has added to it.
+        let [_, t1, t2] = pair_col(c0, x, z, 0);
+        let (mut prev, mut cur) = (t1, t2);
+        for h in 1..cols.len() {
+            let [t0, t1, t2] = pair_col(&cols[h], x, z, h);
+            add_to(y, h - 1, add5(prev, t0));
+            (prev, cur) = (add5(cur, t1), t2);
+        }
+        add_to(y, cols.len() - 1, prev);
+    }
+    let tail = cols.len() * NODE;
+    for (i, &(a, b)) in p.tail.iter().enumerate() {
+        let i = tail + i;
+        y[i] += a * x[i] + b * z[i];
+    }
+}
+
+/// The step's factorisation: node blocks where the matrix has their
+/// structure, else the band LU.
+#[derive(Debug, Clone)]
+pub enum SystemLu {
+    Nodal(NodalLu),
+    Band(BandLu),
+}
+
+impl SystemLu {
+    pub fn new(a: &BandMatrix) -> Result<SystemLu, String> {
+        match NodalLu::new(a) {
+            Some(lu) => Ok(SystemLu::Nodal(lu)),
+            None => a.lu().map(SystemLu::Band),
+        }
+    }
+
+    /// The band LU whatever the structure (for comparisons).
+    pub fn band(a: &BandMatrix) -> Result<SystemLu, String> {
+        a.lu().map(SystemLu::Band)
+    }
+
+    pub fn is_nodal(&self) -> bool {
+        matches!(self, SystemLu::Nodal(_))
+    }
+
+    #[inline]
+    pub fn solve_in_place(&self, b: &mut [f64]) {
+        match self {
+            SystemLu::Nodal(lu) => lu.solve_in_place(b),
+            SystemLu::Band(lu) => lu.solve_in_place(b),
+        }
+    }
+}
+
+/// `y += A x + B z` by node blocks where both matrices have their
+/// structure, else by diagonals.
+#[derive(Debug, Clone)]
+pub enum SystemPair {
+    Nodal(NodalPair),
+    Diagonal(DiagonalPair),
+}
+
+impl SystemPair {
+    pub fn new(a: &BandMatrix, b: &BandMatrix) -> SystemPair {
+        match NodalPair::new(a, b) {
+            Some(p) => SystemPair::Nodal(p),
+            None => SystemPair::Diagonal(DiagonalPair::from_bands(a, b)),
+        }
+    }
+
+    pub fn is_nodal(&self) -> bool {
+        matches!(self, SystemPair::Nodal(_))
+    }
+
+    /// `y += A x + B z`; `work` (2n values) serves the diagonal form only.
+    #[inline]
+    pub fn mul_add2(&self, x: &[f64], z: &[f64], y: &mut [f64], work: &mut [f64]) {
+        match self {
+            SystemPair::Nodal(p) => p.mul_add2(x, z, y),
+            SystemPair::Diagonal(p) => p.mul_add2(x, z, y, work),
+        }
+    }
+}
+
+// The band's half-width covers two node blocks: the structure checked above
+// always fits in it.
+const _: () = assert!(2 * NODE - 1 <= BW);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::linalg::solvers::Solve;
+
+    /// Deterministic xorshift64* numbers in [-1, 1).
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            let r = self.0.wrapping_mul(0x2545_F491_4F6C_DD1D);
+            (r >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        }
+        fn vec(&mut self, n: usize) -> Vec<f64> {
+            (0..n).map(|_| self.next()).collect()
+        }
+    }
+
+    fn max_abs(v: &[f64]) -> f64 {
+        v.iter().fold(0.0, |m, x| m.max(x.abs()))
+    }
+
+    fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+        a.iter().zip(b).fold(0.0, |m, (x, y)| m.max((x - y).abs()))
+    }
+
+    fn dense(b: &BandMatrix) -> faer::Mat<f64> {
+        faer::Mat::from_fn(b.n, b.n, |i, j| b.get(i, j))
+    }
+
+    /// The oracle: faer's partial-pivoting dense LU.
+    fn dense_solve(a: &BandMatrix, rhs: &[f64]) -> Vec<f64> {
+        let mut b = faer::Mat::from_fn(rhs.len(), 1, |i, _| rhs[i]);
+        dense(a).partial_piv_lu().solve_in_place(&mut b);
+        (0..rhs.len()).map(|i| b[(i, 0)]).collect()
+    }
+
+    /// `f − A x` to about one rounding of the result (products by fma
+    /// TwoProduct, sums compensated): double-double residuals.
+    fn residual_dd(a: &faer::Mat<f64>, x: &[f64], f: &[f64]) -> Vec<f64> {
+        (0..a.nrows())
+            .map(|i| {
+                let (mut s, mut c) = (f[i], 0.0_f64);
+                for j in 0..a.ncols() {
+                    let p = -a[(i, j)] * x[j];
+                    let pe = (-a[(i, j)]).mul_add(x[j], -p);
+                    let t = s + p;
+                    let bp = t - s;
+                    c += ((s - (t - bp)) + (p - bp)) + pe;
+                    s = t;
+                }
+                s + c
+            })
+            .collect()
+    }
+
+    /// The solution to about ε: dense LU and iterative refinement with
+    /// double-double residuals, independent of either LU's rounding.
+    fn refined_solve(a: &BandMatrix, f: &[f64]) -> Vec<f64> {
+        let ad = dense(a);
+        let mut x = dense_solve(a, f);
+        for _ in 0..5 {
+            let d = dense_solve(a, &residual_dd(&ad, &x, f));
+            x.iter_mut().zip(&d).for_each(|(xi, di)| *xi += di);
+        }
+        x
+    }
+
+    fn nodal_solve_of(a: &BandMatrix, rhs: &[f64]) -> Vec<f64> {
+        let lu = NodalLu::new(a).expect("node-block structure");
+        let mut x = rhs.to_vec();
+        lu.solve_in_place(&mut x);
+        x
+    }
+
+    /// `y + A x + B z` against dense row sums: the error relative to
+    /// Σ|a_ij x_j| + Σ|b_ij z_j| + |y_i|, the scale of its rounding.
+    fn pair_error(a: &BandMatrix, b: &BandMatrix, x: &[f64], z: &[f64], y0: &[f64]) -> f64 {
+        let n = a.n;
+        let mut got = y0.to_vec();
+        NodalPair::new(a, b).expect("node-block structure").mul_add2(x, z, &mut got);
+        let (mut worst, mut scale) = (0.0_f64, 0.0_f64);
+        for i in 0..n {
+            let (mut want, mut s) = (y0[i], y0[i].abs());
+            for j in 0..n {
+                want += a.get(i, j) * x[j] + b.get(i, j) * z[j];
+                s += (a.get(i, j) * x[j]).abs() + (b.get(i, j) * z[j]).abs();
+            }
+            worst = worst.max((got[i] - want).abs());
+            scale = scale.max(s);
+        }
+        worst / scale
+    }
+
+    /// A random matrix with the node-block structure: `groups` node blocks,
+    /// chains broken where `joined` says no, `tail` diagonal DOFs. Symmetric
+    /// positive definite and diagonally dominant plus a skew part
+    /// (gyroscopic-like), non-symmetric overall.
+    fn random_nodal(rng: &mut Rng, groups: usize, tail: usize, joined: impl Fn(usize) -> bool) -> BandMatrix {
+        let n = groups * NODE + tail;
+        let mut a = BandMatrix::zeros(n);
+        let fam = |i: usize| i % NODE == FAM;
+        for i in 0..groups * NODE {
+            for j in i..((i / NODE + 2) * NODE).min(groups * NODE) {
+                let (gi, gj) = (i / NODE, j / NODE);
+                if fam(i) != fam(j) || (gi != gj && !joined(gi)) {
+                    continue;
+                }
+                let (s, k) = (rng.next(), 0.3 * rng.next());
+                if i == j {
+                    a.add(i, i, 2.0 * (2 * NODE) as f64 + s);
+                } else {
+                    a.add(i, j, s + k);
+                    a.add(j, i, s - k);
+                }
+            }
+        }
+        for i in groups * NODE..n {
+            a.add(i, i, 1.0 + 0.5 * rng.next());
+        }
+        a
+    }
+
+    #[test]
+    fn nodal_lu_matches_pivoted_dense_lu_on_random_matrices() {
+        let mut rng = Rng(0x5eed_0f_b10c);
+        for (groups, tail) in [(1, 0), (1, 3), (2, 0), (3, 4), (7, 1), (40, 0), (56, 2)] {
+            for breaks in [0usize, 3, 7] {
+                // Chains of unequal lengths, so both lanes and the
+                // one-lane remainder run.
+                let joined = |g: usize| breaks == 0 || (g * g + 1) % breaks != 0;
+                let a = random_nodal(&mut rng, groups, tail, joined);
+                let rhs = rng.vec(a.n);
+                let (xn, xd) = (nodal_solve_of(&a, &rhs), dense_solve(&a, &rhs));
+                let e = max_diff(&xn, &xd) / max_abs(&xd);
+                // Well conditioned (diagonal dominance ≥ 2): a few tens of ε.
+                assert!(e < 1e-13, "groups {groups}, tail {tail}, breaks {breaks}: nodal LU vs dense LU {e:e}");
+                let b = random_nodal(&mut rng, groups, tail, joined);
+                let (x, z, y) = (rng.vec(a.n), rng.vec(a.n), rng.vec(a.n));
+                let ep = pair_error(&a, &b, &x, &z, &y);
+                assert!(ep < 1e-14, "groups {groups}, tail {tail}: nodal pair product off by {ep:e}");
+            }
+        }
+    }
+
+    /// Any entry outside the structure sends the matrix to the band kernels.
+    #[test]
+    fn structure_violations_are_refused() {
+        let mut rng = Rng(7);
+        let base = random_nodal(&mut rng, 6, 3, |_| true);
+        assert!(NodalLu::new(&base).is_some() && NodalPair::new(&base, &base).is_some());
+        for (i, j, what) in [
+            (2, 4, "bending–torsion in one node"),
+            (9, 0, "torsion–bending across nodes"),
+            (1, 10, "non-adjacent nodes"),
+            (30, 31, "tail off-diagonal"),
+            (29, 30, "node to tail"),
+        ] {
+            let mut a = base.clone();
+            a.add(i, j, 0.25);
+            assert!(NodalLu::new(&a).is_none(), "{what}: the LU must refuse");
+            assert!(NodalPair::new(&a, &base).is_none() && NodalPair::new(&base, &a).is_none(), "{what}: the product must refuse");
+            let sl = SystemLu::new(&a).expect("the band LU takes it");
+            assert!(!sl.is_nodal());
+            let rhs = rng.vec(a.n);
+            let mut x = rhs.clone();
+            sl.solve_in_place(&mut x);
+            let xd = dense_solve(&a, &rhs);
+            assert!(max_diff(&x, &xd) < 1e-13 * max_abs(&xd), "{what}: fallback solve off");
+        }
+        // A zero row and column (torsion of node 0): refused here, and the
+        // band LU reports it.
+        let mut a = base.clone();
+        for (i, j) in [(4, 4), (4, 9), (9, 4)] {
+            a.set(i, j, 0.0);
+        }
+        assert!(NodalLu::new(&a).is_none());
+        assert!(SystemLu::new(&a).is_err());
+    }
+
+    /// The assembled Newmark matrices of every model: all have the
+    /// structure, and solve and product agree with the dense oracle.
+    #[test]
+    fn nodal_kernels_on_every_model() {
+        use crate::assembly::{Assembly, OperatingPoint};
+        use crate::elements::bearing::BearingKind;
+        use crate::model::Model;
+        let mut models = vec![("default".to_string(), Model::paper_default())];
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/models");
+        let mut files: Vec<_> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).collect();
+        files.sort();
+        for f in files {
+            if f.extension().is_some_and(|x| x == "json") {
+                let m = Model::from_json(&std::fs::read_to_string(&f).unwrap()).unwrap();
+                models.push((f.file_name().unwrap().to_string_lossy().into_owned(), m));
+            }
+        }
+        let mut rng = Rng(99);
+        let mut checked = 0;
+        for (name, model) in &models {
+            let asm = Assembly::new(model).unwrap();
+            for kind in [BearingKind::Roller, BearingKind::Journal] {
+                let speed = model.rated_input_speed_rad_s.unwrap_or(100.0);
+                let Ok((sys, f)) = asm.linear_system(&OperatingPoint::new(speed, 100.0, kind)) else { continue };
+                for dt in [1e-5, 1e-3] {
+                    let (a0, a1) = (4.0 / (dt * dt), 2.0 / dt);
+                    let eff = sys.k0.add_scaled(a0, &sys.m).add_scaled(a1, &sys.d);
+                    for (what, rhs) in [("random", rng.vec(eff.n)), ("load", f.clone())] {
+                        let (xn, xd, xr) = (nodal_solve_of(&eff, &rhs), dense_solve(&eff, &rhs), refined_solve(&eff, &rhs));
+                        let mut xb = rhs.clone();
+                        eff.lu().unwrap().solve_in_place(&mut xb);
+                        let rel = |x: &[f64], y: &[f64]| max_diff(x, y) / max_abs(y);
+                        let (e, er, eb) = (rel(&xn, &xd), rel(&xn, &xr), rel(&xb, &xr));
+                        println!("{name} {kind:?} dt {dt:e} {what}: nodal LU vs dense LU {e:.2e}, vs refined {er:.2e} (band LU vs refined {eb:.2e})");
+                        // The band LU's bound against faer (tests/newmark.rs).
+                        assert!(er < 1e-12, "{name} {kind:?} dt {dt:e} {what}: nodal LU vs refined {er:e}");
+                    }
+                }
+                for (a, b) in [(&sys.m, &sys.d), (&sys.k0, &sys.d)] {
+                    let (x, z, y) = (rng.vec(a.n), rng.vec(a.n), rng.vec(a.n));
+                    let ep = pair_error(a, b, &x, &z, &y);
+                    assert!(ep < 1e-14, "{name} {kind:?}: nodal pair product off by {ep:e}");
+                }
+                checked += 1;
+            }
+        }
+        assert!(checked >= models.len(), "every model at least with roller bearings ({checked} systems)");
+    }
+}
