@@ -366,11 +366,47 @@ fn a_torque_reversal_on_the_planetary_example_crosses_the_backlash() {
     assert!(ct.unsettled.iter().all(|&u| u == 0));
 }
 
+/// The node-block kernels (src/linalg/nodal.rs) sum in another order than
+/// the band kernels the goldens were written with, so the outputs agree to
+/// round-off, not bit for bit. Measured: at most 1.9e-11 (default, roller),
+/// 1.0e-11 (journal) and 5.4e-11 (planetary) of a column's largest
+/// magnitude, the same as the band kernels' own response to a 1-ulp change
+/// of the input torque (8.6e-12, 1.1e-11, 3.7e-11); the band kernels still
+/// reproduce the goldens bit for bit. 2e-10, about four times the largest,
+/// leaves room for other compilers' rounding.
+const LINEAR_TOLERANCE: f64 = 2e-10;
+
+/// The largest `|got − want|` over the cells of two CSV outputs with the
+/// same header and times, relative to the largest `|want|` of its column.
+fn csv_relative_difference(got: &str, want: &str) -> f64 {
+    let rows = |t: &str| -> (String, Vec<Vec<f64>>) {
+        let mut l = t.lines();
+        let head = l.next().expect("a header").to_string();
+        (head, l.map(|r| r.split(',').map(|v| v.parse().expect("a number")).collect()).collect())
+    };
+    let ((hg, g), (hw, w)) = (rows(got), rows(want));
+    assert_eq!(hg, hw, "the columns differ");
+    assert_eq!(g.len(), w.len(), "the row counts differ");
+    let mut worst = 0.0_f64;
+    for c in 0..w[0].len() {
+        let scale = w.iter().fold(0.0_f64, |m, r| m.max(r[c].abs()));
+        for (rg, rw) in g.iter().zip(&w) {
+            assert_eq!(rg.len(), rw.len(), "a row's length differs");
+            if c == 0 {
+                assert_eq!(rg[0], rw[0], "the times differ");
+            }
+            worst = worst.max((rg[c] - rw[c]).abs() / scale);
+        }
+    }
+    worst
+}
+
 #[test]
-fn without_backlash_the_results_are_the_previous_revisions_bit_for_bit() {
+fn without_backlash_the_results_are_the_previous_revisions_to_round_off() {
     // tests/data/linear_*.csv were written by the revision before tooth
     // contact (393c613) with the same commands; the planetary example is
-    // taken without its backlash, as it was then.
+    // taken without its backlash, as it was then. Bit for bit until the
+    // node-block kernels: now to round-off (see LINEAR_TOLERANCE).
     let bin = env!("CARGO_BIN_EXE_drivetrain");
     let dir = std::env::temp_dir().join(format!("drivetrain-linear-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -429,7 +465,9 @@ fn without_backlash_the_results_are_the_previous_revisions_bit_for_bit() {
         assert!(r.status.success(), "{golden}: {}", String::from_utf8_lossy(&r.stderr));
         let want = std::fs::read_to_string(format!("{}/tests/data/{golden}", env!("CARGO_MANIFEST_DIR"))).unwrap();
         let got = std::fs::read_to_string(&out).unwrap();
-        assert!(got == want, "{golden}: the output differs from the previous revision's");
+        let worst = csv_relative_difference(&got, &want);
+        println!("{golden}: largest difference {worst:.2e} of its column's largest magnitude");
+        assert!(worst <= LINEAR_TOLERANCE, "{golden}: the output differs from the previous revision's by {worst:e} of a column's scale");
     }
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -5,7 +5,9 @@
 //!
 //! The effective matrix without the meshes, `Â₀ = K₀ + a₀M + a₁D`, is banded
 //! (half-bandwidth 9) and factorised once per operating point and step
-//! size. The meshes enter each step as a rank-r update solved by
+//! size: by node blocks, bending and torsion apart, where it has that
+//! structure (every model so far), else by the band LU
+//! ([`crate::linalg::nodal`]). The meshes enter each step as a rank-r update solved by
 //! Woodbury's identity with `W = Â₀⁻¹H` and `HᵀW` precomputed, so a step
 //! costs two banded products, one banded solve and O(r·n) more — never a
 //! refactorisation. Mesh damping `c_m h hᵀ` is carried the same way, so D
@@ -18,7 +20,8 @@
 //! the small r×r system; the active-set iteration runs entirely in that
 //! r-space and the step still costs one banded solve.
 
-use crate::linalg::banded::{BandLu, BandMatrix, DiagonalPair};
+use crate::linalg::banded::BandMatrix;
+use crate::linalg::nodal::{SystemLu, SystemPair};
 
 /// The time-integration scheme of a step.
 ///
@@ -274,10 +277,10 @@ pub struct StepFactors {
     a1: f64,
     /// Generalized-α's constants and K₀ and D on their merged pattern (for
     /// the internal force at t_n); `None`: Newmark.
-    alpha: Option<(Alpha, DiagonalPair)>,
-    lu: BandLu,
+    alpha: Option<(Alpha, SystemPair)>,
+    lu: SystemLu,
     /// M and D on their merged pattern, for the one fused product per step.
-    md_rows: DiagonalPair,
+    md_rows: SystemPair,
     /// W = Â₀⁻¹H, one column per mesh term, then one per back flank.
     w: Vec<Vec<f64>>,
     /// HᵀW (R × R, row-major, R = the number of columns).
@@ -324,11 +327,11 @@ impl LinearSystem {
             Scheme::Newmark => (4.0 / (dt * dt), 2.0 / dt, None),
             Scheme::GeneralizedAlpha { .. } => {
                 let (a0, a1, al) = Alpha::new(scheme, dt);
-                (a0, a1, Some((al, DiagonalPair::from_bands(&self.k0, &self.d))))
+                (a0, a1, Some((al, SystemPair::new(&self.k0, &self.d))))
             }
         };
         let eff = self.k0.add_scaled(a0, &self.m).add_scaled(a1, &self.d);
-        let lu = eff.lu()?;
+        let lu = SystemLu::new(&eff)?;
         let n = self.n();
         let (back_col, cols) = self.columns();
         let w: Vec<Vec<f64>> = cols
@@ -357,7 +360,7 @@ impl LinearSystem {
             a1,
             alpha,
             lu,
-            md_rows: DiagonalPair::from_bands(&self.m, &self.d),
+            md_rows: SystemPair::new(&self.m, &self.d),
             stale: vec![false; cols.len()],
             w,
             hw,
