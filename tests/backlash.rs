@@ -369,12 +369,13 @@ fn a_torque_reversal_on_the_planetary_example_crosses_the_backlash() {
 /// The node-block kernels (src/linalg/nodal.rs) sum in another order than
 /// the band kernels the goldens were written with, so the outputs agree to
 /// round-off, not bit for bit. Measured: at most 1.9e-11 (default, roller),
-/// 1.0e-11 (journal) and 5.4e-11 (planetary) of a column's largest
-/// magnitude, the same as the band kernels' own response to a 1-ulp change
-/// of the input torque (8.6e-12, 1.1e-11, 3.7e-11); the band kernels still
-/// reproduce the goldens bit for bit. 2e-10, about four times the largest,
-/// leaves room for other compilers' rounding.
-const LINEAR_TOLERANCE: f64 = 2e-10;
+/// 1.0e-11 (journal) and 2.9e-11 (planetary) of a column's largest
+/// magnitude, the size of either kernel's own response to a 1-ulp change of
+/// the input torque (band: 8.6e-12, 1.1e-11, 3.7e-11; node blocks up to
+/// 5.4e-11); the band kernels still reproduce the goldens bit for bit.
+/// 1e-10, about 3.5 times the largest, leaves room for other compilers'
+/// rounding.
+const LINEAR_TOLERANCE: f64 = 1e-10;
 
 /// The largest `|got − want|` over the cells of two CSV outputs with the
 /// same header and times, relative to the largest `|want|` of its column.

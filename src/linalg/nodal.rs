@@ -341,24 +341,58 @@ fn nodal_solve(lu: &NodalLu, b: &mut [f64]) {
     }
 }
 
-/// One node block's column of a pair of matrices: blocks (h−1, h), (h, h),
-/// (h+1, h). By columns, each x_h, z_h is loaded and broadcast once for
-/// all three blocks it multiplies.
-#[derive(Debug, Clone, Copy)]
-#[repr(C, align(32))]
-struct PairCol {
-    a: [Blk; 3],
-    b: [Blk; 3],
-    at: [f64; 3],
-    bt: [f64; 3],
+// The halves of a 4×4 bending block. P: the entries within a bending plane
+// (x, θy) or (y, θx); Q: those across the planes. Mass, stiffness, damping
+// by Rayleigh and isotropic bearings fill only P; the gyroscopic matrix
+// only Q. With the x vector permuted, each half is two vector products:
+//   P x = P₁ ⊙ (x₀, x₁, x₁, x₀) + P₂ ⊙ (x₃, x₂, x₂, x₃),
+//   Q x = Q₁ ⊙ (x₁, x₀, x₀, x₁) + Q₂ ⊙ (x₂, x₃, x₃, x₂),
+// so a half that is zero in every node block costs neither memory nor time
+// (M: P only, the gyroscopic D: Q off the diagonal).
+
+/// Column c of the first (second) vector of a half multiplies x_{PERM[c]}.
+const P1: [usize; FAM] = [0, 1, 1, 0];
+const P2: [usize; FAM] = [3, 2, 2, 3];
+const Q1: [usize; FAM] = [1, 0, 0, 1];
+const Q2: [usize; FAM] = [2, 3, 3, 2];
+
+/// The two vectors of block `b`'s half (perm₁, perm₂): row r of vector i
+/// holds b[r][perm_i[r]] (so that it multiplies x_{perm_i[r]}).
+fn half(b: &Blk, perm: [[usize; FAM]; 2]) -> [V4; 2] {
+    perm.map(|p| std::array::from_fn(|r| b[p[r]][r]))
 }
 
+/// Bit of the half (`q`: the cross-plane one) of block slot k (0: (h−1, h),
+/// 1: (h, h), 2: (h+1, h)) of matrix m (0: A, 1: B) in a [`NodalPair`] mask.
+const fn bit(m: usize, k: usize, q: bool) -> u16 {
+    1 << ((m * 3 + k) * 2 + q as usize)
+}
+
+/// The masks with a kernel of their own; any other pattern takes the
+/// smallest of them that covers it, with the extra halves stored as zeros.
+/// A: P only; B: Q off the diagonal, P and Q on it (M and the gyroscopic D
+/// with bearings: the default model).
+const MASK_GYRO: u16 =
+    bit(0, 0, false) | bit(0, 1, false) | bit(0, 2, false) | bit(1, 0, true) | bit(1, 1, false) | bit(1, 1, true) | bit(1, 2, true);
+/// A: P only; B: everything (M and a damping with Rayleigh and gyroscopic
+/// terms: the 5 MW examples).
+const MASK_PLANE_A: u16 = bit(0, 0, false) | bit(0, 1, false) | bit(0, 2, false) | 0b111111 << 6;
+const MASK_FULL: u16 = 0xfff;
+const MASKS: [u16; 3] = [MASK_GYRO, MASK_PLANE_A, MASK_FULL];
+
 /// Two matrices with the node-block structure, for `y += A x + B z` in one
-/// pass over the node blocks (the Newmark right-hand side `M u₁ + D u₂`).
+/// pass over the node blocks (the Newmark right-hand side `M u₁ + D u₂`),
+/// by node-block columns: each x_h, z_h is loaded and permuted once for
+/// the three blocks (h−1, h), (h, h), (h+1, h) it multiplies.
 #[derive(Debug, Clone)]
 pub struct NodalPair {
     n: usize,
-    cols: Vec<PairCol>,
+    /// The halves stored (a [`MASKS`] entry).
+    mask: u16,
+    /// Per node-block column: the halves of the mask by slot, matrix, half
+    /// (P, Q), two vectors each, then the torsion entries (A's slots 0..3,
+    /// B's, 0, 0).
+    cols: Vec<V4>,
     /// Diagonals of A and B on the tail DOFs.
     tail: Vec<(f64, f64)>,
 }
@@ -368,19 +402,48 @@ impl NodalPair {
     pub fn new(a: &BandMatrix, b: &BandMatrix) -> Option<NodalPair> {
         let lay = Layout::of(&[a, b])?;
         let g_n = lay.groups;
-        let cols = (0..g_n)
+        // blocks[h][m][k]: block slot k of matrix m in column h.
+        let blocks: Vec<[[(Blk, f64); 3]; 2]> = (0..g_n)
             .map(|h| {
-                let mut c = PairCol { a: [ZERO; 3], b: [ZERO; 3], at: [0.0; 3], bt: [0.0; 3] };
-                for k in 0..3 {
-                    let Some(g) = (h + k).checked_sub(1).filter(|&g| g < g_n) else { continue };
-                    (c.a[k], c.at[k]) = block(a, g, h);
-                    (c.b[k], c.bt[k]) = block(b, g, h);
-                }
-                c
+                [a, b].map(|mat| {
+                    [0, 1, 2].map(|k| match (h + k).checked_sub(1).filter(|&g| g < g_n) {
+                        Some(g) => block(mat, g, h),
+                        None => (ZERO, 0.0),
+                    })
+                })
             })
             .collect();
+        let mut used = 0u16;
+        for col in &blocks {
+            for (m, mat) in col.iter().enumerate() {
+                for (k, (blk, _)) in mat.iter().enumerate() {
+                    for (q, perm) in [(false, [P1, P2]), (true, [Q1, Q2])] {
+                        if half(blk, perm).iter().flatten().any(|&v| v != 0.0) {
+                            used |= bit(m, k, q);
+                        }
+                    }
+                }
+            }
+        }
+        let mask = *MASKS.iter().find(|&&m| m & used == used).expect("MASK_FULL covers all");
+        let mut cols = Vec::new();
+        for col in &blocks {
+            // In the kernel's order: slot, then matrix, then half.
+            for k in 0..3 {
+                for (m, mat) in col.iter().enumerate() {
+                    for (q, perm) in [(false, [P1, P2]), (true, [Q1, Q2])] {
+                        if mask & bit(m, k, q) != 0 {
+                            cols.extend(half(&mat[k].0, perm));
+                        }
+                    }
+                }
+            }
+            let t = |m: usize, k: usize| col[m][k].1;
+            cols.push([t(0, 0), t(0, 1), t(0, 2), t(1, 0)]);
+            cols.push([t(1, 1), t(1, 2), 0.0, 0.0]);
+        }
         let tail = lay.tail().map(|i| (a.get(i, i), b.get(i, i))).collect();
-        Some(NodalPair { n: lay.n, cols, tail })
+        Some(NodalPair { n: lay.n, mask, cols, tail })
     }
 
     /// `y += A x + B z`.
@@ -392,18 +455,42 @@ impl NodalPair {
 }
 
 #[inline(always)]
-fn col_term(c: &PairCol, k: usize, xh: &V4, zh: &V4, xt: f64, zt: f64) -> (V4, f64) {
-    (add(&mv(&c.a[k], xh), &mv(&c.b[k], zh)), c.at[k] * xt + c.bt[k] * zt)
+fn perm(x: &V4, p: [usize; FAM]) -> V4 {
+    [x[p[0]], x[p[1]], x[p[2]], x[p[3]]]
 }
 
-/// Column h's three contributions `A_k x_h + B_k z_h` (bending, torsion),
-/// to the node blocks h − 1, h, h + 1.
 #[inline(always)]
-fn pair_col(c: &PairCol, x: &[f64], z: &[f64], h: usize) -> [(V4, f64); 3] {
-    let xs: &[f64; NODE] = x[h * NODE..(h + 1) * NODE].try_into().expect("a node block");
-    let zs: &[f64; NODE] = z[h * NODE..(h + 1) * NODE].try_into().expect("a node block");
-    let (xh, zh) = (load4(xs, 0), load4(zs, 0));
-    [col_term(c, 0, &xh, &zh, xs[FAM], zs[FAM]), col_term(c, 1, &xh, &zh, xs[FAM], zs[FAM]), col_term(c, 2, &xh, &zh, xs[FAM], zs[FAM])]
+fn mul(a: &V4, b: &V4) -> V4 {
+    let mut s = [0.0; FAM];
+    for r in 0..FAM {
+        s[r] = a[r] * b[r];
+    }
+    s
+}
+
+/// x of a node block permuted for the two halves: (P₁, P₂, Q₁, Q₂).
+#[inline(always)]
+fn perms(x: &V4) -> [V4; 4] {
+    [perm(x, P1), perm(x, P2), perm(x, Q1), perm(x, Q2)]
+}
+
+/// `Σ` over the halves of block slot k of matrix m in MASK: each half
+/// `v₁ ⊙ x₁ + v₂ ⊙ x₂`, P before Q. `at` is the next vector of the
+/// column's data, advanced past what is read.
+#[inline(always)]
+fn slot<const MASK: u16>(m: usize, k: usize, d: &[V4], at: &mut usize, px: &[V4; 4]) -> V4 {
+    let mut s = [0.0; FAM];
+    let mut first = true;
+    for q in [false, true] {
+        if MASK & bit(m, k, q) != 0 {
+            let i = 2 * q as usize;
+            let h = add(&mul(&d[*at], &px[i]), &mul(&d[*at + 1], &px[i + 1]));
+            s = if first { h } else { add(&s, &h) };
+            first = false;
+            *at += 2;
+        }
+    }
+    s
 }
 
 #[inline(always)]
@@ -420,25 +507,57 @@ fn add5((a, at): (V4, f64), (b, bt): (V4, f64)) -> (V4, f64) {
     (add(&a, &b), at + bt)
 }
 
-#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx2", "x86_64+avx2"))]
-fn nodal_mul_add2(p: &NodalPair, x: &[f64], z: &[f64], y: &mut [f64]) {
-    let cols = &p.cols;
-    if let Some(c0) = cols.first() {
+/// Column h's contributions `A_k x_h + B_k z_h` (bending, torsion) to the
+/// node blocks h − 1, h, h + 1 (k = 0, 1, 2).
+#[inline(always)]
+fn pair_col<const MASK: u16>(d: &[V4], x: &[f64], z: &[f64], h: usize) -> [(V4, f64); 3] {
+    let xs: &[f64; NODE] = x[h * NODE..(h + 1) * NODE].try_into().expect("a node block");
+    let zs: &[f64; NODE] = z[h * NODE..(h + 1) * NODE].try_into().expect("a node block");
+    let (px, pz) = (perms(&load4(xs, 0)), perms(&load4(zs, 0)));
+    let mut at = 0;
+    let mut t = [([0.0; FAM], 0.0); 3];
+    for (k, tk) in t.iter_mut().enumerate() {
+        let sa = slot::<MASK>(0, k, d, &mut at, &px);
+        let sb = slot::<MASK>(1, k, d, &mut at, &pz);
+        tk.0 = add(&sa, &sb);
+    }
+    let (t0, t1) = (&d[at], &d[at + 1]);
+    let (xt, zt) = (xs[FAM], zs[FAM]);
+    t[0].1 = t0[0] * xt + t0[3] * zt;
+    t[1].1 = t0[1] * xt + t1[0] * zt;
+    t[2].1 = t0[2] * xt + t1[1] * zt;
+    t
+}
+
+#[inline(always)]
+fn mul_add2_masked<const MASK: u16>(p: &NodalPair, x: &[f64], z: &[f64], y: &mut [f64]) {
+    let stride = 2 * MASK.count_ones() as usize + 2;
+    let g_n = p.cols.len() / stride;
+    if g_n > 0 {
         // Running sums of node blocks h − 1 and h from the columns so far;
         // block h − 1 is complete once column h has added to it.
-        let [_, t1, t2] = pair_col(c0, x, z, 0);
+        let [_, t1, t2] = pair_col::<MASK>(&p.cols[..stride], x, z, 0);
         let (mut prev, mut cur) = (t1, t2);
-        for h in 1..cols.len() {
-            let [t0, t1, t2] = pair_col(&cols[h], x, z, h);
+        for h in 1..g_n {
+            let [t0, t1, t2] = pair_col::<MASK>(&p.cols[h * stride..(h + 1) * stride], x, z, h);
             add_to(y, h - 1, add5(prev, t0));
             (prev, cur) = (add5(cur, t1), t2);
         }
-        add_to(y, cols.len() - 1, prev);
+        add_to(y, g_n - 1, prev);
     }
-    let tail = cols.len() * NODE;
+    let tail = g_n * NODE;
     for (i, &(a, b)) in p.tail.iter().enumerate() {
         let i = tail + i;
         y[i] += a * x[i] + b * z[i];
+    }
+}
+
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx2", "x86_64+avx2"))]
+fn nodal_mul_add2(p: &NodalPair, x: &[f64], z: &[f64], y: &mut [f64]) {
+    match p.mask {
+        MASK_GYRO => mul_add2_masked::<MASK_GYRO>(p, x, z, y),
+        MASK_PLANE_A => mul_add2_masked::<MASK_PLANE_A>(p, x, z, y),
+        _ => mul_add2_masked::<MASK_FULL>(p, x, z, y),
     }
 }
 
@@ -635,6 +754,54 @@ mod tests {
         a
     }
 
+    /// `a` with the bending halves `keep(matrix slot k, cross-plane?)` says
+    /// no to set to zero (torsion and tail kept).
+    fn keep_halves(a: &BandMatrix, keep: impl Fn(usize, bool) -> bool) -> BandMatrix {
+        let plane = |d: usize| [0, 1, 1, 0][d];
+        let mut out = a.clone();
+        for (i, j, _) in a.nonzeros() {
+            let (ri, rj) = (i % NODE, j % NODE);
+            if i < a.n / NODE * NODE && j < a.n / NODE * NODE && ri != FAM && rj != FAM {
+                // Row block g = i/5 in column block h = j/5 sits in slot g − h + 1.
+                if !keep(i / NODE + 1 - j / NODE, plane(ri) != plane(rj)) {
+                    out.set(i, j, 0.0);
+                }
+            }
+        }
+        out
+    }
+
+    /// Each product kernel (the masks of the bending halves stored) on
+    /// matrices with its pattern, and patterns that need a wider one.
+    #[test]
+    fn nodal_pair_picks_the_kernel_of_the_pattern() {
+        let mut rng = Rng(0xfeed);
+        let p_only = |_: usize, q: bool| !q;
+        let gyro = |k: usize, q: bool| q || k == 1;
+        let all = |_: usize, _: bool| true;
+        let p_but_diagonal = |k: usize, q: bool| !q || k == 1;
+        type Keep = fn(usize, bool) -> bool;
+        let cases: [(Keep, Keep, u16); 5] = [
+            (p_only, gyro, MASK_GYRO),
+            (p_only, p_only, MASK_PLANE_A),
+            (p_only, all, MASK_PLANE_A),
+            (p_but_diagonal, gyro, MASK_FULL),
+            (all, all, MASK_FULL),
+        ];
+        for (ka, kb, mask) in cases {
+            for groups in [1, 2, 9] {
+                let a = keep_halves(&random_nodal(&mut rng, groups, 2, |g| g != 4), ka);
+                let b = keep_halves(&random_nodal(&mut rng, groups, 2, |g| g != 4), kb);
+                let p = NodalPair::new(&a, &b).expect("node-block structure");
+                // One node block has no neighbours: every pattern fits the first kernel.
+                assert_eq!(p.mask, if groups == 1 && mask != MASK_FULL { MASK_GYRO } else { mask }, "groups {groups}");
+                let (x, z, y) = (rng.vec(a.n), rng.vec(a.n), rng.vec(a.n));
+                let ep = pair_error(&a, &b, &x, &z, &y);
+                assert!(ep < 1e-15, "mask {mask:#x}, groups {groups}: nodal pair product off by {ep:e}");
+            }
+        }
+    }
+
     #[test]
     fn nodal_lu_matches_pivoted_dense_lu_on_random_matrices() {
         let mut rng = Rng(0x5eed_0f_b10c);
@@ -730,6 +897,11 @@ mod tests {
                         assert!(er < 1e-12, "{name} {kind:?} dt {dt:e} {what}: nodal LU vs refined {er:e}");
                     }
                 }
+                // M and D: the default model's gyroscopic D without Rayleigh
+                // damping, the 5 MW examples' with it.
+                let md = NodalPair::new(&sys.m, &sys.d).expect("node blocks").mask;
+                let want = if name.starts_with("nrel5mw") { MASK_PLANE_A } else { MASK_GYRO };
+                assert_eq!(md, want, "{name} {kind:?}: M, D stored as {md:#x}");
                 for (a, b) in [(&sys.m, &sys.d), (&sys.k0, &sys.d)] {
                     let (x, z, y) = (rng.vec(a.n), rng.vec(a.n), rng.vec(a.n));
                     let ep = pair_error(a, b, &x, &z, &y);
