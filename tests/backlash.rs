@@ -372,7 +372,7 @@ fn a_torque_reversal_on_the_planetary_example_crosses_the_backlash() {
 /// 1.0e-11 (journal) and 2.9e-11 (planetary) of a column's largest
 /// magnitude, the size of either kernel's own response to a 1-ulp change of
 /// the input torque (band: 8.6e-12, 1.1e-11, 3.7e-11; node blocks up to
-/// 5.4e-11); the band kernels still reproduce the goldens bit for bit.
+/// 5.3e-11); the band kernels still reproduce the goldens bit for bit.
 /// 1e-10, about 3.5 times the largest, leaves room for other compilers'
 /// rounding.
 const LINEAR_TOLERANCE: f64 = 1e-10;

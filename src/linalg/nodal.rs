@@ -149,7 +149,8 @@ fn inverse(a: &Blk, tiny: f64) -> Option<Blk> {
 }
 
 /// Forward data of one node block of a chain: `w = b − L w_prev` (bending)
-/// and `w_t = b_t − l_t w_t,prev` (torsion), then `D⁻¹ w` into `b`.
+/// and `w_t = b_t − l_t w_t,prev` (torsion), then `S⁻¹ w` into `b` (S the
+/// block's Schur complement).
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(32))]
 struct Fwd {
@@ -279,7 +280,7 @@ impl NodalLu {
     }
 }
 
-/// One forward block: `w ← b − L w`, `b ← D⁻¹ w` (and torsion alike).
+/// One forward block: `w ← b − L w`, `b ← S⁻¹ w` (and torsion alike).
 #[inline(always)]
 fn fwd_block(f: &Fwd, b: &mut [f64], w: &mut V4, wt: &mut f64) {
     let o = f.off as usize;
@@ -350,7 +351,7 @@ fn nodal_solve(lu: &NodalLu, b: &mut [f64]) {
 // so a half that is zero in every node block costs neither memory nor time
 // (M: P only, the gyroscopic D: Q off the diagonal).
 
-/// Column c of the first (second) vector of a half multiplies x_{PERM[c]}.
+/// Entry r of a half's first (second) vector multiplies x_{P1[r]} (x_{P2[r]}), Q alike.
 const P1: [usize; FAM] = [0, 1, 1, 0];
 const P2: [usize; FAM] = [3, 2, 2, 3];
 const Q1: [usize; FAM] = [1, 0, 0, 1];
@@ -368,8 +369,8 @@ const fn bit(m: usize, k: usize, q: bool) -> u16 {
     1 << ((m * 3 + k) * 2 + q as usize)
 }
 
-/// The masks with a kernel of their own; any other pattern takes the
-/// smallest of them that covers it, with the extra halves stored as zeros.
+/// The masks with a kernel of their own, smallest first; any other pattern
+/// takes the first that covers it, with the extra halves stored as zeros.
 /// A: P only; B: Q off the diagonal, P and Q on it (M and the gyroscopic D
 /// with bearings: the default model).
 const MASK_GYRO: u16 =
@@ -575,11 +576,6 @@ impl SystemLu {
             Some(lu) => Ok(SystemLu::Nodal(lu)),
             None => a.lu().map(SystemLu::Band),
         }
-    }
-
-    /// The band LU whatever the structure (for comparisons).
-    pub fn band(a: &BandMatrix) -> Result<SystemLu, String> {
-        a.lu().map(SystemLu::Band)
     }
 
     pub fn is_nodal(&self) -> bool {
