@@ -91,12 +91,7 @@ fn main() {
         None => vec![rule.step_s, old_dt],
     };
     dts.dedup();
-    let m = &asm.model;
-    let mut nodes: Vec<usize> =
-        m.disks.iter().map(|d| d.node).chain(m.gears.iter().map(|g| g.node)).chain(m.bearings.iter().map(|b| b.node)).collect();
-    nodes.sort_unstable();
-    nodes.dedup();
-    let probes: Vec<Probe> = nodes.iter().flat_map(|&n| [0, 1].map(|d| Probe { node: n, dof: d })).collect();
+    let probes: Vec<Probe> = asm.model.output_nodes().iter().flat_map(|&n| [0, 1].map(|d| Probe { node: n, dof: d })).collect();
     let mut results = Vec::new();
     for &dt in &dts {
         let opts = SimOptions {

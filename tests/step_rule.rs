@@ -148,11 +148,7 @@ fn rule_values() {
 /// nodes' x and y (`simulate`'s default outputs; the check adds the mesh
 /// forces and the shaft torques).
 fn options(asm: &Assembly, op: OperatingPoint, dt: f64, t_end: f64, window: f64) -> SimOptions {
-    let m = &asm.model;
-    let mut nodes: Vec<usize> =
-        m.disks.iter().map(|d| d.node).chain(m.gears.iter().map(|g| g.node)).chain(m.bearings.iter().map(|b| b.node)).collect();
-    nodes.sort_unstable();
-    nodes.dedup();
+    let nodes = asm.model.output_nodes();
     SimOptions {
         op,
         t_end,

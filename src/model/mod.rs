@@ -29,6 +29,21 @@ impl Model {
         Model::from_json(DEFAULT_MODEL_JSON).expect("embedded default model parses")
     }
 
+    /// The default output nodes: the disk, gear and bearing nodes, in node
+    /// order (a fixed list would not exist on a custom model).
+    pub fn output_nodes(&self) -> Vec<usize> {
+        let mut n: Vec<usize> = self
+            .disks
+            .iter()
+            .map(|d| d.node)
+            .chain(self.gears.iter().map(|g| g.node))
+            .chain(self.bearings.iter().map(|b| b.node))
+            .collect();
+        n.sort_unstable();
+        n.dedup();
+        n
+    }
+
     pub fn to_json_pretty(&self) -> String {
         serde_json::to_string_pretty(self).expect("a model always serialises")
     }

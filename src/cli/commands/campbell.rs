@@ -182,7 +182,7 @@ fn assessment(
     range: (f64, f64),
     opts: &ModalOptions,
 ) -> Result<String, String> {
-    let nodes = super::model_nodes(asm);
+    let nodes = asm.model.output_nodes();
     let mut sweep = UnbalanceSweep { points: Vec::new(), peaks: Vec::new(), skipped: Vec::new() };
     for cs in camp.critical_speeds.iter() {
         let Some(shaft) = asm.model.shafts.iter().position(|s| cs.line == format!("1x {}", s.name)) else { continue };

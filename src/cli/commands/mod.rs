@@ -100,17 +100,6 @@ pub fn load(c: &Common) -> Result<Assembly, String> {
     })
 }
 
-/// Default output nodes of a model: its disk, gear and bearing nodes, in
-/// node order (a fixed list would not exist on a custom model).
-pub fn model_nodes(asm: &Assembly) -> Vec<usize> {
-    let m = &asm.model;
-    let mut n: Vec<usize> =
-        m.disks.iter().map(|d| d.node).chain(m.gears.iter().map(|g| g.node)).chain(m.bearings.iter().map(|b| b.node)).collect();
-    n.sort_unstable();
-    n.dedup();
-    n
-}
-
 /// A command-line speed in rad/s (converted from rpm with --rpm).
 pub fn speed_arg(c: &Common, name: &str, v: f64) -> Result<f64, String> {
     if !v.is_finite() {

@@ -122,7 +122,7 @@ pub fn options(c: &Common, a: &SimulateArgs) -> Result<SimOptions, String> {
     window_args(a.t_end, a.dt, a.keep_last)?;
     let nodes = match &a.nodes {
         Some(n) => n.clone(),
-        None => super::model_nodes(&load(c)?),
+        None => load(c)?.model.output_nodes(),
     };
     let torques = torque_inputs(c, a)?;
     // A profile gives the input torque: the operating point (statics, the

@@ -10,7 +10,7 @@ use drivetrain::analysis::unbalance::UnbalanceSweep;
 
 pub fn run(c: &Common, speeds: &[f64], nodes: Option<&[usize]>) -> Result<String, String> {
     let asm = load(c)?;
-    let nodes = nodes.map_or_else(|| super::model_nodes(&asm), <[usize]>::to_vec);
+    let nodes = nodes.map_or_else(|| asm.model.output_nodes(), <[usize]>::to_vec);
     let sw = asm.unbalance_sweep(&operating_point(c, 0.0)?, speeds, &nodes)?;
     if sw.points.is_empty() {
         return Err(match sw.skipped.first() {
