@@ -650,27 +650,28 @@ impl Simulator {
                 let Integrator::Reduced(core) = &mut self.integrator else { unreachable!("matched above") };
                 core.step(phi, self.op.speed_rad_s, &self.k, &mut self.state);
             }
-            Integrator::Full(full) => {
-                let lagged = self.sys.lagged_load(
-                    &full.factors,
-                    &self.state,
-                    &self.f,
-                    &self.k,
-                    self.contacts.as_ref(),
-                    &mut full.scratch,
-                    &mut full.lag,
-                );
-                self.follow_carrier(phi);
-                self.load_at(phi);
-                let Integrator::Full(full) = &mut self.integrator else { unreachable!("matched above") };
-                let f = step_load(lagged, &mut full.lag, &self.f);
-                match self.contacts.as_mut() {
-                    None => self.sys.step(&full.factors, &mut self.state, f, &self.k, &mut full.scratch),
-                    Some(ct) => self.sys.step_contact(&mut full.factors, &mut self.state, f, &self.k, ct, &mut full.scratch),
-                }
-            }
+            Integrator::Full(_) => self.full_step(phi, false),
         }
         self.phase = phi;
+    }
+
+    /// A full-order step to input-shaft angle `phi` with the nominal step's
+    /// factors, or (`other`) with those [`Simulator::step_by`] keeps for
+    /// its other size.
+    #[inline]
+    fn full_step(&mut self, phi: f64, other: bool) {
+        let Integrator::Full(full) = &mut self.integrator else { unreachable!("a full-order step of a reduced simulator") };
+        let fac = if other { full.other.as_ref().expect("step_by sets the other factors") } else { &full.factors };
+        let lagged = self.sys.lagged_load(fac, &self.state, &self.f, &self.k, self.contacts.as_ref(), &mut full.scratch, &mut full.lag);
+        self.follow_carrier(phi);
+        self.load_at(phi);
+        let Integrator::Full(full) = &mut self.integrator else { unreachable!("matched above") };
+        let f = step_load(lagged, &mut full.lag, &self.f);
+        let fac = if other { full.other.as_mut().expect("step_by sets the other factors") } else { &mut full.factors };
+        match self.contacts.as_mut() {
+            None => self.sys.step(fac, &mut self.state, f, &self.k, &mut full.scratch),
+            Some(ct) => self.sys.step_contact(fac, &mut self.state, f, &self.k, ct, &mut full.scratch),
+        }
     }
 
     /// One step of size `h` (its factorisation cached for repeated use).
@@ -691,19 +692,7 @@ impl Simulator {
                 if full.other.as_ref().is_none_or(|f| f.dt != h) {
                     full.other = Some(self.sys.factorise_with(h, self.scheme)?);
                 }
-                let fac = full.other.as_ref().expect("just set");
-                let lagged =
-                    self.sys.lagged_load(fac, &self.state, &self.f, &self.k, self.contacts.as_ref(), &mut full.scratch, &mut full.lag);
-                self.follow_carrier(phi);
-                self.load_at(phi);
-                let Integrator::Full(full) = &mut self.integrator else { unreachable!("matched above") };
-                let mut fac = full.other.take().expect("just set");
-                let f = step_load(lagged, &mut full.lag, &self.f);
-                match self.contacts.as_mut() {
-                    None => self.sys.step(&fac, &mut self.state, f, &self.k, &mut full.scratch),
-                    Some(ct) => self.sys.step_contact(&mut fac, &mut self.state, f, &self.k, ct, &mut full.scratch),
-                }
-                full.other = Some(fac);
+                self.full_step(phi, true);
             }
         }
         self.phase = phi;
