@@ -4,6 +4,7 @@
 
 pub mod api684;
 pub mod campbell;
+pub mod contact;
 pub mod dt_check;
 pub mod eigen;
 pub mod frf;

@@ -20,6 +20,8 @@
 //! the small r×r system; the active-set iteration runs entirely in that
 //! r-space and the step still costs one banded solve.
 
+use super::contact::{flank_of, law_force, Columns};
+pub use super::contact::{Contacts, BACK, CONTACT_ITERATION_CAP, DRIVE, SEPARATED};
 use crate::linalg::banded::BandMatrix;
 use crate::linalg::nodal::{SystemLu, SystemPair};
 
@@ -168,93 +170,6 @@ pub struct Backlash {
     pub backlash_m: f64,
     /// h of the back flank, over the same DOFs.
     pub h_back: [f64; 10],
-}
-
-/// Contact states: +1 drive flank, 0 separated, −1 back flank.
-pub const DRIVE: i8 = 1;
-pub const SEPARATED: i8 = 0;
-pub const BACK: i8 = -1;
-
-/// Active-set iterations per step before the last state is accepted.
-pub const CONTACT_ITERATION_CAP: usize = 20;
-
-/// Active-set iterations that switch every disagreeing term at once;
-/// later ones switch one term at a time.
-const ALL_AT_ONCE_ITERATIONS: usize = 3;
-
-/// The contact state of every mesh term (linear terms stay [`DRIVE`]) and
-/// the work space of [`LinearSystem::step_contact`]. Counters are cumulative.
-#[derive(Debug, Clone)]
-pub struct Contacts {
-    /// Per term: [`DRIVE`], [`SEPARATED`] or [`BACK`].
-    pub flank: Vec<i8>,
-    /// Per term: the signed force of the last step along the drive flank's
-    /// line of action [N] (contact terms only; linear terms 0).
-    pub force: Vec<f64>,
-    /// Per term: steps whose active set did not settle within the cap.
-    pub unsettled: Vec<u64>,
-    /// Every active-set solve since the start.
-    pub total_iterations: u64,
-    /// Steps where a term alone toggled between a flank and free play (the
-    /// contact instant inside the step): the flank was kept.
-    pub grazing: u64,
-    // Work space, sized once (R = terms + back columns).
-    hy: Vec<f64>,
-    hu2: Vec<f64>,
-    g: Vec<f64>,
-    hty: Vec<f64>,
-    /// The Woodbury unknowns of the active columns, in active order.
-    z: Vec<f64>,
-    active: Vec<usize>,
-    /// The active contact columns with a load g ≠ 0.
-    loaded: Vec<usize>,
-    trial: Vec<i8>,
-    want: Vec<i8>,
-    /// Per term: its flank before its last switch in this step, and whether
-    /// it is held on a flank for the rest of the step (grazing).
-    prev: Vec<i8>,
-    pinned: Vec<bool>,
-}
-
-impl Contacts {
-    /// All terms on the drive flank (a start state: see
-    /// [`LinearSystem::settle_contacts`]).
-    pub fn new(sys: &LinearSystem) -> Contacts {
-        let r = sys.meshes.len();
-        let cols = r + sys.meshes.iter().filter(|m| m.backlash.is_some()).count();
-        Contacts {
-            flank: vec![DRIVE; r],
-            force: vec![0.0; r],
-            unsettled: vec![0; r],
-            total_iterations: 0,
-            hy: vec![0.0; cols],
-            hu2: vec![0.0; cols],
-            g: vec![0.0; cols],
-            hty: vec![0.0; cols],
-            z: vec![0.0; r],
-            active: Vec::with_capacity(r),
-            loaded: Vec::with_capacity(r),
-            trial: vec![DRIVE; r],
-            want: vec![DRIVE; r],
-            prev: vec![DRIVE; r],
-            pinned: vec![false; r],
-            grazing: 0,
-        }
-    }
-}
-
-/// The flank a contact term is on at compressions `d` (drive), `db`
-/// (back) and trial forces `fd`, `fb` (a flank needs its compression and a
-/// compressive force; the drive flank wins a tie of both).
-#[inline]
-fn flank_of(d: f64, fd: f64, db: f64, fb: f64, b: f64) -> i8 {
-    if d > 0.0 && fd > 0.0 {
-        DRIVE
-    } else if db > b && fb > 0.0 {
-        BACK
-    } else {
-        SEPARATED
-    }
 }
 
 /// The constant-coefficient part of the equation of motion.
@@ -528,14 +443,12 @@ impl LinearSystem {
     /// `k hᵀq + c hᵀq'`.
     pub fn term_force(&self, i: usize, fl: i8, k: f64, q: &[f64], v: &[f64]) -> f64 {
         let mt = &self.meshes[i];
+        let (d, dv) = (mesh_dot(&mt.h, &mt.dofs, q), mesh_dot(&mt.h, &mt.dofs, v));
         let Some(bl) = &mt.backlash else {
-            return k * mesh_dot(&mt.h, &mt.dofs, q) + mt.damping * mesh_dot(&mt.h, &mt.dofs, v);
+            return k * d + mt.damping * dv;
         };
-        match fl {
-            DRIVE => (k * mesh_dot(&mt.h, &mt.dofs, q) + mt.damping * mesh_dot(&mt.h, &mt.dofs, v)).max(0.0),
-            BACK => -(k * (mesh_dot(&bl.h_back, &mt.dofs, q) - bl.backlash_m) + mt.damping * mesh_dot(&bl.h_back, &mt.dofs, v)).max(0.0),
-            _ => 0.0,
-        }
+        let (db, dbv) = (mesh_dot(&bl.h_back, &mt.dofs, q), mesh_dot(&bl.h_back, &mt.dofs, v));
+        law_force(fl, k, mt.damping, bl.backlash_m, d, dv, db, dbv)
     }
 
     /// Sets every contact term's flank from the state (q, v) itself, and
@@ -608,158 +521,57 @@ impl LinearSystem {
             }
         }
         fac.lu.solve_in_place(rhs); // y₀: no contact term's damping or shift in it
-        let (r, rr) = (self.meshes.len(), fac.cols.len());
         for (c, &(i, back)) in fac.cols.iter().enumerate() {
             let h = self.column_h(i, back);
             ct.hy[c] = mesh_dot(h, &self.meshes[i].dofs, rhs);
             ct.hu2[c] = if self.meshes[i].backlash.is_some() { mesh_dot(h, &self.meshes[i].dofs, u2) } else { 0.0 };
         }
-        ct.trial.copy_from_slice(&ct.flank);
-        let mut lu = if r > 1 { Some(scratch_lu(z_lu, r)) } else { None };
-        let mut iterations = 0;
-        let mut last_switched: Option<usize> = None;
-        loop {
-            iterations += 1;
-            ct.active.clear();
-            for (i, mt) in self.meshes.iter().enumerate() {
-                match (mt.backlash.is_some(), ct.trial[i]) {
-                    (false, _) | (true, DRIVE) => ct.active.push(i),
-                    (true, BACK) => {
-                        let c = fac.back_col[i].expect("a contact term has a back column");
-                        if fac.stale[c] {
-                            self.refresh_column(fac, c);
-                        }
-                        ct.active.push(c)
-                    }
-                    _ => {}
-                }
-            }
-            // Loads of the contact columns in contact: c·h_cᵀu₂ (+ k·b on a
-            // back flank), moved to the right-hand side.
-            ct.loaded.clear();
-            for &c in &ct.active {
-                let (i, back) = fac.cols[c];
-                if let Some(bl) = &self.meshes[i].backlash {
-                    ct.g[c] = self.meshes[i].damping * ct.hu2[c] + if back { k[i] * bl.backlash_m } else { 0.0 };
-                    if ct.g[c] != 0.0 {
-                        ct.loaded.push(c);
-                    }
-                }
-            }
-            // Hᵀy for y = y₀ + Σ g_d w_d, in r-space.
-            for c in 0..rr {
-                let mut v = ct.hy[c];
-                for &d in &ct.loaded {
-                    v += fac.hw[c * rr + d] * ct.g[d];
-                }
-                ct.hty[c] = v;
-            }
-            // (I + S HᵀW) z = S Hᵀy over the active columns.
-            let m = ct.active.len();
-            let sc = |c: usize| {
-                let i = fac.cols[c].0;
-                k[i] + a1 * self.meshes[i].damping
-            };
-            if m == 1 {
-                let c = ct.active[0];
-                ct.z[0] = sc(c) * ct.hty[c] / (1.0 + sc(c) * fac.hw[c * rr + c]);
-            } else if m > 1 {
-                let lu = lu.as_mut().expect("r > 1 when two columns are active");
-                for (p, &cp) in ct.active.iter().enumerate() {
-                    let sp = sc(cp);
-                    lu.x[(p, 0)] = sp * ct.hty[cp];
-                    for (q, &cq) in ct.active.iter().enumerate() {
-                        lu.a[(p, q)] = (if p == q { 1.0 } else { 0.0 }) + sp * fac.hw[cp * rr + cq];
-                    }
-                }
-                lu.solve_leading(m);
-                for p in 0..m {
-                    ct.z[p] = lu.x[(p, 0)];
-                }
-            }
-            // Each contact term's compressions and trial forces.
-            let mut changed = false;
-            for (i, mt) in self.meshes.iter().enumerate() {
-                let Some(bl) = &mt.backlash else { continue };
-                let cb = fac.back_col[i].expect("a contact term has a back column");
-                let defl = |c: usize| {
-                    let mut d = ct.hty[c];
-                    for (p, &cp) in ct.active.iter().enumerate() {
-                        d -= fac.hw[c * rr + cp] * ct.z[p];
-                    }
-                    d
-                };
-                let d = defl(i);
-                let fd = k[i] * d + mt.damping * (a1 * d - ct.hu2[i]);
-                ct.want[i] = if d > 0.0 && fd > 0.0 {
-                    DRIVE // the drive flank wins: the back flank need not be looked at
-                } else {
-                    let db = defl(cb);
-                    let fb = k[i] * (db - bl.backlash_m) + mt.damping * (a1 * db - ct.hu2[cb]);
-                    flank_of(d, fd, db, fb, bl.backlash_m)
-                };
-                changed |= ct.want[i] != ct.trial[i] && !ct.pinned[i];
-            }
-            if !changed {
-                break;
-            }
-            if iterations >= CONTACT_ITERATION_CAP {
-                for i in 0..r {
-                    if self.meshes[i].backlash.is_some() && ct.want[i] != ct.trial[i] && !ct.pinned[i] {
-                        ct.unsettled[i] += 1;
-                    }
-                }
-                break;
-            }
-            if iterations < ALL_AT_ONCE_ITERATIONS {
-                for i in 0..r {
-                    if ct.want[i] != ct.trial[i] && !ct.pinned[i] {
-                        ct.prev[i] = ct.trial[i];
-                        ct.trial[i] = ct.want[i];
-                    }
-                }
-                last_switched = None;
-            } else {
-                // Coupled meshes can toggle each other: from here on switch
-                // only the lowest-numbered term that disagrees (Murty's
-                // least-index rule, which ends for a complementarity problem
-                // whose matrix is positive definite, as a stiffness's is).
-                let i = (0..r).find(|&i| ct.want[i] != ct.trial[i] && !ct.pinned[i]).expect("some term disagrees");
-                if last_switched == Some(i) && ct.want[i] == ct.prev[i] {
-                    // The term alone toggles between a flank and free play:
-                    // the contact instant lies inside the step (free, the
-                    // teeth overlap; in contact, the compressive force holds
-                    // them a hair short). Keep the flank, the state that
-                    // bears the force, and count a grazing contact.
-                    if ct.trial[i] == SEPARATED {
-                        ct.trial[i] = ct.want[i];
-                    }
-                    ct.pinned[i] = true;
-                    ct.grazing += 1;
-                } else {
-                    ct.prev[i] = ct.trial[i];
-                    ct.trial[i] = ct.want[i];
-                    last_switched = Some(i);
-                }
-            }
-        }
-        ct.pinned.iter_mut().for_each(|p| *p = false);
+        let r = self.meshes.len();
+        let lu = if r > 1 { Some(scratch_lu(z_lu, r)) } else { None };
+        ct.solve(&mut FullColumns { sys: self, fac: &mut *fac }, k, a1, lu);
         // q = y₀ + Σ (g_c − z_c) w_c over the active columns.
-        for (p, &c) in ct.active.iter().enumerate() {
-            let coef = ct.z[p] - ct.g[c];
-            if coef != 0.0 {
-                sub_scaled(coef, &fac.w[c], rhs);
-            }
+        for (c, coef) in ct.corrections() {
+            sub_scaled(coef, &fac.w[c], rhs);
         }
         fac.correct(s, rhs);
         s.t += dt;
-        ct.flank.copy_from_slice(&ct.trial);
+        ct.accept();
         for i in 0..r {
             if self.meshes[i].backlash.is_some() {
                 ct.force[i] = self.term_force(i, ct.flank[i], k[i], &s.q, &s.v);
             }
         }
-        ct.total_iterations += iterations as u64;
+    }
+}
+
+/// The full-order step's columns: W are n-vectors, a stage's back flank
+/// is solved when it first enters.
+struct FullColumns<'a> {
+    sys: &'a LinearSystem,
+    fac: &'a mut StepFactors,
+}
+
+impl Columns for FullColumns<'_> {
+    fn terms(&self) -> &[MeshTerm] {
+        &self.sys.meshes
+    }
+    fn back_col(&self, i: usize) -> Option<usize> {
+        self.fac.back_col[i]
+    }
+    fn col(&self, c: usize) -> (usize, bool) {
+        self.fac.cols[c]
+    }
+    fn n_cols(&self) -> usize {
+        self.fac.cols.len()
+    }
+    #[inline]
+    fn hw(&self, c: usize, d: usize) -> f64 {
+        self.fac.hw[c * self.fac.cols.len() + d]
+    }
+    fn ensure(&mut self, c: usize) {
+        if self.fac.stale[c] {
+            self.sys.refresh_column(self.fac, c);
+        }
     }
 }
 
@@ -892,15 +704,15 @@ pub struct Scratch {
 /// matrix, right-hand side, permutations and faer's work space are
 /// allocated once, so the multi-mesh step allocates nothing.
 pub struct SmallLu {
-    a: faer::Mat<f64>,
-    x: faer::Mat<f64>,
+    pub(super) a: faer::Mat<f64>,
+    pub(super) x: faer::Mat<f64>,
     perm: Vec<usize>,
     perm_inv: Vec<usize>,
     mem: faer::dyn_stack::MemBuffer,
 }
 
 impl SmallLu {
-    fn new(r: usize) -> SmallLu {
+    pub(super) fn new(r: usize) -> SmallLu {
         use faer::linalg::lu::partial_pivoting::{factor, solve};
         let par = faer::Par::Seq;
         let req = factor::lu_in_place_scratch::<usize, f64>(r, r, par, Default::default())
@@ -916,7 +728,7 @@ impl SmallLu {
 
     /// Overwrites the leading m entries of `x` with `a⁻¹x` for the leading
     /// m×m block of `a` (m ≤ its size; the work space fits every m).
-    fn solve_leading(&mut self, m: usize) {
+    pub(super) fn solve_leading(&mut self, m: usize) {
         use faer::linalg::lu::partial_pivoting::{factor, solve};
         let par = faer::Par::Seq;
         let stack = faer::dyn_stack::MemStack::new(&mut self.mem);
