@@ -553,14 +553,6 @@ impl Assembly {
         out
     }
 
-    /// The first model field that gives a backlash (`meshes[0].backlash_m`), if any.
-    pub fn contact_field(&self) -> Option<String> {
-        if let Some(i) = self.model.meshes.iter().position(|m| m.backlash_m.is_some()) {
-            return Some(format!("meshes[{i}].backlash_m"));
-        }
-        self.model.planetary_stages.iter().position(|s| s.backlash_m.is_some()).map(|i| format!("planetary_stages[{i}].backlash_m"))
-    }
-
     /// Name of global DOF `i`: `node23_x` or a stage's `sun stage planet2_eta`.
     pub fn dof_name(&self, i: usize) -> String {
         if i < DOF_PER_NODE * self.topology.n_nodes {

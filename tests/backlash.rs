@@ -240,17 +240,6 @@ fn backlash_is_refused_by_field_and_value() {
     m.validate().unwrap();
 }
 
-#[test]
-fn the_reduced_integrator_refuses_backlash_naming_the_field() {
-    let m = with_backlash(Model::paper_default(), 1e-4);
-    let asm = Arc::new(Assembly::new(&m).unwrap());
-    let mut sim = Simulator::new(asm, OperatingPoint::roller(100.0), 1e-5, MeshModel::Cai, InitialCondition::Static).unwrap();
-    let Err(e) = sim.reduce(drivetrain::analysis::reduced::DEFAULT_TRUNCATION, &[]) else {
-        panic!("the reduced integrator took a model with backlash")
-    };
-    assert!(e.contains("meshes[0].backlash_m"), "{e}");
-}
-
 fn short_run(torques: TorqueInputs) -> drivetrain::analysis::time_response::TimeResponse {
     let asm = Arc::new(Assembly::new(&Model::paper_default()).unwrap());
     let opts = SimOptions {

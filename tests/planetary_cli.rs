@@ -37,8 +37,12 @@ fn subcommands_run_on_planetary_models() {
     let (code, _, err) = run("lin_parker_1999_n3.json", &["static", "--plot", &f("static.png")]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("no shafts"), "{err}");
-    let (code, _, err) = run("nrel5mw_planetary.json", &["simulate", "--speed", "1", "--reduced", "--out", &f("r.csv")]);
-    assert_eq!(code, 2, "{err}");
+    // The reduced integrator follows the meshes' backlash, and reports its
+    // error against the full order.
+    let (code, out, err) =
+        run("nrel5mw_planetary.json", &["simulate", "--speed", "1", "--t-end", "0.2", "--reduced", "--out", &f("r.csv")]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("Reduced against full order"), "{out}");
     // The unbalance response through a stage: the 5 MW example with a hub unbalance.
     let text = std::fs::read_to_string(format!("{}/models/nrel5mw_planetary.json", env!("CARGO_MANIFEST_DIR"))).unwrap();
     let mut m = drivetrain::model::Model::from_json(&text).unwrap();

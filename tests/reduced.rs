@@ -26,13 +26,12 @@ use std::time::Instant;
 
 const SPLIT_HZ: f64 = 50.0;
 
-/// A 5 MW example in the torque drive (as its torque FMU), meshes linear.
+/// A 5 MW example in the torque drive, as its torque FMU (the meshes'
+/// backlash too: at rated the teeth stay on their drive flanks, through the
+/// contact step of both integrators).
 fn torque_drive(json: &str) -> Arc<Assembly> {
-    let mut m = Model::from_json(json).unwrap();
-    m.meshes.iter_mut().for_each(|x| x.backlash_m = None);
-    for st in m.planetary_stages.iter_mut() {
-        st.backlash_m = None;
-    }
+    let m = Model::from_json(json).unwrap();
+    assert!(m.meshes.iter().any(|x| x.backlash_m.is_some()), "the example has backlash");
     Arc::new(Assembly::new(&m.for_torque_drive().unwrap()).unwrap())
 }
 

@@ -286,7 +286,7 @@ impl LinearSystem {
 
     /// The Woodbury columns: (term, back flank?) in column order, every term
     /// first, then the back flanks in term order; and each term's back column.
-    fn columns(&self) -> (Vec<Option<usize>>, Vec<(usize, bool)>) {
+    pub(super) fn columns(&self) -> (Vec<Option<usize>>, Vec<(usize, bool)>) {
         let r = self.meshes.len();
         let mut cols: Vec<(usize, bool)> = (0..r).map(|i| (i, false)).collect();
         let mut back_col = vec![None; r];

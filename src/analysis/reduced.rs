@@ -12,12 +12,18 @@
 //! as a Woodbury update of rank p (p mesh terms) of the factorised
 //! effective matrix.
 //!
+//! Teeth that separate (meshes with backlash) are followed as in the full
+//! order: each back flank is one more projected column, its static response
+//! is in the basis, and the active set of [`crate::analysis::contact`] runs
+//! on the reduced columns.
+//!
 //! [`ReducedCore`] is the integrator alone: it knows the assembly and the
 //! linear system, not the simulator that drives it
 //! ([`crate::analysis::time_response::Simulator`] holds one as its
 //! reduced-order integrator).
 
-use super::newmark::{LinearSystem, MeshTerm, State};
+use super::contact::{law_force, Columns, Contacts};
+use super::newmark::{LinearSystem, MeshTerm, SmallLu, State};
 use crate::assembly::{dof_index, Assembly, OperatingPoint, UnbalanceLoad};
 use crate::elements::dof;
 use faer::linalg::solvers::{DenseSolveCore, Solve};
@@ -155,23 +161,23 @@ fn woodbury_solve(s: &[f64], g: &[f64], t: &mut [f64], a: &mut [f64]) {
     }
 }
 
-/// One Newmark step of the dense reduced system, compiled for the widest
-/// SIMD the machine has (chosen at run time) because the two r×r products
-/// are the whole cost of a reduced step.
+/// The first half of a Newmark step of the dense reduced system: the
+/// predictors u₁, u₂ and `qn = E rhs`, the step without the mesh terms'
+/// stiffness (their damping along h is in, for the terms of nonzero
+/// `damping`). Compiled for the widest SIMD the machine has (chosen at run
+/// time) because the two r×r products are the whole cost of a reduced step.
 #[allow(clippy::too_many_arguments)]
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
-fn reduced_step(
+fn reduced_predict(
     c: Coefficients,
     m_r: Option<&Padded>,
     d_r: &Padded,
     e: &Padded,
-    terms: StepTerms,
-    (q, v, a): (&mut [f64], &mut [f64], &mut [f64]),
+    (h, damping): (&[f64], &[f64]),
+    (q, v, a): (&[f64], &[f64], &[f64]),
     (u1, u2, rhs, qn): (&mut [f64], &mut [f64], &mut [f64], &mut [f64]),
-    (ht, sj, lu): (&mut [f64], &mut [f64], &mut [f64]),
 ) {
     let r = q.len();
-    let p = terms.damping.len();
     let (a0, a1) = (c.a0, c.a1);
     let a2 = 2.0 * a1;
     for i in 0..r {
@@ -189,10 +195,9 @@ fn reduced_step(
         Some(m) => m.mul_add(u1, rhs),
     }
     d_r.mul_add(u2, rhs);
-    for j in 0..p {
-        let cm = terms.damping[j];
+    for (j, &cm) in damping.iter().enumerate() {
         if cm != 0.0 {
-            let h = &terms.h[j * r..(j + 1) * r];
+            let h = &h[j * r..(j + 1) * r];
             let s = cm * h.iter().zip(u2.iter()).map(|(x, y)| x * y).sum::<f64>();
             for i in 0..r {
                 rhs[i] += s * h[i];
@@ -201,30 +206,88 @@ fn reduced_step(
     }
     qn.iter_mut().for_each(|x| *x = 0.0);
     e.mul_add(rhs, qn);
-    if p > 0 {
-        // (Ê + H S Hᵀ)⁻¹ rhs = y − W (I + S G)⁻¹ S Hᵀy, y = E rhs, s_j = k_j + a₁c_j.
-        for j in 0..p {
-            ht[j] = terms.h[j * r..(j + 1) * r].iter().zip(qn.iter()).map(|(x, y)| x * y).sum();
-            sj[j] = terms.k[j] + a1 * terms.damping[j];
-        }
-        if p == 1 {
-            // Sherman–Morrison.
-            ht[0] = sj[0] * ht[0] / (1.0 + sj[0] * terms.g[0]);
-        } else {
-            woodbury_solve(&sj[..p], terms.g, &mut ht[..p], lu);
-        }
-        for j in 0..p {
-            let (z, w) = (ht[j], &terms.w[j * r..(j + 1) * r]);
-            for i in 0..r {
-                qn[i] -= z * w[i];
-            }
+}
+
+/// The linear mesh terms' Woodbury update of `qn = y`:
+/// (Ê + H S Hᵀ)⁻¹ rhs = y − W (I + S G)⁻¹ S Hᵀy, s_j = k_j + a₁c_j.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+fn reduced_woodbury(a1: f64, terms: StepTerms, qn: &mut [f64], (ht, sj, lu): (&mut [f64], &mut [f64], &mut [f64])) {
+    let r = qn.len();
+    let p = terms.damping.len();
+    if p == 0 {
+        return;
+    }
+    for j in 0..p {
+        ht[j] = terms.h[j * r..(j + 1) * r].iter().zip(qn.iter()).map(|(x, y)| x * y).sum();
+        sj[j] = terms.k[j] + a1 * terms.damping[j];
+    }
+    if p == 1 {
+        // Sherman–Morrison.
+        ht[0] = sj[0] * ht[0] / (1.0 + sj[0] * terms.g[0]);
+    } else {
+        woodbury_solve(&sj[..p], terms.g, &mut ht[..p], lu);
+    }
+    for j in 0..p {
+        let (z, w) = (ht[j], &terms.w[j * r..(j + 1) * r]);
+        for i in 0..r {
+            qn[i] -= z * w[i];
         }
     }
-    for i in 0..r {
+}
+
+/// Newmark's updates from the step's displacement `qn`.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+fn reduced_correct(c: Coefficients, (q, v, a): (&mut [f64], &mut [f64], &mut [f64]), qn: &[f64]) {
+    let (a0, a2) = (c.a0, 4.0 / c.dt);
+    for i in 0..q.len() {
         let an = a0 * (qn[i] - q[i]) - a2 * v[i] - a[i];
         v[i] += 0.5 * c.dt * (a[i] + an);
         a[i] = an;
         q[i] = qn[i];
+    }
+}
+
+#[inline]
+fn dot(x: &[f64], y: &[f64]) -> f64 {
+    x.iter().zip(y).map(|(a, b)| a * b).sum()
+}
+
+/// What the reduced integrator keeps of the contact terms: the terms (their
+/// damping and backlash), the column map of the full order's
+/// (one column per term, then one per back flank; `term_h` and W hold them
+/// in that order), the damping of the linear terms alone (a contact term's
+/// goes through its law), and the active set's small system.
+#[derive(Clone)]
+struct ReducedContact {
+    terms: Vec<MeshTerm>,
+    back_col: Vec<Option<usize>>,
+    cols: Vec<(usize, bool)>,
+    linear_damping: Vec<f64>,
+    lu: Option<SmallLu>,
+}
+
+/// The reduced step's columns for the active set: G = HᵀW is r-space already.
+struct ReducedColumns<'a> {
+    contact: &'a ReducedContact,
+    g: &'a [f64],
+}
+
+impl Columns for ReducedColumns<'_> {
+    fn terms(&self) -> &[MeshTerm] {
+        &self.contact.terms
+    }
+    fn back_col(&self, i: usize) -> Option<usize> {
+        self.contact.back_col[i]
+    }
+    fn col(&self, c: usize) -> (usize, bool) {
+        self.contact.cols[c]
+    }
+    fn n_cols(&self) -> usize {
+        self.contact.cols.len()
+    }
+    #[inline]
+    fn hw(&self, c: usize, d: usize) -> f64 {
+        self.g[c * self.contact.cols.len() + d]
     }
 }
 
@@ -275,10 +338,11 @@ impl Assembly {
 
         // Static augmentation vectors K⁻¹b.
         let mut loads: Vec<Vec<f64>> = Vec::new();
-        for t in terms {
+        // A back flank loads along its own line of action.
+        for (t, h) in terms.iter().flat_map(|t| std::iter::once((t, &t.h)).chain(t.backlash.as_ref().map(|bl| (t, &bl.h_back)))) {
             let mut b = vec![0.0; n];
             for (k, &d) in t.dofs.iter().enumerate() {
-                b[d] += t.h[k];
+                b[d] += h[k];
             }
             loads.push(b);
         }
@@ -454,11 +518,12 @@ struct Effective {
 }
 
 impl Effective {
-    /// W's columns from `from` on and all of G, for the terms' current h.
-    fn refresh(&mut self, h: &[f64], r: usize, from: usize) {
+    /// W's columns `j` with `stale(j)` and all of G, for the columns'
+    /// current h (terms, then back flanks).
+    fn refresh(&mut self, h: &[f64], r: usize, stale: impl Fn(usize) -> bool) {
         let p = if r == 0 { 0 } else { h.len() / r };
         self.w.resize(p * r, 0.0);
-        for j in from..p {
+        for j in (0..p).filter(|&j| stale(j)) {
             let w = &mut self.w[j * r..(j + 1) * r];
             w.iter_mut().for_each(|x| *x = 0.0);
             gemv_add(&self.e_dense, r, &h[j * r..(j + 1) * r], w);
@@ -498,10 +563,12 @@ pub struct ReducedCore {
     /// The nominal step's factors, and those of the last other step size.
     nominal: Effective,
     other: Option<Effective>,
-    /// Every mesh term's projected h (p vectors of r, one after another)
-    /// and damping along it.
+    /// Every mesh term's projected h (p vectors of r, one after another;
+    /// then each back flank's, with contact) and damping along it.
     term_h: Vec<f64>,
     term_c: Vec<f64>,
+    /// The contact terms, when some mesh has backlash.
+    contact: Option<ReducedContact>,
     f_const_r: Vec<f64>,
     /// A load on top of the constant one, projected (the simulator's
     /// torque offsets).
@@ -571,8 +638,18 @@ impl ReducedCore {
             pd: empty.clone(),
             nominal: Effective { dt, e: empty, e_dense: Vec::new(), w: Vec::new(), g: Vec::new() },
             other: None,
-            term_h: vec![0.0; p * r],
+            term_h: vec![0.0; sys.columns().1.len() * r],
             term_c: vec![0.0; p],
+            contact: sys.has_contact().then(|| {
+                let (back_col, cols) = sys.columns();
+                ReducedContact {
+                    terms: sys.meshes.clone(),
+                    back_col,
+                    cols,
+                    linear_damping: sys.meshes.iter().map(|m| if m.backlash.is_some() { 0.0 } else { m.damping }).collect(),
+                    lu: (p > 1).then(|| SmallLu::new(p)),
+                }
+            }),
             f_const_r: vec![0.0; r],
             f_extra_r: vec![0.0; r],
             dir: vec![(1.0, 0.0); unb.len()],
@@ -725,6 +802,7 @@ impl ReducedCore {
             other: None,
             term_h: self.term_h.clone(),
             term_c: self.term_c.clone(),
+            contact: self.contact.clone(),
             f_const_r: Vec::new(),
             f_extra_r: Vec::new(),
             unb: Vec::new(),
@@ -780,24 +858,46 @@ impl ReducedCore {
     pub fn refresh_terms(&mut self, terms: &[MeshTerm], from: usize) {
         let r = self.r;
         let mut h = std::mem::take(&mut self.term_h);
-        for (j, t) in terms.iter().enumerate().skip(from) {
-            self.project_term(&t.dofs, &t.h, &mut h[j * r..(j + 1) * r]);
-            self.term_c[j] = t.damping;
-        }
-        self.nominal.refresh(&h, r, from);
+        self.project_columns(terms, from, &mut h);
+        let cols = self.contact.as_ref().map(|rc| rc.cols.as_slice());
+        let term_of = |c: usize| cols.map_or(c, |cs| cs[c].0);
+        self.nominal.refresh(&h, r, |c| term_of(c) >= from);
         if let Some(o) = self.other.as_mut() {
-            o.refresh(&h, r, from);
+            o.refresh(&h, r, |c| term_of(c) >= from);
         }
         self.term_h = h;
     }
 
-    fn set_terms(&mut self, terms: &[MeshTerm]) {
+    /// Column `c` of `term_h`: (term, back flank?).
+    fn column(&self, c: usize) -> (usize, bool) {
+        match &self.contact {
+            Some(ct) => ct.cols[c],
+            None => (c, false),
+        }
+    }
+
+    /// Projects the columns of terms `from..` into `h` (and their damping).
+    fn project_columns(&mut self, terms: &[MeshTerm], from: usize, h: &mut [f64]) {
         let r = self.r;
-        let mut h = vec![0.0; terms.len() * r];
-        for (j, t) in terms.iter().enumerate() {
-            self.project_term(&t.dofs, &t.h, &mut h[j * r..(j + 1) * r]);
+        let cols = h.len() / r.max(1);
+        for c in 0..cols {
+            let (j, back) = self.column(c);
+            if j < from {
+                continue;
+            }
+            let t = &terms[j];
+            let hv = match (&t.backlash, back) {
+                (Some(bl), true) => &bl.h_back,
+                _ => &t.h,
+            };
+            self.project_term(&t.dofs, hv, &mut h[c * r..(c + 1) * r]);
             self.term_c[j] = t.damping;
         }
+    }
+
+    fn set_terms(&mut self, terms: &[MeshTerm]) {
+        let mut h = vec![0.0; self.term_h.len()];
+        self.project_columns(terms, 0, &mut h);
         self.term_h = h;
     }
 
@@ -817,7 +917,7 @@ impl ReducedCore {
             return Err(format!("the reduced effective matrix of step {dt} s is singular"));
         }
         let mut eff = Effective { dt, e: Padded::new(&e, r), e_dense: e, w: Vec::new(), g: Vec::new() };
-        eff.refresh(&self.term_h, r, 0);
+        eff.refresh(&self.term_h, r, |_| true);
         Ok(eff)
     }
 
@@ -826,7 +926,8 @@ impl ReducedCore {
     /// with mesh stiffnesses `k` (one per term) and load speed `omega`, and
     /// writes the expansion back into `state` (so the full state lies in
     /// the basis). With `from_equation` false q_r'' is the projection of
-    /// q'' instead.
+    /// q'' instead. `ct`: the contact terms' flanks (their forces by their law).
+    #[allow(clippy::too_many_arguments)]
     pub fn take_state(
         &mut self,
         state: &mut State,
@@ -834,6 +935,7 @@ impl ReducedCore {
         phase: f64,
         omega: f64,
         k: &[f64],
+        ct: Option<&Contacts>,
         from_equation: bool,
     ) -> Result<(), String> {
         let r = self.r;
@@ -855,9 +957,9 @@ impl ReducedCore {
             };
             neg(&self.d_r, &v, &mut res);
             neg(&self.k_r, &q, &mut res);
-            for (j, (&kj, &cj)) in k.iter().zip(&self.term_c).enumerate() {
-                let h = &self.term_h[j * r..(j + 1) * r];
-                let s = kj * h.iter().zip(&q).map(|(x, y)| x * y).sum::<f64>() + cj * h.iter().zip(&v).map(|(x, y)| x * y).sum::<f64>();
+            for j in 0..k.len() {
+                let (c, s) = self.term_load(j, k[j], ct.map(|ct| ct.flank[j]), &q, &v);
+                let h = &self.term_h[c * r..(c + 1) * r];
                 for i in 0..r {
                     res[i] -= s * h[i];
                 }
@@ -880,6 +982,36 @@ impl ReducedCore {
         self.sync(phase);
         self.expand(state);
         Ok(())
+    }
+
+    /// Term `j`'s force at (q_r, q_r') as (column, value along it): a
+    /// linear term's `k hᵀq + c hᵀq'` on its column, a contact term's law
+    /// on flank `flank` along that flank's column.
+    fn term_load(&self, j: usize, k: f64, flank: Option<i8>, q: &[f64], v: &[f64]) -> (usize, f64) {
+        match (&self.contact, flank) {
+            (Some(rc), Some(fl)) if rc.terms[j].backlash.is_some() => {
+                let f = self.contact_force(j, k, fl, q, v);
+                match fl {
+                    super::contact::BACK => (rc.back_col[j].expect("a contact term has a back column"), -f),
+                    _ => (j, f),
+                }
+            }
+            _ => {
+                let h = &self.term_h[j * self.r..(j + 1) * self.r];
+                (j, k * dot(h, q) + self.term_c[j] * dot(h, v))
+            }
+        }
+    }
+
+    /// Contact term `j`'s signed force [N] on flank `fl` by its law (as
+    /// [`LinearSystem::term_force`]) at (q_r, q_r').
+    fn contact_force(&self, j: usize, k: f64, fl: i8, q: &[f64], v: &[f64]) -> f64 {
+        let rc = self.contact.as_ref().expect("a contact term");
+        let bl = rc.terms[j].backlash.as_ref().expect("a contact term");
+        let cb = rc.back_col[j].expect("a contact term has a back column");
+        let r = self.r;
+        let col = |c: usize| &self.term_h[c * r..(c + 1) * r];
+        law_force(fl, k, self.term_c[j], bl.backlash_m, dot(col(j), q), dot(col(j), v), dot(col(cb), q), dot(col(cb), v))
     }
 
     /// The load f_r at the unbalance directions of `phase`, without
@@ -922,25 +1054,34 @@ impl ReducedCore {
     /// `omega`, mesh-term stiffnesses `k` at the new time); updates the
     /// watched DOFs of `full` (q and q') and its time. Its factors exist:
     /// it cannot fail.
-    pub fn step(&mut self, phase: f64, omega: f64, k: &[f64], full: &mut State) {
-        self.step_with(false, phase, omega, k, full);
+    /// `ct`: the contact states, when some mesh has backlash.
+    pub fn step(&mut self, phase: f64, omega: f64, k: &[f64], full: &mut State, ct: Option<&mut Contacts>) {
+        self.step_with(false, phase, omega, k, full, ct);
     }
 
     /// [`ReducedCore::step`] of size `dt` (its factors made once per size,
     /// the only part that can fail).
-    pub fn step_by(&mut self, dt: f64, phase: f64, omega: f64, k: &[f64], full: &mut State) -> Result<(), String> {
+    pub fn step_by(
+        &mut self,
+        dt: f64,
+        phase: f64,
+        omega: f64,
+        k: &[f64],
+        full: &mut State,
+        ct: Option<&mut Contacts>,
+    ) -> Result<(), String> {
         if dt == self.nominal.dt {
-            self.step(phase, omega, k, full);
+            self.step(phase, omega, k, full, ct);
             return Ok(());
         }
         if self.other.as_ref().is_none_or(|o| o.dt != dt) {
             self.other = Some(self.effective(dt)?);
         }
-        self.step_with(true, phase, omega, k, full);
+        self.step_with(true, phase, omega, k, full, ct);
         Ok(())
     }
 
-    fn step_with(&mut self, other: bool, phase: f64, omega: f64, k: &[f64], full: &mut State) {
+    fn step_with(&mut self, other: bool, phase: f64, omega: f64, k: &[f64], full: &mut State, ct: Option<&mut Contacts>) {
         let eff = match (other, &self.other) {
             (true, Some(o)) => o,
             _ => &self.nominal,
@@ -965,18 +1106,46 @@ impl ReducedCore {
         let mut f = std::mem::take(&mut self.work.2);
         self.load(omega, &mut f);
         let (u1, u2, qn) = (&mut self.work.0, &mut self.work.1, &mut self.work.3);
-        let (ht, sj, lu) = (&mut self.wb.0, &mut self.wb.1, &mut self.wb.2);
-        reduced_step(
-            Coefficients { a0: 4.0 / (dt * dt), a1: 2.0 / dt, dt },
-            if self.m_identity { None } else { Some(&self.pm) },
-            &self.pd,
-            &eff.e,
-            StepTerms { h: &self.term_h, damping: &self.term_c, k, w: &eff.w, g: &eff.g },
-            (&mut self.q, &mut self.v, &mut self.a),
-            (u1, u2, &mut f, qn),
-            (ht, sj, lu),
-        );
+        let c = Coefficients { a0: 4.0 / (dt * dt), a1: 2.0 / dt, dt };
+        let m_r = if self.m_identity { None } else { Some(&self.pm) };
+        let (q, v, a) = (&mut self.q, &mut self.v, &mut self.a);
+        let r = q.len();
+        let mut ct = ct;
+        match (&mut self.contact, ct.as_deref_mut()) {
+            (Some(rc), Some(ct)) => {
+                // y₀ without the contact terms' damping (it follows their law).
+                reduced_predict(c, m_r, &self.pd, &eff.e, (&self.term_h, &rc.linear_damping), (q, v, a), (u1, u2, &mut f, qn));
+                for (col, &(i, _)) in rc.cols.iter().enumerate() {
+                    let h = &self.term_h[col * r..(col + 1) * r];
+                    ct.hy[col] = dot(h, qn);
+                    ct.hu2[col] = if rc.terms[i].backlash.is_some() { dot(h, u2) } else { 0.0 };
+                }
+                let mut lu = rc.lu.take();
+                ct.solve(&mut ReducedColumns { contact: rc, g: &eff.g }, k, c.a1, lu.as_mut());
+                rc.lu = lu;
+                for (col, coef) in ct.corrections() {
+                    for (x, w) in qn.iter_mut().zip(&eff.w[col * r..(col + 1) * r]) {
+                        *x -= coef * w;
+                    }
+                }
+                reduced_correct(c, (q, v, a), qn);
+                ct.accept();
+            }
+            _ => {
+                reduced_predict(c, m_r, &self.pd, &eff.e, (&self.term_h, &self.term_c), (q, v, a), (u1, u2, &mut f, qn));
+                let (ht, sj, lu) = (&mut self.wb.0, &mut self.wb.1, &mut self.wb.2);
+                reduced_woodbury(c.a1, StepTerms { h: &self.term_h, damping: &self.term_c, k, w: &eff.w, g: &eff.g }, qn, (ht, sj, lu));
+                reduced_correct(c, (q, v, a), qn);
+            }
+        }
         self.work.2 = f;
+        if let (Some(rc), Some(ct)) = (&self.contact, ct) {
+            for i in 0..k.len() {
+                if rc.terms[i].backlash.is_some() {
+                    ct.force[i] = self.contact_force(i, k[i], ct.flank[i], &self.q, &self.v);
+                }
+            }
+        }
         if !self.watched.is_empty() {
             expand_rows(&self.watched_t, &self.q, &mut self.watched_q);
             expand_rows(&self.watched_t, &self.v, &mut self.watched_v);

@@ -426,7 +426,7 @@ impl Simulator {
         self.load_at(self.phase);
         if let Integrator::Reduced(core) = &mut self.integrator {
             core.project_load(&self.f_const);
-            return core.take_state(&mut self.state, &self.sys.m, self.phase, self.op.speed_rad_s, &self.k, true);
+            return core.take_state(&mut self.state, &self.sys.m, self.phase, self.op.speed_rad_s, &self.k, self.contacts.as_ref(), true);
         }
         self.state.a = match &self.contacts {
             None => self.sys.initial_acceleration(&self.state.q, &self.state.v, &self.k, &self.f)?,
@@ -437,7 +437,7 @@ impl Simulator {
 
     /// Switches to the reduced-order integrator with a basis of `trunc`
     /// built at the current operating point and carrier angle (either
-    /// drive, any number of meshes and planetary stages; not teeth that
+    /// drive, any number of meshes and planetary stages, teeth that
     /// separate; see [`crate::analysis::reduced`]). The state is projected
     /// on the basis. `watched`: full DOFs whose displacement and velocity
     /// `state` carries after every internal step (for per-step outputs);
@@ -447,11 +447,6 @@ impl Simulator {
         if self.scheme != Scheme::Newmark {
             return Err(format!("integrator {}: the reduced integrator is Newmark's; use the full order", self.scheme));
         }
-        if let Some(field) = self.asm.contact_field() {
-            return Err(format!(
-                "{field} is set: the reduced integrator's modal basis cannot follow teeth that separate; use the full order"
-            ));
-        }
         if let Some(&i) = watched.iter().find(|&&i| i >= self.asm.n_dof) {
             return Err(format!("watched DOF {i}: the model has {} DOFs", self.asm.n_dof));
         }
@@ -459,7 +454,7 @@ impl Simulator {
         let mut core = ReducedCore::new(basis, &self.sys, &self.f_const, &self.asm, self.op.speed_rad_s, self.dt, watched)?;
         self.load_at(self.phase);
         let mut state = self.state.clone();
-        core.take_state(&mut state, &self.sys.m, self.phase, self.op.speed_rad_s, &self.k, true)?;
+        core.take_state(&mut state, &self.sys.m, self.phase, self.op.speed_rad_s, &self.k, self.contacts.as_ref(), true)?;
         self.state = state;
         let info = core.info.clone();
         self.integrator = Integrator::Reduced(Box::new(core));
@@ -484,7 +479,7 @@ impl Simulator {
         self.state = state;
         self.settle_contacts();
         if let Integrator::Reduced(core) = &mut self.integrator {
-            core.take_state(&mut self.state, &self.sys.m, self.phase, self.op.speed_rad_s, &self.k, false)?;
+            core.take_state(&mut self.state, &self.sys.m, self.phase, self.op.speed_rad_s, &self.k, self.contacts.as_ref(), false)?;
         }
         Ok(())
     }
@@ -648,7 +643,7 @@ impl Simulator {
                 self.follow_carrier(phi);
                 self.stiffness_at(phi);
                 let Integrator::Reduced(core) = &mut self.integrator else { unreachable!("matched above") };
-                core.step(phi, self.op.speed_rad_s, &self.k, &mut self.state);
+                core.step(phi, self.op.speed_rad_s, &self.k, &mut self.state, self.contacts.as_mut());
             }
             Integrator::Full(_) => self.full_step(phi, false),
         }
@@ -686,7 +681,7 @@ impl Simulator {
                 self.follow_carrier(phi);
                 self.stiffness_at(phi);
                 let Integrator::Reduced(core) = &mut self.integrator else { unreachable!("matched above") };
-                core.step_by(h, phi, self.op.speed_rad_s, &self.k, &mut self.state)?;
+                core.step_by(h, phi, self.op.speed_rad_s, &self.k, &mut self.state, self.contacts.as_mut())?;
             }
             Integrator::Full(full) => {
                 if full.other.as_ref().is_none_or(|f| f.dt != h) {
@@ -772,7 +767,7 @@ impl Simulator {
         }
         if let Integrator::Reduced(core) = &mut self.integrator {
             // The rigid rotation lies in the basis: the state stays in it.
-            core.take_state(&mut self.state, &self.sys.m, self.phase, self.op.speed_rad_s, &self.k, false)?;
+            core.take_state(&mut self.state, &self.sys.m, self.phase, self.op.speed_rad_s, &self.k, self.contacts.as_ref(), false)?;
         }
         let speed = self.op.speed_rad_s + w_rb;
         let limit = 10.0 * self.asm.model.rated_input_speed_rad_s.unwrap_or(100.0);

@@ -120,3 +120,30 @@ def test_a_bad_backlash_in_a_model_file_is_refused_naming_the_field(planetary_to
         finally:
             inst.free()
         assert any(f"{field}[0].backlash_m" in msg and str(value) in msg for (_, _, msg) in log.messages), log.messages[-3:]
+
+
+def test_the_reduced_integrator_follows_the_full_orders_reversal(planetary_torque_fmu):
+    """reduced_modes = 80 on the shipped planetary torque FMU (its meshes have
+    backlash): the same reversal gives the sun meshes' flanks at every
+    communication point and their forces to the library's measured closeness
+    (tests/reduced_contact.rs: the same flank at ≥ 99.99 % of 4e-5 s steps)."""
+    forces = [f"planet_n{p}.sun_mesh_force" for p in PLANETS]
+    ints = [f"planet_n{p}.sun_mesh_contact" for p in PLANETS]
+    runs = {}
+    for modes in (0, 80):
+        log = Logger()
+        with planetary_torque_fmu.new(params={"initial_rotor_speed": W_RATED, "reduced_modes": modes},
+                                      logger=log, logging_on=True,
+                                      inputs={"rotor_torque": T_RATED, "generator_torque": T_RATED / ETA_G}) as inst:
+            runs[modes] = reversal(inst, forces, ints)
+        if modes:
+            assert any(m.startswith("reduced order:") for (_, _, m) in log.messages), log.messages
+    (yf, cf), (yr, cr) = runs[0], runs[80]
+    same = np.mean(cf == cr)
+    # Measured: every point on the same flank, the forces within 4.9e-4 of the peak.
+    assert same >= 0.995, f"{same:.4f} of the sun meshes' communication points on the same flank"
+    assert -1 in cr and 0 in cr, "the reduced run separates and reverses too"
+    # The forces where both are on the same flank, against the peak force.
+    err = np.abs(yr - yf)[cf == cr].max() / np.abs(yf).max()
+    print(f"reduced vs full reversal: same flank {100 * same:.2f} % of points, force off by {err:.2e} of its peak")
+    assert err <= 5e-3, err
