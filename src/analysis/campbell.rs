@@ -130,6 +130,11 @@ impl Clusters {
         Clusters { of, basis }
     }
 
+    /// Mode `b` alone in its cluster (its basis is its own shape, normed).
+    fn lone(&self, b: usize) -> bool {
+        self.basis[self.of[b]].len() == 1 && self.of.iter().filter(|&&c| c == self.of[b]).count() == 1
+    }
+
     /// ‖P a‖²/‖a‖² for the span of mode `b`'s cluster (the MAC for a lone mode).
     fn mac(&self, a: &[c64], b: usize) -> f64 {
         let aa: f64 = a.iter().map(|x| x.norm_sqr()).sum();
@@ -154,10 +159,17 @@ pub(crate) fn mac(a: &[c64], b: &[c64]) -> f64 {
 /// of `modes`, best first: the candidates for continuing a track.
 fn mac_pairs(prev: &[Mode], modes: &[Mode]) -> Vec<(f64, f64, usize, usize)> {
     let clusters = Clusters::new(modes);
+    let norm2 = |m: &Mode| m.shape.iter().map(|x| x.norm_sqr()).sum::<f64>();
+    let (pa, pb): (Vec<f64>, Vec<f64>) = (prev.iter().map(norm2).collect(), modes.iter().map(norm2).collect());
     let mut pairs = Vec::with_capacity(prev.len() * modes.len());
     for (a, ma) in prev.iter().enumerate() {
         for (b, mb) in modes.iter().enumerate() {
-            pairs.push((clusters.mac(&ma.shape, b), mac(&ma.shape, &mb.shape), a, b));
+            // One dot product per pair: the norms are the modes' own, and a
+            // lone mode's cluster MAC is its MAC.
+            let ab: c64 = ma.shape.iter().zip(&mb.shape).map(|(x, y)| x.conj() * y).sum();
+            let m = if pa[a] * pb[b] > 0.0 { ab.norm_sqr() / (pa[a] * pb[b]) } else { 0.0 };
+            let cm = if clusters.lone(b) { m } else { clusters.mac(&ma.shape, b) };
+            pairs.push((cm, m, a, b));
         }
     }
     pairs.sort_by(|x, y| y.0.total_cmp(&x.0).then(y.1.total_cmp(&x.1)));
