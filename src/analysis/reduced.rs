@@ -198,7 +198,7 @@ fn reduced_predict(
     for (j, &cm) in damping.iter().enumerate() {
         if cm != 0.0 {
             let h = &h[j * r..(j + 1) * r];
-            let s = cm * h.iter().zip(u2.iter()).map(|(x, y)| x * y).sum::<f64>();
+            let s = cm * dot8(h, u2);
             for i in 0..r {
                 rhs[i] += s * h[i];
             }
@@ -218,7 +218,7 @@ fn reduced_woodbury(a1: f64, terms: StepTerms, qn: &mut [f64], (ht, sj, lu): (&m
         return;
     }
     for j in 0..p {
-        ht[j] = terms.h[j * r..(j + 1) * r].iter().zip(qn.iter()).map(|(x, y)| x * y).sum();
+        ht[j] = dot8(&terms.h[j * r..(j + 1) * r], qn);
         sj[j] = terms.k[j] + a1 * terms.damping[j];
     }
     if p == 1 {
@@ -247,9 +247,32 @@ fn reduced_correct(c: Coefficients, (q, v, a): (&mut [f64], &mut [f64], &mut [f6
     }
 }
 
-#[inline]
+/// xᵀy with eight partial sums: a plain `sum()` is one dependency chain
+/// (a floating-point add's latency per element, no SIMD); eight chains fill
+/// two AVX registers. Inlined into the SIMD-compiled kernels.
+#[inline(always)]
+fn dot8(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len().min(y.len());
+    let (x, y) = (&x[..n], &y[..n]);
+    let mut acc = [0.0f64; 8];
+    let (cx, cy) = (x.chunks_exact(8), y.chunks_exact(8));
+    let (rx, ry) = (cx.remainder(), cy.remainder());
+    for (a, b) in cx.zip(cy) {
+        for l in 0..8 {
+            acc[l] += a[l] * b[l];
+        }
+    }
+    let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+    for (a, b) in rx.iter().zip(ry) {
+        s += a * b;
+    }
+    s
+}
+
+/// [`dot8`] compiled for the widest SIMD the machine has.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
 fn dot(x: &[f64], y: &[f64]) -> f64 {
-    x.iter().zip(y).map(|(a, b)| a * b).sum()
+    dot8(x, y)
 }
 
 /// What the reduced integrator keeps of the contact terms: the terms (their
@@ -474,24 +497,20 @@ fn add_two_scaled(f: &mut [f64], (cx, x): (f64, &[f64]), (cy, y): (f64, &[f64]))
     }
 }
 
-/// `y[w] = rows[w]·q` for rows stored one after another (len(q) each),
-/// with four partial sums per row (short dependency chains).
+/// `y[w] = rows[w]·q` for rows stored one after another (len(q) each).
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
 fn expand_rows(rows: &[f64], q: &[f64], y: &mut [f64]) {
     let r = q.len();
     for (w, yw) in y.iter_mut().enumerate() {
-        let row = &rows[w * r..(w + 1) * r];
-        let mut s = [0.0; 4];
-        let (head, tail) = (r / 4 * 4, r % 4);
-        for k in (0..head).step_by(4) {
-            for l in 0..4 {
-                s[l] += row[k + l] * q[k + l];
-            }
-        }
-        for k in head..head + tail {
-            s[0] += row[k] * q[k];
-        }
-        *yw = (s[0] + s[1]) + (s[2] + s[3]);
+        *yw = dot8(&rows[w * r..(w + 1) * r], q);
     }
+}
+
+/// [`gemv_add`] compiled for the widest SIMD the machine has (a turned
+/// stage's W columns).
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+fn gemv_add_simd(a: &[f64], r: usize, x: &[f64], y: &mut [f64]) {
+    gemv_add(a, r, x, y)
 }
 
 /// Levels of load-dependent Ritz vectors of a free train (the torque
@@ -526,12 +545,12 @@ impl Effective {
         for j in (0..p).filter(|&j| stale(j)) {
             let w = &mut self.w[j * r..(j + 1) * r];
             w.iter_mut().for_each(|x| *x = 0.0);
-            gemv_add(&self.e_dense, r, &h[j * r..(j + 1) * r], w);
+            gemv_add_simd(&self.e_dense, r, &h[j * r..(j + 1) * r], w);
         }
         self.g.resize(p * p, 0.0);
         for i in 0..p {
             for j in 0..p {
-                self.g[i * p + j] = h[i * r..(i + 1) * r].iter().zip(&self.w[j * r..(j + 1) * r]).map(|(a, b)| a * b).sum();
+                self.g[i * p + j] = dot(&h[i * r..(i + 1) * r], &self.w[j * r..(j + 1) * r]);
             }
         }
     }
@@ -692,12 +711,12 @@ impl ReducedCore {
     }
     /// Deflection hᵀq = (Φᵀh)ᵀq_r of mesh term `j` (its h as last given).
     pub fn term_deflection(&self, j: usize) -> f64 {
-        self.term_h[j * self.r..(j + 1) * self.r].iter().zip(&self.q).map(|(a, b)| a * b).sum()
+        dot(&self.term_h[j * self.r..(j + 1) * self.r], &self.q)
     }
 
     /// Its rate hᵀq' of mesh term `j`.
     pub fn term_velocity(&self, j: usize) -> f64 {
-        self.term_h[j * self.r..(j + 1) * self.r].iter().zip(&self.v).map(|(a, b)| a * b).sum()
+        dot(&self.term_h[j * self.r..(j + 1) * self.r], &self.v)
     }
 
     /// A load of (full DOF, value) pairs on top of the constant load from
@@ -1162,10 +1181,9 @@ impl ReducedCore {
         let r = self.r;
         for i in 0..self.n {
             let row = &self.phi[i * r..(i + 1) * r];
-            let dot = |x: &[f64]| row.iter().zip(x).map(|(a, b)| a * b).sum::<f64>();
-            state.q[i] = dot(&self.q);
-            state.v[i] = dot(&self.v);
-            state.a[i] = dot(&self.a);
+            state.q[i] = dot(row, &self.q);
+            state.v[i] = dot(row, &self.v);
+            state.a[i] = dot(row, &self.a);
         }
     }
 }
