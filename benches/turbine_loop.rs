@@ -33,11 +33,19 @@ fn run(file: &str, modes: i32) -> f64 {
     let name = CString::new("bench").unwrap();
     let vr = |n: &str| table.variables.iter().find(|v| v.name == n).unwrap_or_else(|| panic!("{n}")).vr;
     let ins = [vr("rotor_torque"), vr("generator_torque")];
-    let real: Vec<u32> = table.variables.iter().filter(|v| v.type_name() == "Real" && v.causality == drivetrain::fmi::variables::Causality::Output).map(|v| v.vr).collect();
+    let real: Vec<u32> = table
+        .variables
+        .iter()
+        .filter(|v| v.type_name() == "Real" && v.causality == drivetrain::fmi::variables::Causality::Output)
+        .map(|v| v.vr)
+        .collect();
     let mut out = vec![0.0; real.len()];
     let torque = |t: f64| {
         let f = [0.05, 0.13, 0.31, 0.8, 2.0];
-        T_RATED * (1.0 + 0.05 / 5f64.sqrt() * f.iter().enumerate().map(|(j, f)| (2.0 * std::f64::consts::PI * f * t + j as f64).sin()).sum::<f64>())
+        T_RATED
+            * (1.0
+                + 0.05 / 5f64.sqrt()
+                    * f.iter().enumerate().map(|(j, f)| (2.0 * std::f64::consts::PI * f * t + j as f64).sin()).sum::<f64>())
     };
     unsafe {
         let c = fmi2Instantiate(name.as_ptr(), fmi2CoSimulation, guid.as_ptr(), uri.as_ptr(), std::ptr::null(), 0, 0);
