@@ -273,6 +273,10 @@ enum Command {
         /// The cdylib to package (default: libdrivetrain.so beside this executable).
         #[arg(long)]
         library: Option<PathBuf>,
+        /// The Windows DLL to package as binaries/win64 (default: drivetrain.dll
+        /// beside this executable, if there is one).
+        #[arg(long)]
+        win64_library: Option<PathBuf>,
         /// Also write modelDescription.xml into this folder.
         #[arg(long)]
         description_dir: Option<PathBuf>,
@@ -441,8 +445,8 @@ fn main() -> ExitCode {
         Command::Static { speed, .. } => commands::speed_or(c, "speed", speed, 100.0).and_then(|w| commands::statics::run(c, w)),
         Command::Simulate { a, .. } => commands::simulate::run(c, &a),
         Command::Paper { a, .. } => commands::paper::run(c, &a),
-        Command::Fmu { out, library, description_dir, .. } => {
-            commands::fmu::run(c, c.drive.into(), out.as_ref(), library.as_ref(), description_dir.as_ref())
+        Command::Fmu { out, library, win64_library, description_dir, .. } => {
+            commands::fmu::run(c, c.drive.into(), out.as_ref(), library.as_ref(), win64_library.as_ref(), description_dir.as_ref())
         }
         Command::Spectrum { a, .. } => commands::spectrum::run(c, &a),
         Command::Unbalance { speeds, nodes, .. } => {

@@ -267,7 +267,12 @@ fn on_worker(inst: &mut Fmu, f: impl FnOnce(&mut Fmu) -> Status) -> Status {
     status
 }
 
+/// The stack of the worker thread: the importer's default may be small
+/// (Windows gives 1 MB), the numerics want a few MB.
+const WORKER_STACK_BYTES: usize = 16 << 20;
+
 /// Runs `f` on a new pthread and joins it; false if none could be created.
+#[cfg(unix)]
 fn run_on_pthread(f: &mut dyn FnMut()) -> bool {
     extern "C" fn trampoline(arg: *mut c_void) -> *mut c_void {
         // SAFETY: `arg` is the `&mut &mut dyn FnMut()` below, alive until the join.
@@ -286,8 +291,7 @@ fn run_on_pthread(f: &mut dyn FnMut()) -> bool {
         if libc::pthread_attr_init(&mut attr) != 0 {
             return false;
         }
-        // The importer's default may be small; the numerics want a few MB.
-        libc::pthread_attr_setstacksize(&mut attr, 16 << 20);
+        libc::pthread_attr_setstacksize(&mut attr, WORKER_STACK_BYTES);
         let mut tid: libc::pthread_t = std::mem::zeroed();
         let rc = libc::pthread_create(&mut tid, &attr, trampoline, &mut obj as *mut &mut dyn FnMut() as *mut c_void);
         libc::pthread_attr_destroy(&mut attr);
@@ -297,6 +301,36 @@ fn run_on_pthread(f: &mut dyn FnMut()) -> bool {
         libc::pthread_join(tid, std::ptr::null_mut());
     }
     true
+}
+
+/// Windows: std's own thread, scoped and joined before returning. Its
+/// thread-local destructors (faer's scratch) run when it exits, through
+/// the TLS callback of this DLL's copy of std, and spawning leaves nothing
+/// on the importer's thread, so FreeLibrary unmaps the DLL as on Linux
+/// (the Wine test unloads and reloads it).
+#[cfg(not(unix))]
+fn run_on_pthread(f: &mut dyn FnMut()) -> bool {
+    /// The job crosses to a thread that is joined before the borrow ends.
+    struct Job<'a>(&'a mut dyn FnMut());
+    // SAFETY: the worker is the only user of the job while it runs and is
+    // joined before `f`'s borrow ends (the scope below).
+    unsafe impl Send for Job<'_> {}
+    impl Job<'_> {
+        fn run(self) {
+            (self.0)()
+        }
+    }
+    let job = Job(f);
+    std::thread::scope(|s| match std::thread::Builder::new().stack_size(WORKER_STACK_BYTES).spawn_scoped(s, move || job.run()) {
+        Ok(h) => {
+            // `f` catches its own panics; any other is a bug: stop here.
+            if h.join().is_err() {
+                std::process::abort();
+            }
+            true
+        }
+        Err(_) => false,
+    })
 }
 
 /// Runs `f` on the component behind `c`, turning a panic into fmi2Fatal.

@@ -367,7 +367,7 @@ pub const DEFAULT_MAX_INTERNAL_STEPS: i32 = 1_000_000;
 /// URI; the embedded default when there is none.
 fn packaged_model(resource_location: Option<&str>) -> Result<(Model, Option<PathBuf>), String> {
     let Some(uri) = resource_location.filter(|u| !u.is_empty()) else { return Ok((Model::paper_default(), None)) };
-    let dir = PathBuf::from(file_uri_path(uri));
+    let dir = PathBuf::from(file_uri_path(uri).map_err(|e| format!("resource location: {e}"))?);
     let file = dir.join("model.json");
     // A packaged FMU always has its model: never fall back silently to another.
     let text = std::fs::read_to_string(&file).map_err(|e| format!("{} (from resource location {uri:?}): {e}", file.display()))?;
@@ -375,17 +375,50 @@ fn packaged_model(resource_location: Option<&str>) -> Result<(Model, Option<Path
     Ok((model, Some(dir)))
 }
 
-/// The path a `file:` URI names (RFC 8089: file:///p, file://localhost/p and
-/// file:/p all name /p; percent-escapes decoded); anything else unchanged.
-pub(crate) fn file_uri_path(uri: &str) -> String {
-    let path = if let Some(rest) = uri.strip_prefix("file://") {
-        rest.strip_prefix("localhost").unwrap_or(rest)
+/// The path a `file:` URI names on this platform (RFC 8089); anything
+/// that is not a `file:` URI unchanged (a plain path).
+pub(crate) fn file_uri_path(uri: &str) -> Result<String, String> {
+    uri_to_path(uri, cfg!(windows))
+}
+
+/// [`file_uri_path`] for Windows (`windows`) or POSIX, so both are tested
+/// on either. `file:///p`, `file://localhost/p` and `file:/p` name /p,
+/// percent-escapes decoded (UTF-8: spaces and non-ASCII names). On Windows
+/// `file:///C:/d` (and the common `file://C:/d`, `file:/C:/d`, `C|`) names
+/// `C:\d`, and `file://host/share/d` the UNC path `\\host\share\d`; a POSIX
+/// system has no remote hosts in its file names, so that is refused.
+fn uri_to_path(uri: &str, windows: bool) -> Result<String, String> {
+    let (host, path) = if let Some(rest) = uri.strip_prefix("file://") {
+        match rest.find('/') {
+            Some(i) => (&rest[..i], &rest[i..]),
+            None => (rest, ""),
+        }
     } else if let Some(rest) = uri.strip_prefix("file:") {
-        rest
+        ("", rest)
     } else {
-        return uri.to_string();
+        return Ok(uri.to_string());
     };
-    percent_decode(path)
+    let (host, path) = (percent_decode(host), percent_decode(path));
+    let drive = |h: &str| {
+        let b = h.as_bytes();
+        b.len() == 2 && b[0].is_ascii_alphabetic() && (b[1] == b':' || b[1] == b'|')
+    };
+    let local = host.is_empty() || host.eq_ignore_ascii_case("localhost");
+    if !windows {
+        return if local { Ok(path) } else { Err(format!("file URI {uri:?} names the host {host:?}: only local files can be read here")) };
+    }
+    let backslashes = |p: &str| p.replace('/', "\\");
+    if drive(&host) {
+        // file://C:/d: the drive written where the host goes.
+        return Ok(format!("{}:{}", &host[..1], backslashes(&path)));
+    }
+    if !local {
+        return Ok(format!("\\\\{host}{}", backslashes(&path)));
+    }
+    match path.strip_prefix('/') {
+        Some(rest) if rest.get(..2).is_some_and(drive) => Ok(format!("{}:{}", &rest[..1], backslashes(&rest[2..]))),
+        _ => Ok(backslashes(&path)),
+    }
 }
 
 fn percent_decode(s: &str) -> String {
@@ -427,12 +460,12 @@ impl Drivetrain {
     /// Where `model_file` points: a path or `file:` URI; relative paths
     /// resolve against the FMU's resources folder (not the process's
     /// working directory).
-    fn model_file_path(&self) -> std::path::PathBuf {
-        let p = std::path::PathBuf::from(file_uri_path(&self.params.model_file));
-        match &self.resource_dir {
+    fn model_file_path(&self) -> Result<std::path::PathBuf, String> {
+        let p = std::path::PathBuf::from(file_uri_path(&self.params.model_file).map_err(|e| format!("model_file: {e}"))?);
+        Ok(match &self.resource_dir {
             Some(dir) if p.is_relative() => dir.join(p),
             _ => p,
-        }
+        })
     }
 
     /// The model the parameters describe. With a `model_file`, the file's
@@ -443,7 +476,7 @@ impl Drivetrain {
         let mut m = if !from_file {
             self.base_model.clone()
         } else {
-            let path = self.model_file_path();
+            let path = self.model_file_path()?;
             let text =
                 std::fs::read_to_string(&path).map_err(|e| format!("model_file {:?} ({}): {e}", self.params.model_file, path.display()))?;
             let m = Model::from_json(&text).map_err(|e| format!("model_file {:?}: {e}", self.params.model_file))?;
@@ -1360,4 +1393,42 @@ pub struct SerialPlant {
     pub contact_forces: Vec<f64>,
     #[serde(default)]
     pub separated_once: Vec<bool>,
+}
+
+#[cfg(test)]
+mod uri_tests {
+    use super::uri_to_path;
+
+    #[test]
+    fn posix_file_uris() {
+        for (uri, want) in [
+            ("file:///tmp/fmu/resources", "/tmp/fmu/resources"),
+            ("file://localhost/tmp/r", "/tmp/r"),
+            ("file:/tmp/r", "/tmp/r"),
+            ("file:///tmp/with%20space/r%C3%A9sum%C3%A9", "/tmp/with space/résumé"),
+            ("/plain/path", "/plain/path"),
+            ("relative.json", "relative.json"),
+        ] {
+            assert_eq!(uri_to_path(uri, false).unwrap(), want, "{uri}");
+        }
+        let e = uri_to_path("file://server/share/r", false).unwrap_err();
+        assert!(e.contains("\"server\""), "{e}");
+    }
+
+    #[test]
+    fn windows_file_uris() {
+        for (uri, want) in [
+            ("file:///C:/Users/me/fmu/resources", r"C:\Users\me\fmu\resources"),
+            ("file:///c|/x", r"c:\x"),
+            ("file://C:/x/y", r"C:\x\y"),
+            ("file:/D:/x", r"D:\x"),
+            ("file://localhost/C:/x", r"C:\x"),
+            ("file://server/share/fmu/resources", r"\\server\share\fmu\resources"),
+            ("file:///C:/Program%20Files/%E2%82%AC/r", r"C:\Program Files\€\r"),
+            ("file:///%E2%82%AC", r"\€"),
+            (r"C:\plain\path", r"C:\plain\path"),
+        ] {
+            assert_eq!(uri_to_path(uri, true).unwrap(), want, "{uri}");
+        }
+    }
 }

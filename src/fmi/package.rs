@@ -1,5 +1,6 @@
-//! Packages the FMU: binaries/linux64/GearedDrivetrain.so, the generated
-//! modelDescription.xml, the model as a resource and an HTML page.
+//! Packages the FMU: binaries/linux64/GearedDrivetrain.so (and, when built,
+//! binaries/win64/GearedDrivetrain.dll), the generated modelDescription.xml,
+//! the model as a resource and an HTML page.
 
 use super::variables::{model_identifier, Causality, VariableTable};
 use super::xml::model_description;
@@ -7,8 +8,9 @@ use crate::model::{Drive, Model};
 use std::io::Write;
 use std::path::Path;
 
-/// Writes `out` (.fmu) for `drive` from the cdylib at `library` and `model`.
-pub fn write_fmu(out: &Path, library: &Path, model: &Model, drive: Drive) -> Result<String, String> {
+/// Writes `out` (.fmu) for `drive` from the cdylib at `library` (Linux),
+/// the Windows DLL at `win64` if given, and `model`.
+pub fn write_fmu(out: &Path, library: &Path, win64: Option<&Path>, model: &Model, drive: Drive) -> Result<String, String> {
     model.validate().map_err(|e| e.to_string())?;
     // A model the drive refuses is refused here, not at the user's first run.
     let driven = model.for_drive(drive).map_err(|e| format!("{} drive: {e}", drive.name()))?;
@@ -26,6 +28,12 @@ pub fn write_fmu(out: &Path, library: &Path, model: &Model, drive: Drive) -> Res
     let xml = model_description(&table, &model.name);
     let so = std::fs::read(library)
         .map_err(|e| format!("cannot read the FMU library {}: {e} (build it with `cargo build --release`)", library.display()))?;
+    let dll = match win64 {
+        Some(p) => {
+            Some(std::fs::read(p).map_err(|e| format!("cannot read the Windows DLL {}: {e} (scripts/build-fmu builds it)", p.display()))?)
+        }
+        None => None,
+    };
     let file = std::fs::File::create(out).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
     let mut zip = zip::ZipWriter::new(file);
     let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
@@ -36,6 +44,9 @@ pub fn write_fmu(out: &Path, library: &Path, model: &Model, drive: Drive) -> Res
     };
     put("modelDescription.xml", xml.as_bytes())?;
     put(&format!("binaries/linux64/{id}.so"), &so)?;
+    if let Some(dll) = &dll {
+        put(&format!("binaries/win64/{id}.dll"), dll)?;
+    }
     put("resources/model.json", model.to_json_pretty().as_bytes())?;
     put("documentation/index.html", documentation(&table, model, id).as_bytes())?;
     zip.finish().map_err(io)?;

@@ -29,15 +29,20 @@ pub fn run(
     drive: Drive,
     out: Option<&PathBuf>,
     library: Option<&PathBuf>,
+    win64: Option<&PathBuf>,
     description_dir: Option<&PathBuf>,
 ) -> Result<String, String> {
     let model = load_model(c)?;
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let lib = match library {
         Some(p) => p.clone(),
-        None => std::env::current_exe().map_err(|e| e.to_string())?.with_file_name("libdrivetrain.so"),
+        None => exe.with_file_name("libdrivetrain.so"),
     };
+    // The Windows DLL: as given, else the one scripts/build-fmu leaves
+    // beside this executable, else none (a Linux-only FMU, said so).
+    let dll = win64.cloned().or_else(|| Some(exe.with_file_name("drivetrain.dll")).filter(|p| p.is_file()));
     let out = out.cloned().unwrap_or_else(|| PathBuf::from(format!("{}.fmu", model_identifier(drive))));
-    let xml = write_fmu(&out, &lib, &model, drive)?;
+    let xml = write_fmu(&out, &lib, dll.as_deref(), &model, drive)?;
     let mut note = String::new();
     if let Some(dir) = description_dir {
         std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
@@ -45,5 +50,9 @@ pub fn run(
         std::fs::write(&p, &xml).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
         note = format!(", {}", p.display());
     }
-    Ok(format!("wrote {} ({} drive, library {}){note}\n", out.display(), drive.name(), lib.display()))
+    let platforms = match &dll {
+        Some(d) => format!("linux64 {}, win64 {}", lib.display(), d.display()),
+        None => format!("linux64 {}; no win64 DLL (scripts/build-fmu builds one)", lib.display()),
+    };
+    Ok(format!("wrote {} ({} drive; {platforms}){note}\n", out.display(), drive.name()))
 }
