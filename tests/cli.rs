@@ -370,6 +370,7 @@ fn degenerate_arguments_exit_2_with_a_message() {
         vec!["spectrum", empty.to_str().unwrap()],
         vec!["spectrum", one.to_str().unwrap()],
         vec!["fmu", "--out", "/nonexistent-dir/x.fmu"],
+        vec!["fmu", "--out", "/tmp/cli_bad_dll.fmu", "--win64-library", "/nonexistent/drivetrain.dll"],
     ];
     for args in &cases {
         let out = run(args);

@@ -74,8 +74,10 @@ def harnesses(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def wine_env(tmp_path_factory):
+    # A prefix of the project's own (created on the first run, a few seconds);
+    # no .NET or HTML engine is asked for.
     prefix = REPO / "target" / "wineprefix"
-    return dict(os.environ, WINEDEBUG="-all", WINEPREFIX=str(prefix), WINEDLLOVERRIDES="bcryptprimitives=n,b")
+    return dict(os.environ, WINEDEBUG="-all", WINEPREFIX=str(prefix), WINEDLLOVERRIDES="bcryptprimitives=n,b;mscoree=;mshtml=")
 
 
 def extract(fmu, tmp_path):
