@@ -4,8 +4,9 @@
 //!
 //! The physics is plain Rust: [`model`] (file format, validation, the
 //! embedded default), [`elements`] (each element's M, K, C, G),
-//! [`assembly`] (global system) and [`analysis`]. The FMI layer ([`fmi`])
-//! only calls into these.
+//! [`assembly`] (global system) and [`analysis`]; [`rotor`] the
+//! turbine rotor's aerodynamic loads for the rotor FMU. The FMI layer
+//! ([`fmi`]) only calls into these.
 //!
 //! ```
 //! use drivetrain::{assembly::Assembly, model::Model, analysis::modal::ModalOptions};
@@ -20,3 +21,4 @@ pub mod elements;
 pub mod fmi;
 pub mod linalg;
 pub mod model;
+pub mod rotor;

@@ -338,6 +338,13 @@ fn degenerate_arguments_exit_2_with_a_message() {
     std::fs::write(&empty, "time_s,node1_x_m\n").unwrap();
     let one = tmp("one_row.csv");
     std::fs::write(&one, "time_s,node1_x_m\n0,1\n").unwrap();
+    // A rotor table whose pitch grid does not increase.
+    let bad_rotor = tmp("bad_rotor.json");
+    std::fs::write(
+        &bad_rotor,
+        r#"{"name":"x","source":"test","radius_m":63,"air_density_kg_m3":1.225,"tsr":[0,1],"pitch_rad":[0,0],"ct":[0,0,0,0],"cq":[0,0,0,0]}"#,
+    )
+    .unwrap();
     let paper_out = tmp("paper_degenerate");
     let po = paper_out.to_str().unwrap();
     let cases: Vec<Vec<&str>> = vec![
@@ -371,6 +378,8 @@ fn degenerate_arguments_exit_2_with_a_message() {
         vec!["spectrum", one.to_str().unwrap()],
         vec!["fmu", "--out", "/nonexistent-dir/x.fmu"],
         vec!["fmu", "--out", "/tmp/cli_bad_dll.fmu", "--win64-library", "/nonexistent/drivetrain.dll"],
+        vec!["fmu", "--rotor", "/nonexistent/rotor_table.json", "--out", "/tmp/cli_bad_rotor.fmu"],
+        vec!["fmu", "--rotor", bad_rotor.to_str().unwrap(), "--out", "/tmp/cli_bad_rotor.fmu"],
     ];
     for args in &cases {
         let out = run(args);

@@ -1,5 +1,6 @@
 """``python -m drivetrain_cosim <subcommand>``: ``rosco`` (one closed loop), ``sweep``
-(a load-case table on Dask) and ``post`` (DELs, tables and figures of a sweep)."""
+(a load-case table on Dask), ``post`` (DELs, tables and figures of a sweep) and
+``rotor-table`` (the rotor FMU's table)."""
 
 from __future__ import annotations
 
@@ -43,6 +44,10 @@ def _parser() -> argparse.ArgumentParser:
                         "generator torque 0, pitch to 90 deg at 8 deg/s, HSS brake (default: none)")
     r.add_argument("--brake-delay", type=float, default=None, metavar="S",
                    help="HSS brake deployment S [s] after the event (default: estop at once, grid loss never)")
+
+    rt = sub.add_parser("rotor-table", help="write the NREL-5MW rotor table the rotor FMU packages "
+                        "(drivetrain fmu --rotor): ROSCO's Cq/Ct and their extension to feather on a dense grid")
+    rt.add_argument("--out", default="rotor_table.json", help="JSON file to write (default %(default)s)")
 
     sw = sub.add_parser("sweep", help="run a load-case table (a CSV, IEC DLC 1.2, 2.3, 5.1) on Dask, then post-process it")
     sw.add_argument("--fmu", required=True, metavar="PATH", help="torque-drive FMU of every case")
@@ -198,8 +203,20 @@ def _sweep(args) -> int:
     return 0 if args.no_post else _post(args)
 
 
+def _rotor_table(args) -> int:
+    from .rotor import RotorModel, discon_perf_file, rosco_nrel5mw_dir
+    table = RotorModel(discon_perf_file(os.path.join(rosco_nrel5mw_dir(), "DISCON.IN"))).table_dict()
+    with open(args.out, "w") as fh:
+        json.dump(table, fh)
+    print(f"wrote {args.out}: {table['name']} rotor, {len(table['tsr'])} tip-speed ratios x "
+          f"{len(table['pitch_rad'])} pitch angles")
+    return 0
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    if args.command == "rotor-table":
+        return _rotor_table(args)
     if args.command in ("sweep", "post"):
         try:
             return _sweep(args) if args.command == "sweep" else _post(args)

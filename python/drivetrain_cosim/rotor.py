@@ -211,6 +211,23 @@ class BladeElementRotor:
         dq = self.blades * (1.0 + u * u) * self.chord * ct * self.r  # / (1/2 rho v^2)
         return float(np.dot(self._weights, dq) / (np.pi * self.radius**3))
 
+    def ct(self, tsr: float, pitch_rad: float) -> float:
+        """Thrust coefficient at tip-speed ratio ``tsr`` and pitch [rad]: the same
+        strips, dT/dr = B 1/2 rho W^2 c (C_L cos phi + C_D sin phi),
+        Ct = T / (1/2 rho pi R^2 v^2)."""
+        u = tsr * self.r / self.radius
+        phi = np.arctan2(1.0, u)
+        alpha = np.rad2deg(phi) - self.twist_deg - np.rad2deg(pitch_rad)
+        alpha = (alpha + 180.0) % 360.0 - 180.0
+        j = np.clip(np.searchsorted(self._alpha, alpha) - 1, 0, len(self._alpha) - 2)
+        a0, a1 = self._alpha[j], self._alpha[j + 1]
+        f = (alpha - a0) / (a1 - a0)
+        cl = self._cl[self._rows, j] + f * (self._cl[self._rows, j + 1] - self._cl[self._rows, j])
+        cd = self._cd[self._rows, j] + f * (self._cd[self._rows, j + 1] - self._cd[self._rows, j])
+        cn = cl * np.cos(phi) + cd * np.sin(phi)
+        dt = self.blades * (1.0 + u * u) * self.chord * cn
+        return float(np.dot(self._weights, dt) / (np.pi * self.radius**2))
+
 
 class RotorModel:
     """Quasi-steady rotor torque from a ROSCO Cp/Ct/Cq table, extended to feather.
@@ -247,6 +264,7 @@ class RotorModel:
         self.rho = float(rho)
         self.pitch_rad, self.tsr, self.cp_table, self.ct_table, self.cq_table = load_from_txt(perf_file)
         self._cq = RectBivariateSpline(self.pitch_rad, self.tsr, self.cq_table.T)
+        self._ct = RectBivariateSpline(self.pitch_rad, self.tsr, self.ct_table.T)
         self._pitch_lim = (float(self.pitch_rad[0]), float(self.pitch_rad[-1]))
         self._tsr_lim = (float(self.tsr[0]), float(self.tsr[-1]))
         self._k = 0.5 * self.rho * np.pi * self.radius**3  # T = k Cq v^2 [N.m per (m/s)^2]
@@ -278,6 +296,46 @@ class RotorModel:
         w = max(0.0, (self.feather_rad - pitch_rad) / (self.feather_rad - edge))
         correction = self._cq_table(tsr, edge) - s.cq(tsr, edge) if w > 0.0 else 0.0
         return s.cq(tsr, pitch_rad) + w * correction
+
+    def ct(self, tsr: float, pitch_rad: float) -> float:
+        """Thrust coefficient, interpolated and extended to feather as :meth:`cq`
+        (the strips' thrust blended onto the table's at its last pitch)."""
+        p = min(max(pitch_rad, self._pitch_lim[0]), self._pitch_lim[1])
+        lam = min(max(tsr, self._tsr_lim[0]), self._tsr_lim[1])
+        table = lambda pitch: float(self._ct.ev(min(pitch, self._pitch_lim[1]), lam))  # noqa: E731
+        edge = self._pitch_lim[1]
+        if pitch_rad <= edge:
+            return table(p)
+        if self.beyond_table is None:
+            raise ValueError(f"pitch {np.rad2deg(pitch_rad):.6g} deg is beyond the rotor table {self.perf_file}")
+        s = self.beyond_table
+        w = max(0.0, (self.feather_rad - pitch_rad) / (self.feather_rad - edge))
+        correction = table(edge) - s.ct(tsr, edge) if w > 0.0 else 0.0
+        return s.ct(tsr, pitch_rad) + w * correction
+
+    def table_dict(self, tsr=None, pitch_rad=None) -> dict:
+        """This rotor as the dense table the rotor FMU reads (``drivetrain fmu
+        --rotor``; :func:`drivetrain::rotor::RotorTable` in the library): Cq
+        and Ct of :meth:`cq` and :meth:`ct` (the table and its extension to
+        feather) sampled on a grid the FMU interpolates bilinearly (its power
+        coefficient is lambda Cq, the torque's). Default grid: tip-speed ratio 0-20 by 0.1, pitch
+        -5-90 deg by 0.5 deg."""
+        tsr = np.round(np.arange(0.0, 20.0 + 1e-9, 0.1), 10) if tsr is None else np.asarray(tsr, float)
+        pitch_rad = np.deg2rad(np.arange(-5.0, 90.0 + 1e-9, 0.5)) if pitch_rad is None else np.asarray(pitch_rad, float)
+        cq = np.array([[self.cq(lam, b) for b in pitch_rad] for lam in tsr])
+        ct = np.array([[self.ct(lam, b) for b in pitch_rad] for lam in tsr])
+        return {
+            "name": "NREL 5-MW",
+            "source": (f"{os.path.basename(self.perf_file)} (ROSCO) to {np.rad2deg(self._pitch_lim[1]):g} deg pitch, "
+                       "blade-element strips blended to feather beyond (drivetrain_cosim.rotor.RotorModel), "
+                       f"sampled on {len(tsr)} x {len(pitch_rad)} points"),
+            "radius_m": self.radius,
+            "air_density_kg_m3": self.rho,
+            "tsr": tsr.tolist(),
+            "pitch_rad": pitch_rad.tolist(),
+            "ct": ct.ravel().tolist(),
+            "cq": cq.ravel().tolist(),
+        }
 
     def torque(self, rotor_speed: float, pitch_rad: float, wind: float) -> float:
         """Aerodynamic torque [N.m] at rotor speed [rad/s], pitch [rad], wind [m/s]."""

@@ -280,6 +280,11 @@ enum Command {
         /// Also write modelDescription.xml into this folder.
         #[arg(long)]
         description_dir: Option<PathBuf>,
+        /// Package the rotor FMU (TurbineRotor, default NREL5MW_Rotor.fmu)
+        /// of this rotor table (JSON, `python -m drivetrain_cosim rotor-table`)
+        /// instead of a drivetrain.
+        #[arg(long)]
+        rotor: Option<PathBuf>,
     },
     /// The main job: the paper's figures and a report for both bearing kinds.
     Paper {
@@ -445,7 +450,10 @@ fn main() -> ExitCode {
         Command::Static { speed, .. } => commands::speed_or(c, "speed", speed, 100.0).and_then(|w| commands::statics::run(c, w)),
         Command::Simulate { a, .. } => commands::simulate::run(c, &a),
         Command::Paper { a, .. } => commands::paper::run(c, &a),
-        Command::Fmu { out, library, win64_library, description_dir, .. } => {
+        Command::Fmu { out, library, win64_library, description_dir, rotor: Some(table), .. } => {
+            commands::fmu::run_rotor(&table, out.as_ref(), library.as_ref(), win64_library.as_ref(), description_dir.as_ref())
+        }
+        Command::Fmu { out, library, win64_library, description_dir, rotor: None, .. } => {
             commands::fmu::run(c, c.drive.into(), out.as_ref(), library.as_ref(), win64_library.as_ref(), description_dir.as_ref())
         }
         Command::Spectrum { a, .. } => commands::spectrum::run(c, &a),

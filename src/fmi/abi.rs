@@ -1,6 +1,8 @@
 //! The FMI 2.0 C ABI: the 34 functions of fmi2Functions.h with the
 //! standard's exact C types, exported unmangled from the cdylib. Generic:
-//! it serves whatever [`Slave`] the alias [`Model`] names. Each body runs
+//! one library serves every [`Slave`] the project packages (the list is
+//! [`Component`]); fmi2Instantiate picks the one the FMU's resources name
+//! ([`FmuKind::of_resources`]), and every other function dispatches on it. Each body runs
 //! inside [`guard`], so a Rust panic becomes fmi2Fatal with a log message
 //! and never unwinds into the importer.
 //!
@@ -33,15 +35,11 @@ use super::drivetrain::Drivetrain;
 use super::instance::{FmiState, Instance, Snapshot};
 use super::logging::{Log, LogSink, Status};
 use super::slave::Slave;
+use super::variables::FmuKind;
 use libc::{c_char, c_int, c_uint, c_void, size_t};
 use std::ffi::{CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::{Mutex, Once, OnceLock};
-
-/// The model this binary serves (the Reference-FMUs' `model.c`).
-type Model = Drivetrain;
-type Fmu = Instance<Model>;
-type State = Snapshot<Model>;
 
 pub type fmi2Component = *mut c_void;
 pub type fmi2ComponentEnvironment = *mut c_void;
@@ -84,23 +82,53 @@ pub struct fmi2CallbackFunctions {
     pub componentEnvironment: fmi2ComponentEnvironment,
 }
 
-/// What an fmi2Component points to.
-struct Component {
-    inst: Fmu,
+/// One instance of slave `S` and the FMU states it made.
+struct Comp<S: Slave> {
+    inst: Instance<S>,
     /// FMU states this instance allocated and the importer has not freed.
-    states: Vec<*mut State>,
+    states: Vec<*mut Snapshot<S>>,
 }
 
-impl Component {
+/// What an fmi2Component points to: an instance of one of the slaves this
+/// library serves.
+enum Component {
+    Drivetrain(Comp<Drivetrain>),
+    Rotor(Comp<super::rotor::RotorSlave>),
+}
+
+/// Runs `$body` with `$k` bound to the instance behind `$comp`, whichever
+/// slave it is (the body is compiled once per slave).
+macro_rules! each {
+    ($comp:expr, $k:ident => $body:expr) => {
+        match $comp {
+            Component::Drivetrain($k) => $body,
+            Component::Rotor($k) => $body,
+        }
+    };
+}
+
+impl<S: Slave> Comp<S> {
+    fn new(inst: Instance<S>) -> Comp<S> {
+        Comp { inst, states: Vec::new() }
+    }
+
     fn owns(&self, s: fmi2FMUstate) -> bool {
-        !s.is_null() && self.states.contains(&(s as *mut State))
+        !s.is_null() && self.states.contains(&(s as *mut Snapshot<S>))
+    }
+
+    /// Frees state `s` of this instance (listed: checked by the caller).
+    fn free_state(&mut self, s: fmi2FMUstate) {
+        let p = s as *mut Snapshot<S>;
+        self.states.retain(|&q| q != p);
+        // SAFETY: was listed, so a live Box<Snapshot<S>>; delisted first.
+        drop(unsafe { Box::from_raw(p) });
     }
 
     /// The state `s` if this instance made it, else an error naming `func`.
-    fn state(&self, func: &str, s: fmi2FMUstate) -> Result<&State, Status> {
+    fn state(&self, func: &str, s: fmi2FMUstate) -> Result<&Snapshot<S>, Status> {
         if self.owns(s) {
-            // SAFETY: listed in `states`, so a live Box<State> of this instance.
-            Ok(unsafe { &*(s as *const State) })
+            // SAFETY: listed in `states`, so a live Box<Snapshot<S>> of this instance.
+            Ok(unsafe { &*(s as *const Snapshot<S>) })
         } else {
             Err(self.inst.error(&format!("{func}: FMUstate {s:p} was not made by this instance (or was freed)")))
         }
@@ -108,7 +136,7 @@ impl Component {
 
     /// Stores `snap` in `*out`: into the state already there (which must be
     /// this instance's) or a new one.
-    fn put_state(&mut self, func: &str, out: &mut fmi2FMUstate, snap: State) -> Status {
+    fn put_state(&mut self, func: &str, out: &mut fmi2FMUstate, snap: Snapshot<S>) -> Status {
         if out.is_null() {
             let p = Box::into_raw(Box::new(snap));
             self.states.push(p);
@@ -118,14 +146,14 @@ impl Component {
         if !self.owns(*out) {
             return self.inst.error(&format!("{func}: FMUstate {:p} was not made by this instance (or was freed)", *out));
         }
-        // SAFETY: listed in `states`: a live Box<State> of this instance, not
-        // otherwise borrowed during this call.
-        unsafe { *(*out as *mut State) = snap };
+        // SAFETY: listed in `states`: a live Box<Snapshot<S>> of this
+        // instance, not otherwise borrowed during this call.
+        unsafe { *(*out as *mut Snapshot<S>) = snap };
         OK
     }
 }
 
-impl Drop for Component {
+impl<S: Slave> Drop for Comp<S> {
     fn drop(&mut self) {
         for p in self.states.drain(..) {
             // SAFETY: every listed pointer came from Box::into_raw and is
@@ -235,7 +263,7 @@ fn injected_panic(func: &str) -> bool {
 /// thread outlives the call. The thread is a bare pthread: `std::thread`
 /// itself registers such a destructor on the spawning thread. Log messages
 /// are queued meanwhile and reach the importer's logger on its own thread.
-fn on_worker(inst: &mut Fmu, f: impl FnOnce(&mut Fmu) -> Status) -> Status {
+fn on_worker<S: Slave>(inst: &mut Instance<S>, f: impl FnOnce(&mut Instance<S>) -> Status) -> Status {
     inst.log.defer(true);
     let mut job = Some(f);
     let mut out: Option<std::thread::Result<Status>> = None;
@@ -356,8 +384,9 @@ unsafe fn guard_args(c: fmi2Component, func: &str, args: impl FnOnce() -> String
     // importer makes no other call on it meanwhile (the contract).
     let comp = unsafe { &mut *(c as *mut Component) };
     let run = AssertUnwindSafe(|| {
-        if comp.inst.log.logs_calls() {
-            comp.inst.log.log_call(&format!("{func}({})", args()));
+        let log = each!(&*comp, k => &k.inst.log);
+        if log.logs_calls() {
+            log.log_call(&format!("{func}({})", args()));
         }
         if injected_panic(func) {
             panic!("injected by DRIVETRAIN_FMU_PANIC_IN");
@@ -373,9 +402,11 @@ unsafe fn guard_args(c: fmi2Component, func: &str, args: impl FnOnce() -> String
                 .or_else(|| payload.downcast_ref::<String>().cloned())
                 .unwrap_or_default();
             let site = PANIC_SITE.lock().ok().and_then(|mut s| s.take()).map(|s| format!(" at {s}")).unwrap_or_default();
-            let inst = &mut comp.inst;
-            inst.state = FmiState::Error;
-            let _ = catch_unwind(AssertUnwindSafe(|| inst.log.log(Status::Fatal, &format!("{func}: internal error (panic{site}): {why}"))));
+            let log = each!(&mut *comp, k => {
+                k.inst.state = FmiState::Error;
+                &k.inst.log
+            });
+            let _ = catch_unwind(AssertUnwindSafe(|| log.log(Status::Fatal, &format!("{func}: internal error (panic{site}): {why}"))));
             Status::Fatal
         }
     };
@@ -460,20 +491,29 @@ pub unsafe extern "C" fn fmi2Instantiate(
             say(&format!("fmi2Instantiate: fmuType {fmuType}: this FMU supports Co-Simulation only"));
             return std::ptr::null_mut();
         }
-        let slave = match Model::instantiate(resources, guid) {
-            Ok(s) => s,
+        let log = || Log::new(loggingOn != fmi2False, sink(&name, logger));
+        // The FMU's resources name its slave (the drivetrain without any).
+        let made = match FmuKind::of_resources(resources) {
+            FmuKind::Drivetrain => {
+                Drivetrain::instantiate(resources, guid).map(|s| Component::Drivetrain(Comp::new(Instance::new(&name, s, log()))))
+            }
+            FmuKind::Rotor => {
+                super::rotor::RotorSlave::instantiate(resources, guid).map(|s| Component::Rotor(Comp::new(Instance::new(&name, s, log()))))
+            }
+        };
+        let comp = match made {
+            Ok(c) => c,
             Err(e) => {
                 say(&format!("fmi2Instantiate: {e}"));
                 return std::ptr::null_mut();
             }
         };
-        let inst = Instance::new(&name, slave, Log::new(loggingOn != fmi2False, sink(&name, logger)));
-        let c = Box::into_raw(Box::new(Component { inst, states: Vec::new() }));
+        let c = Box::into_raw(Box::new(comp));
         // Live instances of this library copy, this one included: a master
         // (or a test) sees at once whether freed instances stay allocated.
         let live = register(c);
         // SAFETY: just allocated, not yet shared.
-        unsafe { &*c }.inst.log.log(Status::Ok, &format!("fmi2Instantiate: {live} live instance(s) of this library"));
+        each!(unsafe { &*c }, k => k.inst.log.log(Status::Ok, &format!("fmi2Instantiate: {live} live instance(s) of this library")));
         c as fmi2Component
     }));
     result.unwrap_or(std::ptr::null_mut())
@@ -501,14 +541,16 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
 ) -> fmi2Status {
     // SAFETY (all `unsafe` blocks in these functions): the module's contract.
     unsafe {
-        guard(c, "fmi2SetDebugLogging", |comp| {
-            let inst = &mut comp.inst;
-            let Some(cats) = slice(categories, nCategories) else { return inst.error("fmi2SetDebugLogging: categories is NULL") };
-            let names: Vec<String> = cats.iter().filter_map(|&p| c_str(p).map(str::to_string)).collect();
-            if names.len() != cats.len() {
-                return inst.error("fmi2SetDebugLogging: a category name is NULL or not UTF-8");
-            }
-            inst.set_debug_logging(loggingOn != fmi2False, &names)
+        guard(c, "fmi2SetDebugLogging", |any| {
+            each!(any, comp => {
+                let inst = &mut comp.inst;
+                let Some(cats) = slice(categories, nCategories) else { return inst.error("fmi2SetDebugLogging: categories is NULL") };
+                let names: Vec<String> = cats.iter().filter_map(|&p| c_str(p).map(str::to_string)).collect();
+                if names.len() != cats.len() {
+                    return inst.error("fmi2SetDebugLogging: a category name is NULL or not UTF-8");
+                }
+                inst.set_debug_logging(loggingOn != fmi2False, &names)
+            })
         })
     }
 }
@@ -525,28 +567,30 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
     _stopTime: fmi2Real,
 ) -> fmi2Status {
     let args = || format!("startTime = {startTime:?} s");
-    unsafe { guard_args(c, "fmi2SetupExperiment", args, |comp| comp.inst.setup_experiment(startTime)) }
+    unsafe { guard_args(c, "fmi2SetupExperiment", args, |any| each!(any, comp => comp.inst.setup_experiment(startTime))) }
 }
 
 /// # Safety
 /// `c` as in the module's contract.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
-    unsafe { guard(c, "fmi2EnterInitializationMode", |comp| comp.inst.enter_initialization_mode()) }
+    unsafe { guard(c, "fmi2EnterInitializationMode", |any| each!(any, comp => comp.inst.enter_initialization_mode())) }
 }
 
 /// # Safety
 /// `c` as in the module's contract.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
-    unsafe { guard(c, "fmi2ExitInitializationMode", |comp| on_worker(&mut comp.inst, |inst| inst.exit_initialization_mode())) }
+    unsafe {
+        guard(c, "fmi2ExitInitializationMode", |any| each!(any, comp => on_worker(&mut comp.inst, |inst| inst.exit_initialization_mode())))
+    }
 }
 
 /// # Safety
 /// `c` as in the module's contract.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
-    unsafe { guard(c, "fmi2Terminate", |comp| comp.inst.terminate()) }
+    unsafe { guard(c, "fmi2Terminate", |any| each!(any, comp => comp.inst.terminate())) }
 }
 
 /// # Safety
@@ -554,10 +598,28 @@ pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
 #[no_mangle]
 pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
     unsafe {
-        guard(c, "fmi2Reset", |comp| {
-            comp.inst.reset();
-            OK
+        guard(c, "fmi2Reset", |any| {
+            each!(any, comp => {
+                comp.inst.reset();
+                OK
+            })
         })
+    }
+}
+
+/// fmi2Get* of every `vrs` into `out` through `get`; outputs asked for
+/// before the slave's numerics exist build them, on the worker thread.
+fn get_values<S: Slave, T>(
+    inst: &mut Instance<S>,
+    func: &str,
+    vrs: &[fmi2ValueReference],
+    out: &mut [T],
+    get: impl Fn(&mut S, u32, &super::slave::Ctx) -> Result<T, String>,
+) -> Status {
+    if inst.slave.getters_build() {
+        on_worker(inst, |inst| inst.get(func, vrs, out, get))
+    } else {
+        inst.get(func, vrs, out, get)
     }
 }
 
@@ -569,19 +631,13 @@ macro_rules! getter {
         pub unsafe extern "C" fn $fname(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *mut $t) -> fmi2Status {
             unsafe {
                 let args = || slice(vr, nvr).map_or("NULL".into(), |r| format!("vr {r:?}"));
-                guard_args(c, stringify!($fname), args, |comp| {
+                guard_args(c, stringify!($fname), args, |any| each!(any, comp => {
                     let inst = &mut comp.inst;
                     let (Some(vrs), Some(out)) = (slice(vr, nvr), slice_mut(value, nvr)) else {
                         return inst.error(concat!(stringify!($fname), ": vr or value is NULL"));
                     };
-                    let mut body = |inst: &mut Fmu| inst.get(stringify!($fname), vrs, out, |s, r, ctx| s.$method(r, ctx).map($conv));
-                    // Outputs asked for before the plant exists build it: numerics.
-                    if inst.slave.getters_build() {
-                        on_worker(inst, body)
-                    } else {
-                        body(inst)
-                    }
-                })
+                    get_values(inst, stringify!($fname), vrs, out, |s, r, ctx| s.$method(r, ctx).map($conv))
+                }))
             }
         }
     };
@@ -597,20 +653,22 @@ getter!(fmi2GetBoolean, fmi2Boolean, get_boolean, |v: bool| if v { fmi2True } el
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetString(c: fmi2Component, vr: *const fmi2ValueReference, nvr: size_t, value: *mut fmi2String) -> fmi2Status {
     unsafe {
-        guard(c, "fmi2GetString", |comp| {
-            let inst = &mut comp.inst;
-            let (Some(vrs), Some(out)) = (slice(vr, nvr), slice_mut(value, nvr)) else {
-                return inst.error("fmi2GetString: vr or value is NULL");
-            };
-            match inst.get_strings(vrs) {
-                Ok(held) => {
-                    for (o, s) in out.iter_mut().zip(held) {
-                        *o = s.as_ptr();
+        guard(c, "fmi2GetString", |any| {
+            each!(any, comp => {
+                let inst = &mut comp.inst;
+                let (Some(vrs), Some(out)) = (slice(vr, nvr), slice_mut(value, nvr)) else {
+                    return inst.error("fmi2GetString: vr or value is NULL");
+                };
+                match inst.get_strings(vrs) {
+                    Ok(held) => {
+                        for (o, s) in out.iter_mut().zip(held) {
+                            *o = s.as_ptr();
+                        }
+                        OK
                     }
-                    OK
+                    Err(s) => s,
                 }
-                Err(s) => s,
-            }
+            })
         })
     }
 }
@@ -626,13 +684,13 @@ macro_rules! setter {
                     (Some(r), Some(v)) => r.iter().zip(v).map(|(r, v)| format!("vr {r} = {:?}", v)).collect::<Vec<_>>().join(", "),
                     _ => "NULL".into(),
                 };
-                guard_args(c, stringify!($fname), args, |comp| {
+                guard_args(c, stringify!($fname), args, |any| each!(any, comp => {
                     let inst = &mut comp.inst;
                     let (Some(vrs), Some(vals)) = (slice(vr, nvr), slice(value, nvr)) else {
                         return inst.error(concat!(stringify!($fname), ": vr or value is NULL"));
                     };
                     inst.set(stringify!($fname), vrs, vals, |s, r, v, ctx| s.$method(r, $conv(v), ctx))
-                })
+                }))
             }
         }
     };
@@ -652,14 +710,16 @@ pub unsafe extern "C" fn fmi2SetString(
     value: *const fmi2String,
 ) -> fmi2Status {
     unsafe {
-        guard(c, "fmi2SetString", |comp| {
-            let inst = &mut comp.inst;
-            let (Some(vrs), Some(vals)) = (slice(vr, nvr), slice(value, nvr)) else {
-                return inst.error("fmi2SetString: vr or value is NULL");
-            };
-            inst.set("fmi2SetString", vrs, vals, |s, r, v: fmi2String, ctx| match c_str(v) {
-                Some(v) => s.set_string(r, v, ctx),
-                None => Err("value is NULL or not UTF-8".into()),
+        guard(c, "fmi2SetString", |any| {
+            each!(any, comp => {
+                let inst = &mut comp.inst;
+                let (Some(vrs), Some(vals)) = (slice(vr, nvr), slice(value, nvr)) else {
+                    return inst.error("fmi2SetString: vr or value is NULL");
+                };
+                inst.set("fmi2SetString", vrs, vals, |s, r, v: fmi2String, ctx| match c_str(v) {
+                    Some(v) => s.set_string(r, v, ctx),
+                    None => Err("value is NULL or not UTF-8".into()),
+                })
             })
         })
     }
@@ -670,10 +730,12 @@ pub unsafe extern "C" fn fmi2SetString(
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     unsafe {
-        guard(c, "fmi2GetFMUstate", |comp| {
-            let Some(out) = state.as_mut() else { return comp.inst.error("fmi2GetFMUstate: FMUstate pointer is NULL") };
-            let snap = comp.inst.snapshot();
-            comp.put_state("fmi2GetFMUstate", out, snap)
+        guard(c, "fmi2GetFMUstate", |any| {
+            each!(any, comp => {
+                let Some(out) = state.as_mut() else { return comp.inst.error("fmi2GetFMUstate: FMUstate pointer is NULL") };
+                let snap = comp.inst.snapshot();
+                comp.put_state("fmi2GetFMUstate", out, snap)
+            })
         })
     }
 }
@@ -683,13 +745,15 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUst
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
     unsafe {
-        guard(c, "fmi2SetFMUstate", |comp| match comp.state("fmi2SetFMUstate", state) {
-            Ok(snap) => {
-                let snap = snap.clone();
-                comp.inst.restore(&snap);
-                OK
-            }
-            Err(s) => s,
+        guard(c, "fmi2SetFMUstate", |any| {
+            each!(any, comp => match comp.state("fmi2SetFMUstate", state) {
+                Ok(snap) => {
+                    let snap = snap.clone();
+                    comp.inst.restore(&snap);
+                    OK
+                }
+                Err(s) => s,
+            })
         })
     }
 }
@@ -699,19 +763,19 @@ pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     unsafe {
-        guard(c, "fmi2FreeFMUstate", |comp| {
-            let Some(s) = state.as_mut() else { return OK };
-            if s.is_null() {
-                return OK;
-            }
-            if !comp.owns(*s) {
-                return comp.inst.error(&format!("fmi2FreeFMUstate: FMUstate {:p} was not made by this instance (or was freed)", *s));
-            }
-            comp.states.retain(|&p| p != *s as *mut State);
-            // SAFETY: was listed, so a live Box<State>; delisted first.
-            drop(Box::from_raw(*s as *mut State));
-            *s = std::ptr::null_mut();
-            OK
+        guard(c, "fmi2FreeFMUstate", |any| {
+            each!(any, comp => {
+                let Some(s) = state.as_mut() else { return OK };
+                if s.is_null() {
+                    return OK;
+                }
+                if !comp.owns(*s) {
+                    return comp.inst.error(&format!("fmi2FreeFMUstate: FMUstate {:p} was not made by this instance (or was freed)", *s));
+                }
+                comp.free_state(*s);
+                *s = std::ptr::null_mut();
+                OK
+            })
         })
     }
 }
@@ -721,15 +785,17 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, state: *mut fmi2FMUs
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SerializedFMUstateSize(c: fmi2Component, state: fmi2FMUstate, size: *mut size_t) -> fmi2Status {
     unsafe {
-        guard(c, "fmi2SerializedFMUstateSize", |comp| {
-            let Some(size) = size.as_mut() else { return comp.inst.error("fmi2SerializedFMUstateSize: size is NULL") };
-            match comp.state("fmi2SerializedFMUstateSize", state) {
-                Ok(snap) => {
-                    *size = comp.inst.serialize(snap).len();
-                    OK
+        guard(c, "fmi2SerializedFMUstateSize", |any| {
+            each!(any, comp => {
+                let Some(size) = size.as_mut() else { return comp.inst.error("fmi2SerializedFMUstateSize: size is NULL") };
+                match comp.state("fmi2SerializedFMUstateSize", state) {
+                    Ok(snap) => {
+                        *size = comp.inst.serialize(snap).len();
+                        OK
+                    }
+                    Err(s) => s,
                 }
-                Err(s) => s,
-            }
+            })
         })
     }
 }
@@ -739,18 +805,20 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(c: fmi2Component, state: fmi
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SerializeFMUstate(c: fmi2Component, state: fmi2FMUstate, bytes: *mut fmi2Byte, size: size_t) -> fmi2Status {
     unsafe {
-        guard(c, "fmi2SerializeFMUstate", |comp| {
-            let snap = match comp.state("fmi2SerializeFMUstate", state) {
-                Ok(snap) => snap,
-                Err(s) => return s,
-            };
-            let data = comp.inst.serialize(snap);
-            let Some(out) = slice_mut(bytes as *mut u8, size) else { return comp.inst.error("fmi2SerializeFMUstate: bytes is NULL") };
-            if data.len() > out.len() {
-                return comp.inst.error(&format!("fmi2SerializeFMUstate: buffer of {size} bytes, the state needs {}", data.len()));
-            }
-            out[..data.len()].copy_from_slice(&data);
-            OK
+        guard(c, "fmi2SerializeFMUstate", |any| {
+            each!(any, comp => {
+                let snap = match comp.state("fmi2SerializeFMUstate", state) {
+                    Ok(snap) => snap,
+                    Err(s) => return s,
+                };
+                let data = comp.inst.serialize(snap);
+                let Some(out) = slice_mut(bytes as *mut u8, size) else { return comp.inst.error("fmi2SerializeFMUstate: bytes is NULL") };
+                if data.len() > out.len() {
+                    return comp.inst.error(&format!("fmi2SerializeFMUstate: buffer of {size} bytes, the state needs {}", data.len()));
+                }
+                out[..data.len()].copy_from_slice(&data);
+                OK
+            })
         })
     }
 }
@@ -766,27 +834,29 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
     unsafe {
-        guard(c, "fmi2DeSerializeFMUstate", |comp| {
-            let (Some(data), Some(out)) = (slice(bytes as *const u8, size), state.as_mut()) else {
-                return comp.inst.error("fmi2DeSerializeFMUstate: NULL argument");
-            };
-            if !out.is_null() && !comp.owns(*out) {
-                return comp
-                    .inst
-                    .error(&format!("fmi2DeSerializeFMUstate: FMUstate {:p} was not made by this instance (or was freed)", *out));
-            }
-            let mut result = None;
-            let status = on_worker(&mut comp.inst, |inst| match inst.deserialize(data) {
-                Ok(snap) => {
-                    result = Some(snap);
-                    OK
+        guard(c, "fmi2DeSerializeFMUstate", |any| {
+            each!(any, comp => {
+                let (Some(data), Some(out)) = (slice(bytes as *const u8, size), state.as_mut()) else {
+                    return comp.inst.error("fmi2DeSerializeFMUstate: NULL argument");
+                };
+                if !out.is_null() && !comp.owns(*out) {
+                    return comp
+                        .inst
+                        .error(&format!("fmi2DeSerializeFMUstate: FMUstate {:p} was not made by this instance (or was freed)", *out));
                 }
-                Err(e) => inst.error(&format!("fmi2DeSerializeFMUstate: {e}")),
-            });
-            match result {
-                Some(snap) => comp.put_state("fmi2DeSerializeFMUstate", out, snap),
-                None => status,
-            }
+                let mut result = None;
+                let status = on_worker(&mut comp.inst, |inst| match inst.deserialize(data) {
+                    Ok(snap) => {
+                        result = Some(snap);
+                        OK
+                    }
+                    Err(e) => inst.error(&format!("fmi2DeSerializeFMUstate: {e}")),
+                });
+                match result {
+                    Some(snap) => comp.put_state("fmi2DeSerializeFMUstate", out, snap),
+                    None => status,
+                }
+            })
         })
     }
 }
@@ -804,8 +874,10 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     _dvUnknown: *mut fmi2Real,
 ) -> fmi2Status {
     unsafe {
-        guard(c, "fmi2GetDirectionalDerivative", |comp| {
-            comp.inst.error("fmi2GetDirectionalDerivative: not provided (providesDirectionalDerivative=false)")
+        guard(c, "fmi2GetDirectionalDerivative", |any| {
+            each!(any, comp => {
+                comp.inst.error("fmi2GetDirectionalDerivative: not provided (providesDirectionalDerivative=false)")
+            })
         })
     }
 }
@@ -821,8 +893,10 @@ pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
     _value: *const fmi2Real,
 ) -> fmi2Status {
     unsafe {
-        guard(c, "fmi2SetRealInputDerivatives", |comp| {
-            comp.inst.error("fmi2SetRealInputDerivatives: inputs are held over a step (canInterpolateInputs=false)")
+        guard(c, "fmi2SetRealInputDerivatives", |any| {
+            each!(any, comp => {
+                comp.inst.error("fmi2SetRealInputDerivatives: inputs are held over a step (canInterpolateInputs=false)")
+            })
         })
     }
 }
@@ -838,8 +912,10 @@ pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
     _value: *mut fmi2Real,
 ) -> fmi2Status {
     unsafe {
-        guard(c, "fmi2GetRealOutputDerivatives", |comp| {
-            comp.inst.error("fmi2GetRealOutputDerivatives: not provided (maxOutputDerivativeOrder=0)")
+        guard(c, "fmi2GetRealOutputDerivatives", |any| {
+            each!(any, comp => {
+                comp.inst.error("fmi2GetRealOutputDerivatives: not provided (maxOutputDerivativeOrder=0)")
+            })
         })
     }
 }
@@ -855,8 +931,10 @@ pub unsafe extern "C" fn fmi2DoStep(
 ) -> fmi2Status {
     let args = || format!("t = {currentCommunicationPoint:?} s, h = {communicationStepSize:?} s");
     unsafe {
-        guard_args(c, "fmi2DoStep", args, |comp| {
-            on_worker(&mut comp.inst, |inst| inst.do_step(currentCommunicationPoint, communicationStepSize))
+        guard_args(c, "fmi2DoStep", args, |any| {
+            each!(any, comp => {
+                on_worker(&mut comp.inst, |inst| inst.do_step(currentCommunicationPoint, communicationStepSize))
+            })
         })
     }
 }
@@ -865,7 +943,7 @@ pub unsafe extern "C" fn fmi2DoStep(
 /// `c` as in the module's contract.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
-    unsafe { guard(c, "fmi2CancelStep", |comp| comp.inst.error("fmi2CancelStep: fmi2DoStep never returns fmi2Pending")) }
+    unsafe { guard(c, "fmi2CancelStep", |any| each!(any, comp => comp.inst.error("fmi2CancelStep: fmi2DoStep never returns fmi2Pending"))) }
 }
 
 /// # Safety
@@ -873,8 +951,10 @@ pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, s: fmi2StatusKind, _value: *mut fmi2Status) -> fmi2Status {
     unsafe {
-        guard(c, "fmi2GetStatus", |comp| {
-            comp.inst.error(&format!("fmi2GetStatus: status kind {s}: no asynchronous steps, nothing to report"))
+        guard(c, "fmi2GetStatus", |any| {
+            each!(any, comp => {
+                comp.inst.error(&format!("fmi2GetStatus: status kind {s}: no asynchronous steps, nothing to report"))
+            })
         })
     }
 }
@@ -884,12 +964,14 @@ pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, s: fmi2StatusKind, _val
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Real) -> fmi2Status {
     unsafe {
-        guard(c, "fmi2GetRealStatus", |comp| match (s, value.as_mut()) {
-            (fmi2LastSuccessfulTime, Some(v)) => {
-                *v = comp.inst.time;
-                OK
-            }
-            _ => comp.inst.error(&format!("fmi2GetRealStatus: status kind {s} not provided (or value is NULL)")),
+        guard(c, "fmi2GetRealStatus", |any| {
+            each!(any, comp => match (s, value.as_mut()) {
+                (fmi2LastSuccessfulTime, Some(v)) => {
+                    *v = comp.inst.time;
+                    OK
+                }
+                _ => comp.inst.error(&format!("fmi2GetRealStatus: status kind {s} not provided (or value is NULL)")),
+            })
         })
     }
 }
@@ -898,7 +980,13 @@ pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, s: fmi2StatusKind, 
 /// `c` as in the module's contract; `value` is not written.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, s: fmi2StatusKind, _value: *mut fmi2Integer) -> fmi2Status {
-    unsafe { guard(c, "fmi2GetIntegerStatus", |comp| comp.inst.error(&format!("fmi2GetIntegerStatus: status kind {s} not provided"))) }
+    unsafe {
+        guard(
+            c,
+            "fmi2GetIntegerStatus",
+            |any| each!(any, comp => comp.inst.error(&format!("fmi2GetIntegerStatus: status kind {s} not provided"))),
+        )
+    }
 }
 
 /// # Safety
@@ -906,13 +994,15 @@ pub unsafe extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, s: fmi2StatusKin
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Boolean) -> fmi2Status {
     unsafe {
-        guard(c, "fmi2GetBooleanStatus", |comp| match (s, value.as_mut()) {
-            // Never asks the master to stop.
-            (fmi2Terminated, Some(v)) => {
-                *v = fmi2False;
-                OK
-            }
-            _ => comp.inst.error(&format!("fmi2GetBooleanStatus: status kind {s} not provided (or value is NULL)")),
+        guard(c, "fmi2GetBooleanStatus", |any| {
+            each!(any, comp => match (s, value.as_mut()) {
+                // Never asks the master to stop.
+                (fmi2Terminated, Some(v)) => {
+                    *v = fmi2False;
+                    OK
+                }
+                _ => comp.inst.error(&format!("fmi2GetBooleanStatus: status kind {s} not provided (or value is NULL)")),
+            })
         })
     }
 }
@@ -921,5 +1011,11 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, s: fmi2StatusKin
 /// `c` as in the module's contract; `value` is not written.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetStringStatus(c: fmi2Component, s: fmi2StatusKind, _value: *mut fmi2String) -> fmi2Status {
-    unsafe { guard(c, "fmi2GetStringStatus", |comp| comp.inst.error(&format!("fmi2GetStringStatus: status kind {s} not provided"))) }
+    unsafe {
+        guard(
+            c,
+            "fmi2GetStringStatus",
+            |any| each!(any, comp => comp.inst.error(&format!("fmi2GetStringStatus: status kind {s} not provided"))),
+        )
+    }
 }

@@ -659,15 +659,7 @@ impl Drivetrain {
         p.stats = st;
     }
     fn check_settable(&self, name: &str, c: Causality, state: FmiState) -> Result<(), String> {
-        match (c, state) {
-            (Causality::Output, _) => Err(format!("{name} is an output and cannot be set")),
-            (Causality::Parameter, FmiState::Instantiated | FmiState::InitializationMode) => Ok(()),
-            (Causality::Parameter, s) => {
-                Err(format!("{name} is a fixed parameter: settable only before fmi2ExitInitializationMode (state {s:?})"))
-            }
-            (Causality::Input, FmiState::Instantiated | FmiState::InitializationMode | FmiState::StepComplete) => Ok(()),
-            (Causality::Input, s) => Err(format!("{name}: inputs cannot be set in state {s:?}")),
-        }
+        super::slave::check_settable(name, c, state)
     }
 
     /// The variable behind `vr` if it has the FMI type `ty`.

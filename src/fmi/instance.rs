@@ -123,7 +123,7 @@ impl<S: Slave> Instance<S> {
         if let Err(s) = self.check("fmi2ExitInitializationMode", &[FmiState::InitializationMode]) {
             return s;
         }
-        let ctx = Ctx { state: self.state, log: &self.log };
+        let ctx = Ctx { state: self.state, log: &self.log, time: self.time };
         if let Err(e) = self.slave.exit_initialization(&ctx) {
             return self.error(&format!("fmi2ExitInitializationMode: {e}"));
         }
@@ -156,7 +156,7 @@ impl<S: Slave> Instance<S> {
         if !t.is_finite() || (t - self.time).abs() > 1e-9 * t.abs().max(1.0) {
             return self.error(&format!("fmi2DoStep: currentCommunicationPoint = {t} s differs from the FMU time {} s", self.time));
         }
-        let ctx = Ctx { state: self.state, log: &self.log };
+        let ctx = Ctx { state: self.state, log: &self.log, time: self.time };
         match self.slave.do_step(t, h, &ctx) {
             Ok(status) => {
                 self.time = t + h;
@@ -175,7 +175,7 @@ impl<S: Slave> Instance<S> {
         if let Err(s) = self.check(func, GET_STATES) {
             return s;
         }
-        let ctx = Ctx { state: self.state, log: &self.log };
+        let ctx = Ctx { state: self.state, log: &self.log, time: self.time };
         for (r, o) in vrs.iter().zip(out.iter_mut()) {
             match get(&mut self.slave, *r, &ctx) {
                 Ok(v) => *o = v,
@@ -198,7 +198,7 @@ impl<S: Slave> Instance<S> {
             return s;
         }
         let before = self.slave.settings();
-        let ctx = Ctx { state: self.state, log: &self.log };
+        let ctx = Ctx { state: self.state, log: &self.log, time: self.time };
         for (r, v) in vrs.iter().zip(values) {
             if let Err(e) = set(&mut self.slave, *r, *v, &ctx) {
                 self.slave.restore_settings(before);
@@ -259,7 +259,7 @@ impl<S: Slave> Instance<S> {
         if !frame.time.is_finite() {
             return Err(corrupt(format!("time = {} is not finite", frame.time)));
         }
-        let ctx = Ctx { state: frame.fmi_state, log: &self.log };
+        let ctx = Ctx { state: frame.fmi_state, log: &self.log, time: frame.time };
         let slave = self.slave.deserialize_saved(frame.slave, &ctx).map_err(corrupt)?;
         Ok(Snapshot { state: frame.fmi_state, time: frame.time, slave })
     }

@@ -2,9 +2,10 @@
 //! binaries/win64/GearedDrivetrain.dll), the generated modelDescription.xml,
 //! the model as a resource and an HTML page.
 
-use super::variables::{model_identifier, Causality, VariableTable};
+use super::variables::{model_identifier, Causality, VariableTable, ROTOR_RESOURCE};
 use super::xml::model_description;
 use crate::model::{Drive, Model};
+use crate::rotor::RotorTable;
 use std::io::Write;
 use std::path::Path;
 
@@ -26,6 +27,54 @@ pub fn write_fmu(out: &Path, library: &Path, win64: Option<&Path>, model: &Model
     let table = VariableTable::for_model(model, drive);
     let id = model_identifier(drive);
     let xml = model_description(&table, &model.name);
+    let doc = documentation(&table, model, id);
+    write_archive(out, id, &xml, (library, win64), &[("resources/model.json", model.to_json_pretty().into_bytes())], &doc)?;
+    Ok(xml)
+}
+
+/// Writes the rotor FMU `out` for `rotor` (its table as resources/rotor.json)
+/// from the same libraries as the drivetrain's.
+pub fn write_rotor_fmu(out: &Path, library: &Path, win64: Option<&Path>, rotor: &RotorTable) -> Result<String, String> {
+    rotor.validate()?;
+    let table = VariableTable::for_rotor(rotor);
+    let id = table.model_identifier();
+    let xml = model_description(&table, &rotor.name);
+    let json = serde_json::to_vec(rotor).map_err(|e| e.to_string())?;
+    let doc = format!(
+        r#"<!DOCTYPE html>
+<html><head><meta charset="utf-8"><title>{id}</title>
+<style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}}td,th{{border-bottom:1px solid #ccc;padding:.2em .5em;text-align:left}}</style></head>
+<body><h1>{id} — FMI 2.0 Co-Simulation</h1>
+<p>Quasi-steady aerodynamic rotor: torque 1/2 &rho; &pi; R<sup>3</sup> C<sub>q</sub> v<sup>2</sup> and thrust 1/2 &rho; &pi; R<sup>2</sup> C<sub>t</sub> v<sup>2</sup>,
+bilinear in tip-speed ratio and pitch on the packaged table: <b>{}</b> (<code>resources/{ROTOR_RESOURCE}</code>), R = {} m,
+{} tip-speed ratios &times; {} pitch angles; {}. Outside the table its edge values hold and <code>clamped_samples</code> counts the points.
+Every output depends directly on the inputs.</p>
+<h2>Variables (SI units)</h2>
+<table><tr><th>name</th><th>vr</th><th>causality</th><th>type</th><th>unit</th><th>description</th></tr>
+{}</table>
+</body></html>
+"#,
+        esc(&rotor.name),
+        rotor.radius_m,
+        rotor.tsr.len(),
+        rotor.pitch_rad.len(),
+        esc(&rotor.source),
+        variable_rows(&table)
+    );
+    write_archive(out, id, &xml, (library, win64), &[(&format!("resources/{ROTOR_RESOURCE}"), json)], &doc)?;
+    Ok(xml)
+}
+
+/// The .fmu archive: modelDescription.xml, the Linux library (and the
+/// Windows DLL) under the modelIdentifier, the resources and the page.
+fn write_archive(
+    out: &Path,
+    id: &str,
+    xml: &str,
+    (library, win64): (&Path, Option<&Path>),
+    resources: &[(&str, Vec<u8>)],
+    doc: &str,
+) -> Result<(), String> {
     let so = std::fs::read(library)
         .map_err(|e| format!("cannot read the FMU library {}: {e} (build it with `cargo build --release`)", library.display()))?;
     let dll = match win64 {
@@ -47,10 +96,12 @@ pub fn write_fmu(out: &Path, library: &Path, win64: Option<&Path>, model: &Model
     if let Some(dll) = &dll {
         put(&format!("binaries/win64/{id}.dll"), dll)?;
     }
-    put("resources/model.json", model.to_json_pretty().as_bytes())?;
-    put("documentation/index.html", documentation(&table, model, id).as_bytes())?;
+    for (name, data) in resources {
+        put(name, data)?;
+    }
+    put("documentation/index.html", doc.as_bytes())?;
     zip.finish().map_err(io)?;
-    Ok(xml)
+    Ok(())
 }
 
 /// The step rule's internal step for `model` (in its drive) at its rated
@@ -69,7 +120,8 @@ fn esc(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
-fn documentation(table: &VariableTable, model: &Model, id: &str) -> String {
+/// One HTML table row per variable.
+fn variable_rows(table: &VariableTable) -> String {
     let mut rows = String::new();
     for v in &table.variables {
         rows += &format!(
@@ -82,6 +134,11 @@ fn documentation(table: &VariableTable, model: &Model, id: &str) -> String {
             esc(&v.description)
         );
     }
+    rows
+}
+
+fn documentation(table: &VariableTable, model: &Model, id: &str) -> String {
+    let rows = variable_rows(table);
     let n_out = table.variables.iter().filter(|v| v.causality == Causality::Output).count();
     format!(
         r#"<!DOCTYPE html>

@@ -14,6 +14,24 @@ pub struct Ctx<'a> {
     /// The FMI state the call was made in (setters refuse by causality and state).
     pub state: FmiState,
     pub log: &'a Log,
+    /// The instance's communication time [s] (before a step: its start).
+    pub time: f64,
+}
+
+/// Refuses setting a variable of causality `c` named `name` in `state`
+/// (FMI 2.0 §4.2.4: fixed parameters before fmi2ExitInitializationMode,
+/// inputs until a step fails, outputs never).
+pub fn check_settable(name: &str, c: super::variables::Causality, state: FmiState) -> Result<(), String> {
+    use super::variables::Causality;
+    match (c, state) {
+        (Causality::Output, _) => Err(format!("{name} is an output and cannot be set")),
+        (Causality::Parameter, FmiState::Instantiated | FmiState::InitializationMode) => Ok(()),
+        (Causality::Parameter, s) => {
+            Err(format!("{name} is a fixed parameter: settable only before fmi2ExitInitializationMode (state {s:?})"))
+        }
+        (Causality::Input, FmiState::Instantiated | FmiState::InitializationMode | FmiState::StepComplete) => Ok(()),
+        (Causality::Input, s) => Err(format!("{name}: inputs cannot be set in state {s:?}")),
+    }
 }
 
 /// Why a communication step did not complete.

@@ -1,9 +1,39 @@
 //! The FMU's variable table — the one place the interface is defined. The
-//! modelDescription.xml, the GUID and every get/set go through it. It
-//! follows from the model: one group of outputs per bearing, per gear node
-//! and per mesh (SPEC §9).
+//! modelDescription.xml, the GUID and every get/set go through it. A
+//! drivetrain's follows from the model: one group of outputs per bearing,
+//! per gear node and per mesh; the rotor's is fixed.
 
 use crate::model::{Drive, Model};
+use crate::rotor::RotorTable;
+
+/// The FMUs this library serves: one slave each, one variable table each.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FmuKind {
+    /// The drivetrain, in the drive of its table.
+    Drivetrain,
+    /// The aerodynamic rotor (`crate::rotor`).
+    Rotor,
+}
+
+/// The resource a rotor FMU carries (its table); the drivetrain's is `model.json`.
+pub const ROTOR_RESOURCE: &str = "rotor.json";
+
+impl FmuKind {
+    /// The kind an FMU's resource location names: a rotor FMU carries
+    /// [`ROTOR_RESOURCE`]; anything else (no location, the drivetrain's
+    /// `model.json`, a missing folder) is the drivetrain, which then reports
+    /// what is wrong.
+    pub fn of_resources(resource_location: Option<&str>) -> FmuKind {
+        let Some(uri) = resource_location.filter(|u| !u.is_empty()) else { return FmuKind::Drivetrain };
+        match super::drivetrain::file_uri_path(uri) {
+            Ok(dir) if std::path::Path::new(&dir).join(ROTOR_RESOURCE).is_file() => FmuKind::Rotor,
+            _ => FmuKind::Drivetrain,
+        }
+    }
+}
+
+/// The rotor FMU's modelIdentifier (and binary name).
+pub const ROTOR_MODEL_IDENTIFIER: &str = "TurbineRotor";
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Causality {
@@ -78,6 +108,25 @@ pub enum Role {
     /// stage spring, as the integrator orders them): 0 contact state, 1
     /// force_min, 2 separated_fraction, 3 back_flank_fraction, 4 impacts.
     Contact(usize, u8),
+    /// The rotor FMU's variables.
+    Rotor(RotorRole),
+}
+
+/// What a rotor FMU variable is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RotorRole {
+    WindSpeed,
+    RotorSpeed,
+    BladePitch,
+    RotorRadius,
+    AirDensity,
+    WindFile,
+    AeroTorque,
+    Thrust,
+    TipSpeedRatio,
+    PowerCoefficient,
+    WindSpeedHub,
+    ClampedSamples,
 }
 
 /// The FMU's modelIdentifier (and binary name) for `drive`.
@@ -164,10 +213,14 @@ pub const UNITS: &[(&str, [i32; 4])] = &[
     ("m/s2", [0, 1, -2, 0]),
     ("N.m/rad", [1, 2, -2, -1]),
     ("N.m.s/rad", [1, 2, -1, -1]),
+    ("kg/m3", [1, -3, 0, 0]),
+    ("m/s", [0, 1, -1, 0]),
 ];
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct VariableTable {
+    pub kind: FmuKind,
+    /// The drivetrain's drive (a rotor table keeps the default, unused).
     pub drive: Drive,
     pub variables: Vec<Variable>,
     /// The packaged model in canonical form (compact JSON of the parsed
@@ -571,7 +624,60 @@ impl VariableTable {
                 term += crate::elements::planetary::SPRINGS_PER_PLANET;
             }
         }
-        VariableTable { drive, variables: v, model_json: serde_json::to_string(model).expect("a model always serialises") }
+        VariableTable {
+            kind: FmuKind::Drivetrain,
+            drive,
+            variables: v,
+            model_json: serde_json::to_string(model).expect("a model always serialises"),
+        }
+    }
+
+    /// The rotor FMU's table for rotor `rotor` (its radius and density are
+    /// the parameters' start values).
+    pub fn for_rotor(rotor: &RotorTable) -> VariableTable {
+        use Causality::*;
+        use RotorRole::*;
+        let rows: [(&str, &str, Causality, Option<&'static str>, StartValue, RotorRole); 12] = [
+            ("wind_speed", "Hub-height wind speed (held over a communication step; replaced by wind_file when set)", Input, Some("m/s"), StartValue::Real(11.4), WindSpeed),
+            ("rotor_speed", "Rotor (low-speed shaft) speed", Input, Some("rad/s"), StartValue::Real(1.2671), RotorSpeed),
+            ("blade_pitch", "Collective blade pitch", Input, Some("rad"), StartValue::Real(0.0), BladePitch),
+            ("rotor_radius", "Rotor radius R", Parameter, Some("m"), StartValue::Real(rotor.radius_m), RotorRadius),
+            ("air_density", "Air density", Parameter, Some("kg/m3"), StartValue::Real(rotor.air_density_kg_m3), AirDensity),
+            ("wind_file", "A time_s,wind_m_s CSV (relative to the resources folder, or absolute): when set, the wind at the communication time replaces wind_speed", Parameter, None, StartValue::String(String::new()), WindFile),
+            ("aero_torque", "Aerodynamic torque on the low-speed shaft, 1/2 rho pi R^3 Cq v^2", Output, Some("N.m"), StartValue::Real(0.0), AeroTorque),
+            ("thrust", "Rotor thrust, 1/2 rho pi R^2 Ct v^2", Output, Some("N"), StartValue::Real(0.0), Thrust),
+            ("tip_speed_ratio", "Tip-speed ratio omega R / v", Output, Some("1"), StartValue::Real(0.0), TipSpeedRatio),
+            ("power_coefficient", "Power coefficient lambda Cq: the torque's, so aero_torque rotor_speed = 1/2 rho pi R^2 Cp v^3", Output, Some("1"), StartValue::Real(0.0), PowerCoefficient),
+            ("wind_speed_hub", "The wind speed used (wind_speed, or wind_file at the communication time)", Output, Some("m/s"), StartValue::Real(0.0), WindSpeedHub),
+            ("clamped_samples", "Communication points whose (lambda, pitch) lay outside the table (its edge values held)", Output, None, StartValue::Integer(0), ClampedSamples),
+        ];
+        let variables = rows
+            .into_iter()
+            .enumerate()
+            .map(|(vr, (name, d, causality, unit, start, role))| Variable {
+                vr: vr as u32,
+                name: name.into(),
+                description: d.into(),
+                causality,
+                unit,
+                start,
+                role: Role::Rotor(role),
+            })
+            .collect();
+        VariableTable {
+            kind: FmuKind::Rotor,
+            drive: Drive::Speed,
+            variables,
+            model_json: serde_json::to_string(rotor).expect("a rotor table serialises"),
+        }
+    }
+
+    /// The FMU's modelIdentifier (and binary name).
+    pub fn model_identifier(&self) -> &'static str {
+        match self.kind {
+            FmuKind::Drivetrain => model_identifier(self.drive),
+            FmuKind::Rotor => ROTOR_MODEL_IDENTIFIER,
+        }
     }
 
     pub fn get(&self, vr: u32) -> Option<&Variable> {
@@ -591,7 +697,7 @@ impl VariableTable {
             .iter()
             .map(|v| format!("{}|{}|{}|{}|{};", v.vr, v.name, v.type_name(), v.causality.as_str(), v.unit.unwrap_or("")))
             .collect::<String>()
-            + model_identifier(self.drive)
+            + self.model_identifier()
     }
 
     /// GUID derived from the interface and the model (UUID v5 of the

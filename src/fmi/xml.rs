@@ -1,6 +1,6 @@
 //! modelDescription.xml, generated from the variable table with quick-xml.
 
-use super::variables::{model_identifier, Causality, StartValue, VariableTable, DISPLAY_UNITS, UNITS};
+use super::variables::{Causality, FmuKind, StartValue, VariableTable, DISPLAY_UNITS, UNITS};
 use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
 use quick_xml::Writer;
 
@@ -25,7 +25,7 @@ pub fn model_description(table: &VariableTable, model_name: &str) -> String {
     let ok = "writing XML to memory cannot fail";
     w.write_event(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None))).expect(ok);
     let guid = table.guid();
-    let id = model_identifier(table.drive);
+    let id = table.model_identifier();
     // The version only: the committed modelDescription/ copy must not change
     // with every commit.
     let tool = format!("drivetrain {}", env!("CARGO_PKG_VERSION"));
@@ -33,11 +33,16 @@ pub fn model_description(table: &VariableTable, model_name: &str) -> String {
     root.push_attribute(("fmiVersion", "2.0"));
     root.push_attribute(("modelName", id));
     root.push_attribute(("guid", guid.as_str()));
-    let drive = match table.drive {
-        crate::model::Drive::Speed => "speed drive (input speed imposed, torque reacted by the generator support)",
-        crate::model::Drive::Torque => "torque drive (rotor and generator torques in, free rotation)",
+    let description = match (table.kind, table.drive) {
+        (FmuKind::Rotor, _) => format!("Quasi-steady aerodynamic rotor (Cp/Ct/Cq table over tip-speed ratio and pitch): {model_name}"),
+        (FmuKind::Drivetrain, crate::model::Drive::Speed) => format!(
+            "Finite-element multi-shaft helical-geared drivetrain, speed drive (input speed imposed, torque reacted by the generator support): {model_name}"
+        ),
+        (FmuKind::Drivetrain, crate::model::Drive::Torque) => {
+            format!("Finite-element multi-shaft helical-geared drivetrain, torque drive (rotor and generator torques in, free rotation): {model_name}")
+        }
     };
-    root.push_attribute(("description", format!("Finite-element multi-shaft helical-geared drivetrain, {drive}: {model_name}").as_str()));
+    root.push_attribute(("description", description.as_str()));
     root.push_attribute(("generationTool", tool.as_str()));
     root.push_attribute(("variableNamingConvention", "structured"));
     root.push_attribute(("numberOfEventIndicators", "0"));
@@ -96,7 +101,7 @@ pub fn model_description(table: &VariableTable, model_name: &str) -> String {
     let mut de = BytesStart::new("DefaultExperiment");
     de.push_attribute(("startTime", "0"));
     de.push_attribute(("stopTime", "1"));
-    de.push_attribute(("stepSize", "0.005"));
+    de.push_attribute(("stepSize", if table.kind == FmuKind::Rotor { "0.01" } else { "0.005" }));
     w.write_event(Event::Empty(de)).expect(ok);
 
     w.write_event(Event::Start(BytesStart::new("ModelVariables"))).expect(ok);
@@ -141,6 +146,9 @@ pub fn model_description(table: &VariableTable, model_name: &str) -> String {
     w.write_event(Event::End(BytesEnd::new("ModelVariables"))).expect(ok);
 
     w.write_event(Event::Start(BytesStart::new("ModelStructure"))).expect(ok);
+    // The rotor is algebraic: every output depends directly on every input
+    // (direct feedthrough, declared so masters order the calls).
+    let inputs: Vec<String> = table.variables.iter().filter(|v| v.causality == Causality::Input).map(|v| (v.vr + 1).to_string()).collect();
     for section in ["Outputs", "InitialUnknowns"] {
         w.write_event(Event::Start(BytesStart::new(section))).expect(ok);
         for v in table.variables.iter().filter(|v| v.causality == Causality::Output) {
@@ -150,8 +158,10 @@ pub fn model_description(table: &VariableTable, model_name: &str) -> String {
             // act through the integration), so masters find no algebraic
             // loop. Initial values do depend on inputs (the start
             // equilibrium): there the dependencies stay undeclared (= all).
-            if section == "Outputs" {
-                u.push_attribute(("dependencies", ""));
+            match table.kind {
+                FmuKind::Rotor => u.push_attribute(("dependencies", inputs.join(" ").as_str())),
+                FmuKind::Drivetrain if section == "Outputs" => u.push_attribute(("dependencies", "")),
+                FmuKind::Drivetrain => {}
             }
             w.write_event(Event::Empty(u)).expect(ok);
         }

@@ -28,6 +28,7 @@ TORQUE_FMU_PATH = Path(os.environ.get("DRIVETRAIN_TORQUE_FMU", REPO / "GearedDri
 NREL5MW_TORQUE_FMU_PATH = Path(os.environ.get("DRIVETRAIN_NREL5MW_TORQUE_FMU", REPO / "NREL5MW_parallel_Torque.fmu"))
 PLANETARY_FMU_PATH = Path(os.environ.get("DRIVETRAIN_PLANETARY_FMU", REPO / "NREL5MW_planetary.fmu"))
 PLANETARY_TORQUE_FMU_PATH = Path(os.environ.get("DRIVETRAIN_PLANETARY_TORQUE_FMU", REPO / "NREL5MW_planetary_Torque.fmu"))
+ROTOR_FMU_PATH = Path(os.environ.get("DRIVETRAIN_ROTOR_FMU", REPO / "NREL5MW_Rotor.fmu"))
 BIN_PATH = Path(os.environ.get("DRIVETRAIN_BIN", REPO / "target" / "release" / "drivetrain"))
 
 FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = range(5)
@@ -125,6 +126,12 @@ def planetary_fmu(tmp_path_factory):
 def planetary_torque_fmu(tmp_path_factory):
     """Factory for the torque-drive FMU of models/nrel5mw_planetary.json (issue 13)."""
     return _factory(PLANETARY_TORQUE_FMU_PATH, tmp_path_factory, _KEPT)
+
+
+@pytest.fixture(scope="session")
+def rotor_fmu(tmp_path_factory):
+    """Factory for the turbine rotor FMU (issue 24)."""
+    return _factory(ROTOR_FMU_PATH, tmp_path_factory, _KEPT)
 
 
 @pytest.fixture(scope="session")

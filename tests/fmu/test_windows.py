@@ -43,6 +43,8 @@ FMUS = {
     "speed": ("DRIVETRAIN_FMU", "GearedDrivetrain.fmu", {"input_speed": 100.0, "input_torque": 100.0}),
     "planetary torque": ("DRIVETRAIN_PLANETARY_TORQUE_FMU", "NREL5MW_planetary_Torque.fmu",
                          {"rotor_torque": 4.18e6, "generator_torque": 4.18e6 / 97.0, "initial_rotor_speed": 1.2671}),
+    # The rotor is another slave of the same DLL.
+    "rotor": ("DRIVETRAIN_ROTOR_FMU", "NREL5MW_Rotor.fmu", {"wind_speed": 11.4, "rotor_speed": 1.2671, "blade_pitch": 0.02}),
 }
 
 
@@ -115,7 +117,8 @@ def test_every_fmu_has_both_platforms():
     for env, name in [("DRIVETRAIN_FMU", "GearedDrivetrain.fmu"), ("DRIVETRAIN_TORQUE_FMU", "GearedDrivetrainTorque.fmu"),
                       ("DRIVETRAIN_NREL5MW_TORQUE_FMU", "NREL5MW_parallel_Torque.fmu"),
                       ("DRIVETRAIN_PLANETARY_FMU", "NREL5MW_planetary.fmu"),
-                      ("DRIVETRAIN_PLANETARY_TORQUE_FMU", "NREL5MW_planetary_Torque.fmu")]:
+                      ("DRIVETRAIN_PLANETARY_TORQUE_FMU", "NREL5MW_planetary_Torque.fmu"),
+                      ("DRIVETRAIN_ROTOR_FMU", "NREL5MW_Rotor.fmu")]:
         path = Path(os.environ.get(env, REPO / name))
         mid = read_model_description(str(path)).coSimulation.modelIdentifier
         names = zipfile.ZipFile(path).namelist()
