@@ -1,5 +1,6 @@
 """200 load/simulate/unload cycles of the FMU's library in one process (issue 9): the
-library is unmapped after every unload, no thread survives an instance, RSS stays flat.
+library is unmapped after every unload, no thread survives an instance, RSS stays flat
+(medians over 30 cycles at the start and the end: single samples are noisy).
 
 Run in a fresh interpreter, so that no other test's reference keeps the library loaded."""
 
@@ -45,9 +46,16 @@ SCRIPT = textwrap.dedent(r"""
             t, r = status()
         assert t == threads0, f"cycle {i}: {t} threads 2 s after the unload, {threads0} before the first load"
         rss.append(r)
-    print(f"still mapped after unload: {sum(mapped)} of 200; threads {threads0}; RSS after 20 cycles {rss[19]:.1f} MB, after 200 {rss[-1]:.1f} MB")
+    # RSS of one moment moves by a few MB either way as the allocator
+    # returns and takes pages (seen: -3.9 to +5.7 MB between cycles 20 and
+    # 200 of runs that leak nothing); the medians of cycles 11-40 and
+    # 171-200 are steadier (measured 0.3-2.2 MB apart), and a leak of 35 kB
+    # per load still shows as 5.6 MB.
+    a, b = sorted(rss[10:40])[15], sorted(rss[170:200])[15]
+    print(f"still mapped after unload: {sum(mapped)} of 200; threads {threads0}; RSS median of cycles 11-40 {a:.1f} MB, "
+          f"of 171-200 {b:.1f} MB (single samples {rss[19]:.1f} and {rss[-1]:.1f} MB)")
     assert not any(mapped), "the library stays mapped after dlclose"
-    assert rss[-1] - rss[19] < 5.0, f"RSS grew {rss[-1] - rss[19]:.1f} MB over 180 cycles"
+    assert b - a < 5.0, f"RSS grew {b - a:.1f} MB (medians) over 160 cycles"
 """)
 
 
