@@ -47,8 +47,8 @@ SCRIPT = textwrap.dedent(r"""
         assert t == threads0, f"cycle {i}: {t} threads 2 s after the unload, {threads0} before the first load"
         rss.append(r)
     # RSS of one moment moves by a few MB either way as the allocator
-    # returns and takes pages (seen: -3.9 to +5.7 MB between cycles 20 and
-    # 200 of runs that leak nothing); the medians of cycles 11-40 and
+    # returns and takes pages (seen between cycles 20 and 200 of one library:
+    # -3.9 to +5.7 MB, no trend across repeated runs); the medians of cycles 11-40 and
     # 171-200 are steadier (measured 0.3-2.2 MB apart), and a leak of 35 kB
     # per load still shows as 5.6 MB.
     a, b = sorted(rss[10:40])[15], sorted(rss[170:200])[15]
