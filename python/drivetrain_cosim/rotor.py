@@ -195,26 +195,10 @@ class BladeElementRotor:
         polars = {k: read_airfoil_polar(os.path.join(os.path.dirname(ad), names[k - 1])) for k in set(afid)}
         return cls(hub + span, chord, twist, [polars[k] for k in afid], blades=blades, tip_radius_m=tip)
 
-    def cq(self, tsr: float, pitch_rad: float) -> float:
-        """Torque coefficient at tip-speed ratio ``tsr`` (any sign) and pitch [rad]."""
-        # unit wind: Cq does not depend on v or rho without induction
-        u = tsr * self.r / self.radius  # local speed ratio omega r / v
-        phi = np.arctan2(1.0, u)
-        alpha = np.rad2deg(phi) - self.twist_deg - np.rad2deg(pitch_rad)
-        alpha = (alpha + 180.0) % 360.0 - 180.0
-        j = np.clip(np.searchsorted(self._alpha, alpha) - 1, 0, len(self._alpha) - 2)
-        a0, a1 = self._alpha[j], self._alpha[j + 1]
-        f = (alpha - a0) / (a1 - a0)
-        cl = self._cl[self._rows, j] + f * (self._cl[self._rows, j + 1] - self._cl[self._rows, j])
-        cd = self._cd[self._rows, j] + f * (self._cd[self._rows, j + 1] - self._cd[self._rows, j])
-        ct = cl * np.sin(phi) - cd * np.cos(phi)
-        dq = self.blades * (1.0 + u * u) * self.chord * ct * self.r  # / (1/2 rho v^2)
-        return float(np.dot(self._weights, dq) / (np.pi * self.radius**3))
-
-    def ct(self, tsr: float, pitch_rad: float) -> float:
-        """Thrust coefficient at tip-speed ratio ``tsr`` and pitch [rad]: the same
-        strips, dT/dr = B 1/2 rho W^2 c (C_L cos phi + C_D sin phi),
-        Ct = T / (1/2 rho pi R^2 v^2)."""
+    def _strips(self, tsr: float, pitch_rad: float):
+        """Each node's local speed ratio u = omega r / v, inflow angle phi and
+        (C_L, C_D) at tip-speed ratio ``tsr`` (any sign) and pitch [rad]."""
+        # unit wind: the coefficients do not depend on v or rho without induction
         u = tsr * self.r / self.radius
         phi = np.arctan2(1.0, u)
         alpha = np.rad2deg(phi) - self.twist_deg - np.rad2deg(pitch_rad)
@@ -224,6 +208,20 @@ class BladeElementRotor:
         f = (alpha - a0) / (a1 - a0)
         cl = self._cl[self._rows, j] + f * (self._cl[self._rows, j + 1] - self._cl[self._rows, j])
         cd = self._cd[self._rows, j] + f * (self._cd[self._rows, j + 1] - self._cd[self._rows, j])
+        return u, phi, cl, cd
+
+    def cq(self, tsr: float, pitch_rad: float) -> float:
+        """Torque coefficient at tip-speed ratio ``tsr`` (any sign) and pitch [rad]."""
+        u, phi, cl, cd = self._strips(tsr, pitch_rad)
+        ct = cl * np.sin(phi) - cd * np.cos(phi)
+        dq = self.blades * (1.0 + u * u) * self.chord * ct * self.r  # / (1/2 rho v^2)
+        return float(np.dot(self._weights, dq) / (np.pi * self.radius**3))
+
+    def ct(self, tsr: float, pitch_rad: float) -> float:
+        """Thrust coefficient at tip-speed ratio ``tsr`` and pitch [rad]: the same
+        strips, dT/dr = B 1/2 rho W^2 c (C_L cos phi + C_D sin phi),
+        Ct = T / (1/2 rho pi R^2 v^2)."""
+        u, phi, cl, cd = self._strips(tsr, pitch_rad)
         cn = cl * np.cos(phi) + cd * np.sin(phi)
         dt = self.blades * (1.0 + u * u) * self.chord * cn
         return float(np.dot(self._weights, dt) / (np.pi * self.radius**2))
@@ -279,39 +277,32 @@ class RotorModel:
         #: Pitch [rad] at which the table's correction of the strips has faded out.
         self.feather_rad = float(np.deg2rad(90.0))
 
-    def _cq_table(self, tsr: float, pitch_rad: float) -> float:
+    def _table(self, spline, tsr: float, pitch_rad: float) -> float:
         p = min(max(pitch_rad, self._pitch_lim[0]), self._pitch_lim[1])
         lam = min(max(tsr, self._tsr_lim[0]), self._tsr_lim[1])
-        return float(self._cq.ev(p, lam))
+        return float(spline.ev(p, lam))
 
-    def cq(self, tsr: float, pitch_rad: float) -> float:
-        """Torque coefficient at tip-speed ratio ``tsr`` and pitch [rad]."""
+    def _extended(self, spline, strip, tsr: float, pitch_rad: float) -> float:
+        """A table coefficient (``spline``) at (tsr, pitch), extended beyond the
+        table's last pitch by the strips' (``strip``) as the class describes."""
         edge = self._pitch_lim[1]
         if pitch_rad <= edge:
-            return self._cq_table(tsr, pitch_rad)
+            return self._table(spline, tsr, pitch_rad)
         if self.beyond_table is None:
             raise ValueError(f"pitch {np.rad2deg(pitch_rad):.6g} deg is beyond the rotor table "
                              f"{self.perf_file} (last pitch {np.rad2deg(edge):g} deg) and no model extends it")
-        s = self.beyond_table
         w = max(0.0, (self.feather_rad - pitch_rad) / (self.feather_rad - edge))
-        correction = self._cq_table(tsr, edge) - s.cq(tsr, edge) if w > 0.0 else 0.0
-        return s.cq(tsr, pitch_rad) + w * correction
+        correction = self._table(spline, tsr, edge) - strip(tsr, edge) if w > 0.0 else 0.0
+        return strip(tsr, pitch_rad) + w * correction
+
+    def cq(self, tsr: float, pitch_rad: float) -> float:
+        """Torque coefficient at tip-speed ratio ``tsr`` and pitch [rad]."""
+        return self._extended(self._cq, self.beyond_table.cq if self.beyond_table else None, tsr, pitch_rad)
 
     def ct(self, tsr: float, pitch_rad: float) -> float:
         """Thrust coefficient, interpolated and extended to feather as :meth:`cq`
         (the strips' thrust blended onto the table's at its last pitch)."""
-        p = min(max(pitch_rad, self._pitch_lim[0]), self._pitch_lim[1])
-        lam = min(max(tsr, self._tsr_lim[0]), self._tsr_lim[1])
-        table = lambda pitch: float(self._ct.ev(min(pitch, self._pitch_lim[1]), lam))  # noqa: E731
-        edge = self._pitch_lim[1]
-        if pitch_rad <= edge:
-            return table(p)
-        if self.beyond_table is None:
-            raise ValueError(f"pitch {np.rad2deg(pitch_rad):.6g} deg is beyond the rotor table {self.perf_file}")
-        s = self.beyond_table
-        w = max(0.0, (self.feather_rad - pitch_rad) / (self.feather_rad - edge))
-        correction = table(edge) - s.ct(tsr, edge) if w > 0.0 else 0.0
-        return s.ct(tsr, pitch_rad) + w * correction
+        return self._extended(self._ct, self.beyond_table.ct if self.beyond_table else None, tsr, pitch_rad)
 
     def table_dict(self, tsr=None, pitch_rad=None) -> dict:
         """This rotor as the dense table the rotor FMU reads (``drivetrain fmu
