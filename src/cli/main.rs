@@ -285,6 +285,28 @@ enum Command {
         /// instead of a drivetrain.
         #[arg(long)]
         rotor: Option<PathBuf>,
+        /// Package the controller FMU (TurbineController, default
+        /// ROSCO_Controller.fmu) with this parameter file (DISCON.IN; the
+        /// rotor-performance file it names is packaged beside it) instead of
+        /// a drivetrain. Needs --discon-library.
+        #[arg(long, requires = "discon_library", conflicts_with = "rotor")]
+        controller: Option<PathBuf>,
+        /// The controller's DISCON shared library (ROSCO's libdiscon.so).
+        #[arg(long, requires = "controller")]
+        discon_library: Option<PathBuf>,
+        /// A shared object the DISCON library needs that is not a system
+        /// library (repeat for each; ROSCO's wheel: rosco.libs/*).
+        #[arg(long = "discon-dependency", requires = "controller")]
+        discon_dependencies: Vec<PathBuf>,
+        /// The DISCON library's licence file, packaged with it.
+        #[arg(long, requires = "controller")]
+        discon_licence: Option<PathBuf>,
+        /// The controller's name in the FMU's description.
+        #[arg(long, requires = "controller", default_value = "ROSCO (NREL), NREL-5MW tuning")]
+        controller_name: String,
+        /// The controller's default sample time [s] (its parameter controller_dt).
+        #[arg(long, requires = "controller", default_value_t = 0.01)]
+        controller_dt: f64,
     },
     /// The main job: the paper's figures and a report for both bearing kinds.
     Paper {
@@ -450,6 +472,27 @@ fn main() -> ExitCode {
         Command::Static { speed, .. } => commands::speed_or(c, "speed", speed, 100.0).and_then(|w| commands::statics::run(c, w)),
         Command::Simulate { a, .. } => commands::simulate::run(c, &a),
         Command::Paper { a, .. } => commands::paper::run(c, &a),
+        Command::Fmu {
+            out,
+            library,
+            controller: Some(discon_in),
+            discon_library: Some(discon_library),
+            discon_dependencies,
+            discon_licence,
+            controller_name,
+            controller_dt,
+            ..
+        } => {
+            let files = drivetrain::fmi::package::ControllerFiles {
+                discon_in: &discon_in,
+                library: &discon_library,
+                dependencies: &discon_dependencies,
+                licence: discon_licence.as_deref(),
+                name: &controller_name,
+                dt_s: controller_dt,
+            };
+            commands::fmu::run_controller(&files, out.as_ref(), library.as_ref())
+        }
         Command::Fmu { out, library, win64_library, description_dir, rotor: Some(table), .. } => {
             commands::fmu::run_rotor(&table, out.as_ref(), library.as_ref(), win64_library.as_ref(), description_dir.as_ref())
         }

@@ -94,6 +94,7 @@ struct Comp<S: Slave> {
 enum Component {
     Drivetrain(Comp<Drivetrain>),
     Rotor(Comp<super::rotor::RotorSlave>),
+    Controller(Comp<super::controller::ControllerSlave>),
 }
 
 /// Runs `$body` with `$k` bound to the instance behind `$comp`, whichever
@@ -103,6 +104,7 @@ macro_rules! each {
         match $comp {
             Component::Drivetrain($k) => $body,
             Component::Rotor($k) => $body,
+            Component::Controller($k) => $body,
         }
     };
 }
@@ -126,6 +128,7 @@ impl<S: Slave> Comp<S> {
 
     /// The state `s` if this instance made it, else an error naming `func`.
     fn state(&self, func: &str, s: fmi2FMUstate) -> Result<&Snapshot<S>, Status> {
+        self.inst.check_states(func)?;
         if self.owns(s) {
             // SAFETY: listed in `states`, so a live Box<Snapshot<S>> of this instance.
             Ok(unsafe { &*(s as *const Snapshot<S>) })
@@ -500,6 +503,8 @@ pub unsafe extern "C" fn fmi2Instantiate(
             FmuKind::Rotor => {
                 super::rotor::RotorSlave::instantiate(resources, guid).map(|s| Component::Rotor(Comp::new(Instance::new(&name, s, log()))))
             }
+            FmuKind::Controller => super::controller::ControllerSlave::instantiate(resources, guid)
+                .map(|s| Component::Controller(Comp::new(Instance::new(&name, s, log())))),
         };
         let comp = match made {
             Ok(c) => c,
@@ -733,6 +738,9 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUst
         guard(c, "fmi2GetFMUstate", |any| {
             each!(any, comp => {
                 let Some(out) = state.as_mut() else { return comp.inst.error("fmi2GetFMUstate: FMUstate pointer is NULL") };
+                if let Err(s) = comp.inst.check_states("fmi2GetFMUstate") {
+                    return s;
+                }
                 let snap = comp.inst.snapshot();
                 comp.put_state("fmi2GetFMUstate", out, snap)
             })
@@ -839,6 +847,9 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
                 let (Some(data), Some(out)) = (slice(bytes as *const u8, size), state.as_mut()) else {
                     return comp.inst.error("fmi2DeSerializeFMUstate: NULL argument");
                 };
+                if let Err(s) = comp.inst.check_states("fmi2DeSerializeFMUstate") {
+                    return s;
+                }
                 if !out.is_null() && !comp.owns(*out) {
                     return comp
                         .inst

@@ -135,8 +135,13 @@ impl<S: Slave> Instance<S> {
         if let Err(s) = self.check("fmi2Terminate", &[FmiState::StepComplete, FmiState::StepFailed]) {
             return s;
         }
+        let ctx = Ctx { state: self.state, log: &self.log, time: self.time };
+        let done = self.slave.terminate(&ctx);
         self.state = FmiState::Terminated;
-        Status::Ok
+        match done {
+            Ok(()) => Status::Ok,
+            Err(e) => self.error(&format!("fmi2Terminate: {e}")),
+        }
     }
 
     pub fn reset(&mut self) {
@@ -220,6 +225,15 @@ impl<S: Slave> Instance<S> {
         }
         self.string_buffer = held;
         Ok(&self.string_buffer)
+    }
+
+    /// Refuses `func` (an FMU-state call) for a slave that cannot save its state.
+    pub fn check_states(&self, func: &str) -> Result<(), Status> {
+        if S::CAN_GET_AND_SET_STATE {
+            Ok(())
+        } else {
+            Err(self.error(&format!("{func}: this FMU cannot save its state (canGetAndSetFMUstate = false)")))
+        }
     }
 
     pub fn snapshot(&self) -> Snapshot<S> {

@@ -3,11 +3,13 @@
 //! FMU-state frame), `logging` its logger, `slave` the contract with the
 //! model behind it, `drivetrain` the drivetrain's model: the adapter from value
 //! references to the library's simulator; `rotor` the rotor FMU's, over
-//! [`crate::rotor`]. `variables` is the one variable
+//! [`crate::rotor`]; `controller` the controller FMU's, a DISCON library
+//! (ROSCO) called through avrSWAP. `variables` is the one variable
 //! table, `xml` the modelDescription.xml generated from it, `package` the
 //! .fmu archive. The physics stays in the library.
 
 pub mod abi;
+pub mod controller;
 pub mod drivetrain;
 pub mod instance;
 pub mod logging;

@@ -2,7 +2,7 @@
 //! binaries/win64/GearedDrivetrain.dll), the generated modelDescription.xml,
 //! the model as a resource and an HTML page.
 
-use super::variables::{model_identifier, Causality, VariableTable, ROTOR_RESOURCE};
+use super::variables::{model_identifier, Causality, ControllerManifest, VariableTable, CONTROLLER_RESOURCE, ROTOR_RESOURCE};
 use super::xml::model_description;
 use crate::model::{Drive, Model};
 use crate::rotor::RotorTable;
@@ -62,6 +62,112 @@ Every output depends directly on the inputs.</p>
         variable_rows(&table)
     );
     write_archive(out, id, &xml, (library, win64), &[(&format!("resources/{ROTOR_RESOURCE}"), json)], &doc)?;
+    Ok(xml)
+}
+
+/// What the controller FMU packages besides the FMI library.
+pub struct ControllerFiles<'a> {
+    /// The controller's parameter file (DISCON.IN); the rotor-performance
+    /// file it names (PerfFileName, relative to it) goes beside it.
+    pub discon_in: &'a Path,
+    /// The DISCON shared library (Linux x86-64).
+    pub library: &'a Path,
+    /// Shared objects it needs that a Linux system does not have.
+    pub dependencies: &'a [std::path::PathBuf],
+    /// The library's licence, shipped as resources/discon/LICENSE.
+    pub licence: Option<&'a Path>,
+    /// What the controller is (shown in the description).
+    pub name: &'a str,
+    pub dt_s: f64,
+}
+
+/// The value of a ROSCO input line `VALUE  ! KEYWORD - comment` (or
+/// OpenFAST's `VALUE  KEYWORD  - comment`).
+pub fn discon_value(text: &str, keyword: &str) -> Option<String> {
+    text.lines().find_map(|l| {
+        let mut t = l.split_whitespace();
+        let v = t.next()?;
+        let k = match t.next()? {
+            "!" => t.next()?,
+            k => k.trim_start_matches('!'),
+        };
+        (k == keyword).then(|| v.trim_matches('"').to_string())
+    })
+}
+
+/// Writes the controller FMU `out` (Linux only: the DISCON library is a
+/// Linux shared object) from the FMI library `library` and `files`.
+pub fn write_controller_fmu(out: &Path, library: &Path, files: &ControllerFiles) -> Result<String, String> {
+    let read = |p: &Path, what: &str| std::fs::read(p).map_err(|e| format!("cannot read {what} {}: {e}", p.display()));
+    let discon = read(files.discon_in, "the controller parameter file")?;
+    let text = String::from_utf8_lossy(&discon);
+    let eff_text = discon_value(&text, "VS_GenEff").ok_or_else(|| format!("{}: no VS_GenEff line", files.discon_in.display()))?;
+    let eff_pct: f64 = eff_text.parse().map_err(|_| format!("{}: VS_GenEff = {eff_text:?} is not a number", files.discon_in.display()))?;
+    if !(eff_pct > 0.0 && eff_pct <= 100.0) {
+        return Err(format!("{}: VS_GenEff = {eff_pct} % must lie in (0, 100]", files.discon_in.display()));
+    }
+    if !(files.dt_s.is_finite() && files.dt_s > 0.0) {
+        return Err(format!("controller dt = {} s must be finite and > 0", files.dt_s));
+    }
+    let mut resources: Vec<(String, Vec<u8>)> = vec![("resources/DISCON.IN".into(), discon.clone())];
+    if let Some(perf) = discon_value(&text, "PerfFileName") {
+        let p = Path::new(&perf);
+        if p.is_absolute() || p.components().any(|c| matches!(c, std::path::Component::ParentDir)) {
+            return Err(format!(
+                "{}: PerfFileName {perf:?} must be a path below the file's folder to be packaged",
+                files.discon_in.display()
+            ));
+        }
+        let src = files.discon_in.parent().unwrap_or(Path::new(".")).join(p);
+        resources.push((format!("resources/{perf}"), read(&src, "the rotor-performance file")?));
+    }
+    let name_of = |p: &Path| p.file_name().map(|n| n.to_string_lossy().to_string()).ok_or_else(|| format!("{}: no file name", p.display()));
+    let lib_name = format!("discon/{}", name_of(files.library)?);
+    resources.push((format!("resources/{lib_name}"), read(files.library, "the DISCON library")?));
+    let mut deps = Vec::new();
+    for d in files.dependencies {
+        let n = format!("discon/libs/{}", name_of(d)?);
+        resources.push((format!("resources/{n}"), read(d, "a DISCON library dependency")?));
+        deps.push(n);
+    }
+    if let Some(l) = files.licence {
+        resources.push(("resources/discon/LICENSE".into(), read(l, "the controller's licence")?));
+    }
+    let manifest = ControllerManifest {
+        name: files.name.to_string(),
+        library: lib_name,
+        dependencies: deps,
+        discon_file: "DISCON.IN".into(),
+        generator_efficiency: eff_pct / 100.0,
+        dt_s: files.dt_s,
+    };
+    resources.push((format!("resources/{CONTROLLER_RESOURCE}"), serde_json::to_vec_pretty(&manifest).map_err(|e| e.to_string())?));
+    let table = VariableTable::for_controller(&manifest);
+    let id = table.model_identifier();
+    let xml = model_description(&table, &manifest.name);
+    let doc = format!(
+        r#"<!DOCTYPE html>
+<html><head><meta charset="utf-8"><title>{id}</title>
+<style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}}td,th{{border-bottom:1px solid #ccc;padding:.2em .5em;text-align:left}}</style></head>
+<body><h1>{id} — FMI 2.0 Co-Simulation</h1>
+<p>Wind-turbine controller: <b>{}</b>, the Bladed-style DISCON library <code>resources/{}</code> called through the avrSWAP array once per
+<code>controller_dt</code> (default {} s) with the parameter file <code>resources/DISCON.IN</code>. The inputs are sampled at the start of a
+communication step and the commands are its outputs after the step (one step of computation delay); before the first step the commands are the
+measured values. A communication step must be a whole multiple of <code>controller_dt</code>. Each instance loads its own copy of the library in a
+temporary folder (its output files go there), removed at fmi2FreeInstance. No FMU state. Linux x86-64 only. Licence of the library:
+<code>resources/discon/LICENSE</code>.</p>
+<h2>Variables (SI units)</h2>
+<table><tr><th>name</th><th>vr</th><th>causality</th><th>type</th><th>unit</th><th>description</th></tr>
+{}</table>
+</body></html>
+"#,
+        esc(&manifest.name),
+        manifest.library,
+        manifest.dt_s,
+        variable_rows(&table)
+    );
+    let refs: Vec<(&str, Vec<u8>)> = resources.iter().map(|(n, d)| (n.as_str(), d.clone())).collect();
+    write_archive(out, id, &xml, (library, None), &refs, &doc)?;
     Ok(xml)
 }
 

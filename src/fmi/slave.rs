@@ -44,6 +44,10 @@ pub enum StepError {
 }
 
 pub trait Slave: Sized {
+    /// False for a model whose state lives outside the slave (a DISCON
+    /// library's globals): the FMU-state calls are then refused.
+    const CAN_GET_AND_SET_STATE: bool = true;
+
     /// The dynamic part an FMU state restores (in memory).
     type Saved: Clone;
     /// Its serialisable form (fmi2SerializeFMUstate), flattened into the
@@ -63,6 +67,10 @@ pub trait Slave: Sized {
     /// One communication step from `t` (already checked against the
     /// instance time) of `h` > 0 (finite). Ok: fmi2OK or fmi2Warning.
     fn do_step(&mut self, t: f64, h: f64, ctx: &Ctx) -> Result<Status, StepError>;
+    /// fmi2Terminate: release what the run held (a controller's last call).
+    fn terminate(&mut self, _ctx: &Ctx) -> Result<(), String> {
+        Ok(())
+    }
     /// True when a getter would first have to build the numerics (the
     /// generic layer then runs it on a worker thread).
     fn getters_build(&self) -> bool;

@@ -13,10 +13,36 @@ pub enum FmuKind {
     Drivetrain,
     /// The aerodynamic rotor (`crate::rotor`).
     Rotor,
+    /// A Bladed-style DISCON controller library (ROSCO's), `super::controller`.
+    Controller,
 }
 
 /// The resource a rotor FMU carries (its table); the drivetrain's is `model.json`.
 pub const ROTOR_RESOURCE: &str = "rotor.json";
+/// The resource a controller FMU carries (its [`ControllerManifest`]).
+pub const CONTROLLER_RESOURCE: &str = "controller.json";
+
+/// What a controller FMU packages (`resources/controller.json`): the
+/// DISCON library, the libraries it needs, its parameter file and the
+/// defaults of its parameters. Paths are relative to the resources folder.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerManifest {
+    /// What the controller is (ROSCO's version and tuning).
+    pub name: String,
+    /// The DISCON library (Linux x86-64 shared object).
+    pub library: String,
+    /// Shared objects the library needs that are not system libraries
+    /// (ROSCO's libgfortran, libquadmath, libmvec), loaded first.
+    pub dependencies: Vec<String>,
+    /// The default parameter file (DISCON.IN).
+    pub discon_file: String,
+    /// Generator efficiency [-] (DISCON.IN VS_GenEff / 100): the measured
+    /// electrical power handed to the controller.
+    pub generator_efficiency: f64,
+    /// Default controller sample time [s].
+    pub dt_s: f64,
+}
 
 impl FmuKind {
     /// The kind an FMU's resource location names: a rotor FMU carries
@@ -27,6 +53,7 @@ impl FmuKind {
         let Some(uri) = resource_location.filter(|u| !u.is_empty()) else { return FmuKind::Drivetrain };
         match super::drivetrain::file_uri_path(uri) {
             Ok(dir) if std::path::Path::new(&dir).join(ROTOR_RESOURCE).is_file() => FmuKind::Rotor,
+            Ok(dir) if std::path::Path::new(&dir).join(CONTROLLER_RESOURCE).is_file() => FmuKind::Controller,
             _ => FmuKind::Drivetrain,
         }
     }
@@ -34,6 +61,8 @@ impl FmuKind {
 
 /// The rotor FMU's modelIdentifier (and binary name).
 pub const ROTOR_MODEL_IDENTIFIER: &str = "TurbineRotor";
+/// The controller FMU's modelIdentifier (and binary name).
+pub const CONTROLLER_MODEL_IDENTIFIER: &str = "TurbineController";
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Causality {
@@ -110,6 +139,26 @@ pub enum Role {
     Contact(usize, u8),
     /// The rotor FMU's variables.
     Rotor(RotorRole),
+    /// The controller FMU's variables.
+    Controller(ControllerRole),
+}
+
+/// What a controller FMU variable is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ControllerRole {
+    GeneratorSpeed,
+    RotorSpeed,
+    WindSpeed,
+    MeasuredPitch,
+    GeneratorTorqueFeedback,
+    SampleTime,
+    GeneratorEfficiency,
+    DisconFile,
+    FeedbackFromInputs,
+    GeneratorTorque,
+    BladePitch,
+    MeasuredPower,
+    Calls,
 }
 
 /// What a rotor FMU variable is.
@@ -215,6 +264,7 @@ pub const UNITS: &[(&str, [i32; 4])] = &[
     ("N.m.s/rad", [1, 2, -1, -1]),
     ("kg/m3", [1, -3, 0, 0]),
     ("m/s", [0, 1, -1, 0]),
+    ("W", [1, 2, -3, 0]),
 ];
 
 #[derive(Debug, Clone, PartialEq)]
@@ -672,11 +722,53 @@ impl VariableTable {
         }
     }
 
+    /// The controller FMU's table for `m` (its defaults are the
+    /// parameters' start values).
+    pub fn for_controller(m: &ControllerManifest) -> VariableTable {
+        use Causality::*;
+        use ControllerRole::*;
+        let rows: [(&str, &str, Causality, Option<&'static str>, StartValue, ControllerRole); 13] = [
+            ("generator_speed", "Measured generator (high-speed shaft) speed", Input, Some("rad/s"), StartValue::Real(122.9096), GeneratorSpeed),
+            ("rotor_speed", "Measured rotor (low-speed shaft) speed", Input, Some("rad/s"), StartValue::Real(1.2671), RotorSpeed),
+            ("wind_speed", "Hub-height wind speed (ROSCO's avrSWAP(27))", Input, Some("m/s"), StartValue::Real(11.4), WindSpeed),
+            ("measured_pitch", "Measured collective blade pitch: the command before the first call; every call's measurement only with feedback_from_inputs", Input, Some("rad"), StartValue::Real(0.0), MeasuredPitch),
+            ("generator_torque_feedback", "Measured generator torque: the command before the first call; every call's measurement only with feedback_from_inputs", Input, Some("N.m"), StartValue::Real(43093.55), GeneratorTorqueFeedback),
+            ("controller_dt", "Controller sample time DT: a communication step must be a whole multiple of it (the controller is called once per DT, inputs held)", Parameter, Some("s"), StartValue::Real(m.dt_s), SampleTime),
+            ("generator_efficiency", "Generator efficiency: measured electrical power = efficiency x torque x generator speed", Parameter, Some("1"), StartValue::Real(m.generator_efficiency), GeneratorEfficiency),
+            ("discon_file", "The controller's parameter file (relative to the resources folder, or absolute; the rotor-performance file it names is found beside it)", Parameter, None, StartValue::String(m.discon_file.clone()), DisconFile),
+            ("feedback_from_inputs", "false: the measured pitch and torque are the controller's own last commands (ideal actuators); true: the measured_pitch and generator_torque_feedback inputs at every call", Parameter, None, StartValue::Boolean(false), FeedbackFromInputs),
+            ("generator_torque", "Generator torque command, computed from the inputs at the previous communication point (one step of computation delay)", Output, Some("N.m"), StartValue::Real(0.0), GeneratorTorque),
+            ("blade_pitch", "Collective blade pitch command, computed from the inputs at the previous communication point", Output, Some("rad"), StartValue::Real(0.0), BladePitch),
+            ("measured_power", "The electrical power of the last call's measurement (avrSWAP(15))", Output, Some("W"), StartValue::Real(0.0), MeasuredPower),
+            ("controller_calls", "Calls of the controller so far (the initialisation call included)", Output, None, StartValue::Integer(0), Calls),
+        ];
+        let variables = rows
+            .into_iter()
+            .enumerate()
+            .map(|(vr, (name, d, causality, unit, start, role))| Variable {
+                vr: vr as u32,
+                name: name.into(),
+                description: d.into(),
+                causality,
+                unit,
+                start,
+                role: Role::Controller(role),
+            })
+            .collect();
+        VariableTable {
+            kind: FmuKind::Controller,
+            drive: Drive::Speed,
+            variables,
+            model_json: serde_json::to_string(m).expect("a manifest serialises"),
+        }
+    }
+
     /// The FMU's modelIdentifier (and binary name).
     pub fn model_identifier(&self) -> &'static str {
         match self.kind {
             FmuKind::Drivetrain => model_identifier(self.drive),
             FmuKind::Rotor => ROTOR_MODEL_IDENTIFIER,
+            FmuKind::Controller => CONTROLLER_MODEL_IDENTIFIER,
         }
     }
 

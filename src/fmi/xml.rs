@@ -35,6 +35,9 @@ pub fn model_description(table: &VariableTable, model_name: &str) -> String {
     root.push_attribute(("guid", guid.as_str()));
     let description = match (table.kind, table.drive) {
         (FmuKind::Rotor, _) => format!("Quasi-steady aerodynamic rotor (Cp/Ct/Cq table over tip-speed ratio and pitch): {model_name}"),
+        (FmuKind::Controller, _) => {
+            format!("Wind-turbine controller: a Bladed-style DISCON library called through avrSWAP once per sample time: {model_name}")
+        }
         (FmuKind::Drivetrain, crate::model::Drive::Speed) => format!(
             "Finite-element multi-shaft helical-geared drivetrain, speed drive (input speed imposed, torque reacted by the generator support): {model_name}"
         ),
@@ -48,6 +51,8 @@ pub fn model_description(table: &VariableTable, model_name: &str) -> String {
     root.push_attribute(("numberOfEventIndicators", "0"));
     w.write_event(Event::Start(root)).expect(ok);
 
+    // A DISCON library keeps its state in its own globals: no FMU state.
+    let states = if table.kind == FmuKind::Controller { "false" } else { "true" };
     let mut cs = BytesStart::new("CoSimulation");
     for (k, v) in [
         ("modelIdentifier", id),
@@ -58,8 +63,8 @@ pub fn model_description(table: &VariableTable, model_name: &str) -> String {
         ("canRunAsynchronuously", "false"),
         ("canBeInstantiatedOnlyOncePerProcess", "false"),
         ("canNotUseMemoryManagementFunctions", "true"),
-        ("canGetAndSetFMUstate", "true"),
-        ("canSerializeFMUstate", "true"),
+        ("canGetAndSetFMUstate", states),
+        ("canSerializeFMUstate", states),
         ("providesDirectionalDerivative", "false"),
     ] {
         cs.push_attribute((k, v));
@@ -101,7 +106,13 @@ pub fn model_description(table: &VariableTable, model_name: &str) -> String {
     let mut de = BytesStart::new("DefaultExperiment");
     de.push_attribute(("startTime", "0"));
     de.push_attribute(("stopTime", "1"));
-    de.push_attribute(("stepSize", if table.kind == FmuKind::Rotor { "0.01" } else { "0.005" }));
+    de.push_attribute((
+        "stepSize",
+        match table.kind {
+            FmuKind::Rotor | FmuKind::Controller => "0.01",
+            FmuKind::Drivetrain => "0.005",
+        },
+    ));
     w.write_event(Event::Empty(de)).expect(ok);
 
     w.write_event(Event::Start(BytesStart::new("ModelVariables"))).expect(ok);
@@ -154,14 +165,15 @@ pub fn model_description(table: &VariableTable, model_name: &str) -> String {
         for v in table.variables.iter().filter(|v| v.causality == Causality::Output) {
             let mut u = BytesStart::new("Unknown");
             u.push_attribute(("index", (v.vr + 1).to_string().as_str()));
-            // Within a step no output depends directly on an input (inputs
-            // act through the integration), so masters find no algebraic
-            // loop. Initial values do depend on inputs (the start
-            // equilibrium): there the dependencies stay undeclared (= all).
+            // Within a step no drivetrain or controller output depends
+            // directly on an input (inputs act through the integration, or
+            // a step later), so masters find no algebraic loop. Initial
+            // values do depend on inputs (the start equilibrium, the initial
+            // commands): there the dependencies stay undeclared (= all).
             match table.kind {
                 FmuKind::Rotor => u.push_attribute(("dependencies", inputs.join(" ").as_str())),
-                FmuKind::Drivetrain if section == "Outputs" => u.push_attribute(("dependencies", "")),
-                FmuKind::Drivetrain => {}
+                FmuKind::Drivetrain | FmuKind::Controller if section == "Outputs" => u.push_attribute(("dependencies", "")),
+                FmuKind::Drivetrain | FmuKind::Controller => {}
             }
             w.write_event(Event::Empty(u)).expect(ok);
         }

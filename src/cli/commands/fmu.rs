@@ -60,6 +60,23 @@ pub fn run_rotor(
     Ok(format!("wrote {} (rotor {}; {}){note}\n", out.display(), rotor.name, platforms(&lib, dll.as_deref())))
 }
 
+/// The controller FMU (Linux only: the DISCON library is a Linux shared object).
+pub fn run_controller(
+    files: &drivetrain::fmi::package::ControllerFiles,
+    out: Option<&PathBuf>,
+    library: Option<&PathBuf>,
+) -> Result<String, String> {
+    let (lib, _) = libraries(library, None)?;
+    let out = out.cloned().unwrap_or_else(|| PathBuf::from("ROSCO_Controller.fmu"));
+    drivetrain::fmi::package::write_controller_fmu(&out, &lib, files)?;
+    Ok(format!(
+        "wrote {} (controller {}; linux64 {} only: the DISCON library is a Linux shared object)\n",
+        out.display(),
+        files.name,
+        lib.display()
+    ))
+}
+
 /// The Linux library (as given, else beside this executable) and the
 /// Windows DLL: as given, else the one scripts/build-fmu leaves beside this
 /// executable, else none (a Linux-only FMU, said so).
