@@ -29,6 +29,7 @@ NREL5MW_TORQUE_FMU_PATH = Path(os.environ.get("DRIVETRAIN_NREL5MW_TORQUE_FMU", R
 PLANETARY_FMU_PATH = Path(os.environ.get("DRIVETRAIN_PLANETARY_FMU", REPO / "NREL5MW_planetary.fmu"))
 PLANETARY_TORQUE_FMU_PATH = Path(os.environ.get("DRIVETRAIN_PLANETARY_TORQUE_FMU", REPO / "NREL5MW_planetary_Torque.fmu"))
 ROTOR_FMU_PATH = Path(os.environ.get("DRIVETRAIN_ROTOR_FMU", REPO / "NREL5MW_Rotor.fmu"))
+CONTROLLER_FMU_PATH = Path(os.environ.get("DRIVETRAIN_CONTROLLER_FMU", REPO / "ROSCO_Controller.fmu"))
 BIN_PATH = Path(os.environ.get("DRIVETRAIN_BIN", REPO / "target" / "release" / "drivetrain"))
 
 FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = range(5)
@@ -132,6 +133,12 @@ def planetary_torque_fmu(tmp_path_factory):
 def rotor_fmu(tmp_path_factory):
     """Factory for the turbine rotor FMU (issue 24)."""
     return _factory(ROTOR_FMU_PATH, tmp_path_factory, _KEPT)
+
+
+@pytest.fixture(scope="session")
+def controller_fmu(tmp_path_factory):
+    """Factory for the turbine controller FMU (ROSCO's DISCON, issue 24)."""
+    return _factory(CONTROLLER_FMU_PATH, tmp_path_factory, _KEPT)
 
 
 @pytest.fixture(scope="session")
