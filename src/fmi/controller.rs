@@ -12,8 +12,17 @@
 //! commands are the measured values (`generator_torque_feedback`,
 //! `measured_pitch`): the operating point the run starts from.
 //!
-//! A DISCON library keeps its state in its own globals, so each instance
-//! loads its own copy of the library, from its own temporary folder (which
+//! Initialisation: fmi2ExitInitializationMode loads the library and makes
+//! its first call (status 0: it reads DISCON.IN), so a bad file or a
+//! refusal is reported there; that copy is then closed, and the first
+//! step starts a fresh one with status 0 on the inputs of that step, then
+//! its first regular call. So the controller starts from what its inputs
+//! are when the run starts, whatever a master's initialisation passes set
+//! (an FMU container sets the inputs it cannot order yet to 0 during
+//! initialisation).
+//!
+//! A DISCON library keeps its state in its own globals, so each load is a
+//! private copy of the library in the instance's temporary folder (which
 //! also receives the controller's output files, e.g. ROSCO's `.RO.dbg`),
 //! removed with the instance. No FMU state can be saved.
 
@@ -62,9 +71,8 @@ mod rec {
 
 type DisconFn = unsafe extern "C" fn(*mut f32, *mut i32, *const c_char, *const c_char, *mut c_char);
 
-/// One loaded copy of the DISCON library and its working folder.
+/// One loaded copy of the DISCON library.
 struct Discon {
-    // Fields drop in order: the library is closed before its folder goes.
     _lib: libloading::Library,
     _deps: Vec<libloading::Library>,
     call: DisconFn,
@@ -72,7 +80,20 @@ struct Discon {
     infile: CString,
     outname: CString,
     msg: Vec<u8>,
-    dir: tempfile::TempDir,
+    /// The measurements of the last call while the library's run is open
+    /// (between its status-0 and status-(-1) calls).
+    open: Option<Measured>,
+}
+
+impl Drop for Discon {
+    /// Closes the library's run (status -1: ROSCO closes its output files)
+    /// before the library goes: a Fortran unit left open in the shared
+    /// runtime would refuse the next copy's file.
+    fn drop(&mut self) {
+        if let Some(m) = self.open {
+            self.call(-1, &m);
+        }
+    }
 }
 
 /// What one DISCON call measured.
@@ -89,15 +110,13 @@ struct Measured {
 }
 
 impl Discon {
-    /// Loads a private copy of `library` (after `deps`) into a new temporary folder.
-    fn load(library: &Path, deps: &[PathBuf], infile: &Path) -> Result<Discon, String> {
-        let dir = tempfile::Builder::new()
-            .prefix("turbine-controller-")
-            .tempdir()
-            .map_err(|e| format!("cannot make the controller's working folder in {}: {e}", std::env::temp_dir().display()))?;
+    /// Loads private copy number `n` of `library` (after `deps`) from `dir`.
+    fn load(library: &Path, deps: &[PathBuf], infile: &Path, dir: &Path, n: u32) -> Result<Discon, String> {
         let _deps = load_dependencies(deps)?;
-        let name = library.file_name().ok_or_else(|| format!("controller library {}: no file name", library.display()))?;
-        let copy = dir.path().join(name);
+        let stem = library.file_stem().ok_or_else(|| format!("controller library {}: no file name", library.display()))?;
+        // A new name (a new file) per load: the loader never hands back a
+        // copy that is still mapped, with its old globals.
+        let copy = dir.join(format!("{}-{n}.so", stem.to_string_lossy()));
         std::fs::copy(library, &copy)
             .map_err(|e| format!("cannot copy the controller library {} to {}: {e}", library.display(), copy.display()))?;
         // SAFETY: the packaged DISCON library; its initialisers are a Fortran
@@ -113,13 +132,13 @@ impl Discon {
         };
         Ok(Discon {
             infile: text(infile, "discon_file")?,
-            outname: text(&dir.path().join("controller"), "working folder")?,
+            outname: text(&dir.join("controller"), "working folder")?,
             _lib: lib,
             _deps,
             call,
             avr: vec![0.0; AVR_SIZE],
             msg: vec![0; MSG_BUFFER],
-            dir,
+            open: None,
         })
     }
 
@@ -167,6 +186,7 @@ impl Discon {
         unsafe {
             (self.call)(self.avr.as_mut_ptr(), &mut fail, self.infile.as_ptr(), self.outname.as_ptr(), self.msg.as_mut_ptr() as *mut c_char)
         };
+        self.open = if status < 0 { None } else { Some(*m) };
         let end = self.msg.iter().position(|&b| b == 0).unwrap_or(self.msg.len());
         (fail, String::from_utf8_lossy(&self.msg[..end]).trim().to_string())
     }
@@ -218,8 +238,16 @@ pub struct ControllerSlave {
     manifest: Arc<ControllerManifest>,
     resource_dir: PathBuf,
     settings: ControllerSettings,
-    /// Loaded at fmi2ExitInitializationMode.
+    /// The library, its dependencies and the parameter file, resolved at
+    /// fmi2ExitInitializationMode.
+    paths: Option<(PathBuf, Vec<PathBuf>, PathBuf)>,
+    /// The running copy (from the first step on). Declared before `dir`:
+    /// fields drop in order, so the library is closed before its folder goes.
     discon: Option<Discon>,
+    /// The working folder, made at the first initialisation.
+    dir: Option<tempfile::TempDir>,
+    /// Copies loaded so far (each gets its own file name).
+    loads: u32,
     /// The commands in force: generator torque [N.m], pitch [rad].
     commands: Option<(f64, f64)>,
     /// The last call's measured electrical power [W].
@@ -292,6 +320,20 @@ impl ControllerSlave {
         Ok(())
     }
 
+    /// Loads a fresh copy and makes its first call (status 0) at `time_s`.
+    fn start(&mut self, time_s: f64, ctx: &Ctx) -> Result<(), String> {
+        self.discon = None;
+        let (library, deps, infile) = self.paths.as_ref().expect("resolved at fmi2ExitInitializationMode");
+        let dir = self.dir.as_ref().expect("made at fmi2ExitInitializationMode").path();
+        self.loads += 1;
+        self.discon = Some(Discon::load(library, deps, infile, dir, self.loads)?);
+        if let Err(e) = self.call(0, time_s, ctx) {
+            self.discon = None;
+            return Err(e);
+        }
+        Ok(())
+    }
+
     fn variable(&self, vr: u32, ty: &str) -> Result<(ControllerRole, String, Causality), String> {
         let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
         if v.type_name() != ty {
@@ -335,7 +377,10 @@ impl Slave for ControllerSlave {
             manifest: Arc::new(manifest),
             resource_dir: dir,
             settings,
+            paths: None,
             discon: None,
+            dir: None,
+            loads: 0,
             commands: None,
             power_w: 0.0,
             calls: 0,
@@ -350,6 +395,7 @@ impl Slave for ControllerSlave {
         self.settings = ControllerSlave::defaults(&self.table, &self.manifest);
         // A fresh copy at the next initialisation: the old globals go with it.
         self.discon = None;
+        self.paths = None;
         self.commands = None;
         self.power_w = 0.0;
         self.calls = 0;
@@ -363,18 +409,20 @@ impl Slave for ControllerSlave {
         self.discon = None;
         self.commands = None;
         self.calls = 0;
-        self.discon = Some(Discon::load(&library, &deps, &infile)?);
-        if let Err(e) = self.call(0, ctx.time, ctx) {
-            self.discon = None;
-            return Err(e);
+        if self.dir.is_none() {
+            let dir = tempfile::Builder::new()
+                .prefix("turbine-controller-")
+                .tempdir()
+                .map_err(|e| format!("cannot make the controller's working folder in {}: {e}", std::env::temp_dir().display()))?;
+            self.dir = Some(dir);
         }
-        ctx.log.log(
-            Status::Ok,
-            &format!(
-                "fmi2ExitInitializationMode: controller initialised; working folder {}",
-                self.discon.as_ref().map_or(String::new(), |d| d.dir.path().display().to_string())
-            ),
-        );
+        self.paths = Some((library, deps, infile));
+        // The checking call: the library reads its parameter file now.
+        self.start(ctx.time, ctx)?;
+        self.discon = None;
+        self.calls = 0;
+        let folder = self.dir.as_ref().map_or(String::new(), |d| d.path().display().to_string());
+        ctx.log.log(Status::Ok, &format!("fmi2ExitInitializationMode: the controller read its parameter file; working folder {folder}"));
         Ok(())
     }
 
@@ -385,6 +433,9 @@ impl Slave for ControllerSlave {
             return Err(StepError::Refused(format!(
                 "fmi2DoStep: communicationStepSize = {h} s is not a whole multiple of controller_dt = {dt} s (the controller is called once per controller_dt)"
             )));
+        }
+        if self.discon.is_none() {
+            self.start(t, ctx).map_err(|e| StepError::Failed(format!("fmi2DoStep: {e}")))?;
         }
         for j in 0..n as u64 {
             self.call(1, t + j as f64 * dt, ctx).map_err(|e| StepError::Failed(format!("fmi2DoStep: {e}")))?;

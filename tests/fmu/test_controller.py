@@ -33,14 +33,15 @@ def measurements(n, seed=3):
 def python_reference(discon_in, t, gen, rot, wind, torque0, pitch0, eff):
     """ROSCO through rosco.toolbox's ControllerInterface, as the Python master
     calls it (the bumpless first call of drivetrain_cosim.rosco_loop): the
-    commands after the calls at t_1 .. t_n."""
+    commands after the calls at t_1 .. t_n. The first call (status 0) sees
+    the measurements at t_1, as the FMU's does (it is made in its first step)."""
     import rosco
     from drivetrain_cosim.rosco_loop import AVR_SIZE, _AVR_GEN_SPEED, _AVR_GEN_TQ, _AVR_MEAS_PWR, _AVR_ROT_SPEED, \
         _AVR_WIND, _Discon
     ci = _Discon(rosco.discon_lib_path, param_filename=discon_in, DT=DT, pitch=np.rad2deg(pitch0),
                  sim_name=os.path.join(os.path.dirname(discon_in), "ref"), avr_size=AVR_SIZE,
-                 initial_avr={_AVR_GEN_SPEED: gen[0], _AVR_ROT_SPEED: rot[0], _AVR_GEN_TQ: torque0,
-                              _AVR_WIND: wind[0], _AVR_MEAS_PWR: eff * torque0 * gen[0]})
+                 initial_avr={_AVR_GEN_SPEED: gen[1], _AVR_ROT_SPEED: rot[1], _AVR_GEN_TQ: torque0,
+                              _AVR_WIND: wind[1], _AVR_MEAS_PWR: eff * torque0 * gen[1]})
     assert ci.aviFAIL.value >= 0
     tq, pc = torque0, pitch0
     out = []
@@ -113,7 +114,8 @@ def test_commands_are_roscos_own_bit_for_bit(controller_fmu, discon_copy):
 def test_before_the_first_step_the_commands_are_the_measured_values(controller_fmu):
     with controller_fmu.new(inputs={"measured_pitch": 0.05, "generator_torque_feedback": 40000.0}) as inst:
         assert list(inst.get(CMDS)) == [40000.0, 0.05]
-        assert inst.slave.getInteger([controller_fmu.vr("controller_calls")]) == [1]  # the initialisation call
+        # the run's controller starts in the first step: its first call, then the regular one
+        assert inst.slave.getInteger([controller_fmu.vr("controller_calls")]) == [0]
         inst.step(DT)
         assert inst.slave.getInteger([controller_fmu.vr("controller_calls")]) == [2]
 
@@ -172,7 +174,7 @@ def test_the_working_folder_holds_the_controllers_files_and_goes_with_the_instan
     folder = folders[-1]
     inst.step(DT)
     files = os.listdir(folder)
-    assert "libdiscon.so" in files and any(f.endswith(".dbg") for f in files), files
+    assert any(f.endswith(".dbg") for f in files), files
     inst.slave.terminate()
     inst.free()
     assert not os.path.exists(folder)
@@ -198,6 +200,20 @@ def test_a_wind_speed_that_is_not_positive_and_finite_is_refused(controller_fmu,
         assert any(m.startswith("fmi2SetReal: wind_speed") for _, _, m in log.messages)
         inst.step(DT)
         assert inst.slave.getReal([controller_fmu.vr("wind_speed")])[0] == 11.4
+
+
+def test_the_controller_starts_from_the_inputs_of_the_first_step(controller_fmu):
+    """A master may set inputs to anything during initialisation (an FMU
+    container sets those it cannot order yet to 0): the run's controller
+    starts at the first step, so only the inputs then count."""
+    t, gen, rot, wind = measurements(300, seed=13)
+    ref, first = run_fmu(controller_fmu, gen, rot, wind, 43093.55, 0.0)
+    ref.free()
+    inst = controller_fmu.new(inputs={"generator_speed": 0.0, "rotor_speed": 0.0, "wind_speed": 3.0,
+                                      "measured_pitch": 0.0, "generator_torque_feedback": 43093.55})
+    _, got = run_fmu(controller_fmu, gen, rot, wind, 43093.55, 0.0, inst=inst)
+    inst.free()
+    np.testing.assert_array_equal(got, first)
 
 
 def test_a_missing_discon_file_is_named_and_a_good_one_then_initialises(controller_fmu, tmp_path):
