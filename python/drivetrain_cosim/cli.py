@@ -1,6 +1,7 @@
 """``python -m drivetrain_cosim <subcommand>``: ``rosco`` (one closed loop), ``sweep``
-(a load-case table on Dask), ``post`` (DELs, tables and figures of a sweep) and
-``rotor-table`` (the rotor FMU's table)."""
+(a load-case table on Dask), ``post`` (DELs, tables and figures of a sweep),
+``rotor-table`` (the rotor FMU's table) and ``turbine`` (the turbine SSP of three
+FMUs, run by the Python loop, ecos and an FMU container)."""
 
 from __future__ import annotations
 
@@ -44,6 +45,21 @@ def _parser() -> argparse.ArgumentParser:
                         "generator torque 0, pitch to 90 deg at 8 deg/s, HSS brake (default: none)")
     r.add_argument("--brake-delay", type=float, default=None, metavar="S",
                    help="HSS brake deployment S [s] after the event (default: estop at once, grid loss never)")
+
+    sp = sub.add_parser("turbine", help="the NREL 5-MW turbine as three FMUs (rotor, drivetrain, ROSCO controller): "
+                        "write its SSP and run it in the Python loop, ecos and an FMU container, compared")
+    sp.add_argument("--drivetrain", required=True, metavar="FMU", help="torque-drive drivetrain FMU")
+    sp.add_argument("--rotor", default="NREL5MW_Rotor.fmu", metavar="FMU", help="rotor FMU (default %(default)s)")
+    sp.add_argument("--controller", default="ROSCO_Controller.fmu", metavar="FMU",
+                    help="controller FMU (default %(default)s)")
+    sp.add_argument("--wind", default="step:10:15:10", help="as for rosco (default %(default)s)")
+    sp.add_argument("--t-end", type=float, default=60.0, help="simulated time [s] (default %(default)s)")
+    sp.add_argument("--dt", type=float, default=0.01, help="communication step [s] (default %(default)s)")
+    sp.add_argument("--settle-from", type=float, default=None, help="start of the settled window [s] (default t_end/2)")
+    sp.add_argument("--ssp", default="turbine_nrel5mw.ssp", help="SSP to write (default %(default)s)")
+    sp.add_argument("--ssp-only", action="store_true", help="write the SSP only")
+    sp.add_argument("--masters", default="python,ecos,container", help="masters to run (default %(default)s)")
+    sp.add_argument("--out", default="turbine_out", help="results folder: <master>.csv, summary.json, masters.png")
 
     rt = sub.add_parser("rotor-table", help="write the NREL-5MW rotor table the rotor FMU packages "
                         "(drivetrain fmu --rotor): ROSCO's Cq/Ct and their extension to feather on a dense grid")
@@ -213,10 +229,31 @@ def _rotor_table(args) -> int:
     return 0
 
 
+def _turbine(args) -> int:
+    from .turbine import format_masters, run_masters, write_ssp
+    wind = parse_wind(args.wind, args.t_end, args.dt)
+    start = write_ssp(args.ssp, args.drivetrain, args.rotor, args.controller, wind, args.t_end, args.dt)
+    print(f"wrote {args.ssp} (wind {wind.describe()}, start at {start.rotor_speed:.5f} rad/s, "
+          f"pitch {np.rad2deg(start.pitch):.3f} deg)")
+    if args.ssp_only:
+        return 0
+    summary = run_masters(args.ssp, args.t_end, args.dt, args.settle_from, args.out,
+                          masters=[m.strip() for m in args.masters.split(",") if m.strip()])
+    print(format_masters(summary))
+    print(f"wrote {args.out}/summary.json, {args.out}/masters.png and one CSV per master")
+    return 0
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     if args.command == "rotor-table":
         return _rotor_table(args)
+    if args.command == "turbine":
+        try:
+            return _turbine(args)
+        except (ValueError, FileNotFoundError) as err:
+            print(f"error: {err}", file=sys.stderr)
+            return 2
     if args.command in ("sweep", "post"):
         try:
             return _sweep(args) if args.command == "sweep" else _post(args)

@@ -434,6 +434,10 @@ impl Slave for ControllerSlave {
                 "fmi2DoStep: communicationStepSize = {h} s is not a whole multiple of controller_dt = {dt} s (the controller is called once per controller_dt)"
             )));
         }
+        let wind = self.settings.inputs[2];
+        if wind <= 0.0 {
+            return Err(StepError::Refused(format!("fmi2DoStep: wind_speed = {wind} m/s: must be > 0")));
+        }
         if self.discon.is_none() {
             self.start(t, ctx).map_err(|e| StepError::Failed(format!("fmi2DoStep: {e}")))?;
         }
@@ -487,7 +491,10 @@ impl Slave for ControllerSlave {
         match role {
             GeneratorSpeed => s.inputs[0] = finite(value)?,
             RotorSpeed => s.inputs[1] = finite(value)?,
-            WindSpeed => s.inputs[2] = positive(value)?,
+            // A master may set 0 while it initialises (an FMU container does for
+            // inputs it cannot order yet): a non-positive wind is refused by
+            // the step that would use it.
+            WindSpeed => s.inputs[2] = finite(value)?,
             MeasuredPitch => s.inputs[3] = finite(value)?,
             GeneratorTorqueFeedback => s.inputs[4] = finite(value)?,
             SampleTime => s.dt_s = positive(value)?,

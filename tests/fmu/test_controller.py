@@ -192,14 +192,28 @@ def test_reset_starts_a_fresh_controller(controller_fmu):
     np.testing.assert_array_equal(again, first)
 
 
-@pytest.mark.parametrize("value", [0.0, -3.0, math.nan, math.inf])
-def test_a_wind_speed_that_is_not_positive_and_finite_is_refused(controller_fmu, value):
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
+def test_a_wind_speed_that_is_not_finite_is_refused(controller_fmu, value):
     log = Logger()
     with controller_fmu.new(logger=log, logging_on=True) as inst:
         raises_error(inst.slave.setReal, [controller_fmu.vr("wind_speed")], [value])
         assert any(m.startswith("fmi2SetReal: wind_speed") for _, _, m in log.messages)
         inst.step(DT)
         assert inst.slave.getReal([controller_fmu.vr("wind_speed")])[0] == 11.4
+
+
+@pytest.mark.parametrize("value", [0.0, -3.0])
+def test_a_step_on_a_wind_speed_that_is_not_positive_is_refused(controller_fmu, value):
+    """Settable (a master may park an input at 0 while it initialises), but
+    no step runs on it; the instance goes on once the wind is valid."""
+    log = Logger()
+    with controller_fmu.new(logger=log, logging_on=True) as inst:
+        inst.set({"wind_speed": value})
+        raises_error(inst.slave.doStep, 0.0, DT)
+        assert any(f"wind_speed = {value:g} m/s: must be > 0" in m for _, _, m in log.messages)
+        inst.set({"wind_speed": 11.4})
+        inst.step(DT)
+        assert np.all(np.isfinite(inst.get(CMDS)))
 
 
 def test_the_controller_starts_from_the_inputs_of_the_first_step(controller_fmu):
