@@ -37,6 +37,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="start at the steady operating point of V [m/s] instead of that of the wind at t = 0")
     r.add_argument("--main-bearings", default=None, metavar="K,K",
                    help="FMU bearing node numbers to report as main bearings (default: those on the input shaft)")
+    r.add_argument("--rotor-fmu", default=None, metavar="FMU",
+                   help="the rotor FMU (NREL5MW_Rotor.fmu) as the loop's rotor, as the turbine SSP's masters use it "
+                        "(default: the package's rotor model, the source of that FMU's table)")
     r.add_argument("--progress", action="store_true", help="print progress during the run")
     r.add_argument("--fmu-parameters", default="{}", metavar="JSON",
                    help='FMU parameters, e.g. \'{"reduced_modes": 40}\' for the reduced integrator (default none)')
@@ -274,9 +277,17 @@ def main(argv=None) -> int:
                 raise ValueError("--fmu-parameters: the rigid drivetrain has no FMU (give --fmu)")
             plant = RigidPlant()
         os.makedirs(args.out, exist_ok=True)
-        ts, summary = run_closed_loop(plant, wind, t_end=args.t_end, dt=args.dt, workdir=args.out,
-                                      settle_from=args.settle_from,
-                                      initial_wind=args.init_wind, progress=args.progress, event=event)
+        rotor = None
+        if args.rotor_fmu:
+            from .turbine import FmuRotor
+            rotor = FmuRotor(args.rotor_fmu)
+        try:
+            ts, summary = run_closed_loop(plant, wind, t_end=args.t_end, dt=args.dt, workdir=args.out,
+                                          settle_from=args.settle_from, rotor=rotor,
+                                          initial_wind=args.init_wind, progress=args.progress, event=event)
+        finally:
+            if rotor is not None:
+                rotor.close()
     except (ValueError, RuntimeError, FileNotFoundError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -279,3 +279,24 @@ Packaged model: <b>{}</b> (<code>resources/model.json</code>), {} shafts, {} bea
         table.variables.len()
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::discon_value;
+
+    #[test]
+    fn discon_values_in_roscos_and_openfasts_layouts() {
+        let text = "1                   ! LoggingLevel\t\t- 0: write no debug files\n\
+                    94.40000            ! VS_GenEff\t\t\t- Generator efficiency [%]\n\
+                    \"Cp_Ct_Cq.NREL5MW.txt\"      ! PerfFileName      - File containing rotor performance tables\n\
+                    0.0125   DT   - OpenFAST style\n\
+                    !94.4 ! VS_Commented\n";
+        assert_eq!(discon_value(text, "VS_GenEff").as_deref(), Some("94.40000"));
+        assert_eq!(discon_value(text, "PerfFileName").as_deref(), Some("Cp_Ct_Cq.NREL5MW.txt"));
+        assert_eq!(discon_value(text, "DT").as_deref(), Some("0.0125"));
+        assert_eq!(discon_value(text, "LoggingLevel").as_deref(), Some("1"));
+        assert_eq!(discon_value(text, "VS_Missing"), None);
+        // the keyword must be the line's second token: a comment naming it is no value
+        assert_eq!(discon_value("0.5 ! other - see VS_GenEff\n", "VS_GenEff"), None);
+    }
+}

@@ -19,7 +19,7 @@ from elftools.elf.dynamic import DynamicSection
 from elftools.elf.elffile import ELFFile
 from elftools.elf.gnuversions import GNUVerNeedSection, GNUVerSymSection
 
-from conftest import FMU_PATH, NREL5MW_TORQUE_FMU_PATH, TORQUE_FMU_PATH
+from conftest import CONTROLLER_FMU_PATH, FMU_PATH, NREL5MW_TORQUE_FMU_PATH, ROTOR_FMU_PATH, TORQUE_FMU_PATH
 
 GLIBC_MAX = (2, 17)
 GCC_MAX = (4, 8, 0)  # libgcc_s of GCC 4.8, the compiler of glibc-2.17 systems (RHEL/CentOS 7)
@@ -60,7 +60,14 @@ FMUS = {
     "speed": FMU_PATH,
     "torque": TORQUE_FMU_PATH,
     "nrel5mw_torque": NREL5MW_TORQUE_FMU_PATH,
+    "rotor": ROTOR_FMU_PATH,
+    "controller": CONTROLLER_FMU_PATH,
 }
+
+# The controller FMU's DISCON library (ROSCO's wheel build) and the runtime
+# libraries packaged with it: their floor is the controller FMU's.
+DISCON_GLIBC_MAX = (2, 27)
+DISCON_SYSTEM_NEEDED = ALLOWED_NEEDED | {"libz.so.1"}
 
 
 def _version(s):
@@ -204,3 +211,34 @@ def test_stripped_and_small(so):
     assert not symtab, f"{name} is not stripped: it has a static symbol table (.symtab)"
     size = path.stat().st_size
     assert size < MAX_SIZE, f"{name} is {size / 1e6:.1f} MB, limit {MAX_SIZE / 1e6:.0f} MB"
+
+
+def test_the_controllers_discon_libraries_need_glibc_2_27_and_bring_what_else_they_need(tmp_path):
+    """ROSCO's libdiscon.so and its libgfortran, libquadmath, libmvec (the
+    rosco wheel's, packaged under resources/discon/): the controller FMU
+    loads on glibc 2.27 or newer (Ubuntu 18.04, RHEL 8, Debian 10), and every
+    library they need is packaged or a system one (the C runtime and zlib)."""
+    with zipfile.ZipFile(CONTROLLER_FMU_PATH) as z:
+        libs = [n for n in z.namelist() if n.startswith("resources/discon/") and ".so" in n]
+        assert any(n.endswith("/libdiscon.so") for n in libs), libs
+        sonames, needed, worst = set(), set(), (0,)
+        for n in libs:
+            out = tmp_path / n.rsplit("/", 1)[1]
+            out.write_bytes(z.read(n))
+            with open(out, "rb") as f:
+                elf = ELFFile(f)
+                dyn = next(s for s in elf.iter_sections() if isinstance(s, DynamicSection))
+                for tag in dyn.iter_tags():
+                    if tag.entry.d_tag == "DT_NEEDED":
+                        needed.add(tag.needed)
+                    elif tag.entry.d_tag == "DT_SONAME":
+                        sonames.add(tag.soname)
+                for lib, ver in _needed_versions(elf).values():
+                    if re.fullmatch(r"GLIBC_[0-9.]+", ver):
+                        worst = max(worst, _version(ver[6:]))
+                    elif ver.startswith("GLIBC_"):
+                        # the wheel's libmvec (glibc 2.28's) reads the loader's
+                        # CPU features: as portable as ROSCO's own PyPI wheel
+                        assert (ver, n.rsplit("/", 1)[1].startswith("libmvec")) == ("GLIBC_PRIVATE", True), (n, ver)
+    assert worst <= DISCON_GLIBC_MAX, f"the DISCON libraries need GLIBC_{_fmt(worst)}"
+    assert needed - sonames <= DISCON_SYSTEM_NEEDED, needed - sonames - DISCON_SYSTEM_NEEDED

@@ -133,3 +133,33 @@ def test_a_drivetrain_fmu_in_the_speed_drive_is_refused_by_name(tmp_path):
                         "--ssp", str(tmp_path / "x.ssp"), "--ssp-only"], capture_output=True, text=True, timeout=600)
     assert r.returncode == 2
     assert "torque-drive" in r.stderr and speed_fmu in r.stderr
+
+
+def test_the_python_loop_can_take_the_rotor_fmu_as_its_rotor(tmp_path):
+    """``rosco --rotor-fmu``: the loop's aerodynamic torque is the rotor FMU's
+    (the masters' rotor), not the package's rotor model it is sampled from."""
+    import os as _os
+
+    from drivetrain_cosim.rotor import RotorModel, discon_perf_file, rosco_nrel5mw_dir
+    from drivetrain_cosim.turbine import FmuRotor
+
+    out = tmp_path / "loop"
+    r = subprocess.run([sys.executable, "-m", "drivetrain_cosim", "rosco", "--rigid", "--rotor-fmu", str(ROTOR_FMU_PATH),
+                        "--wind", "kaimal:15:2", "--t-end", "10", "--out", str(out)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    d = np.genfromtxt(out / "rosco_closed_loop.csv", delimiter=",", names=True)
+    fmu = FmuRotor(str(ROTOR_FMU_PATH))
+    model = RotorModel(discon_perf_file(_os.path.join(rosco_nrel5mw_dir(), "DISCON.IN")))
+    try:
+        rows = range(0, len(d), 50)
+        via_fmu = np.array([fmu.torque(d["rotor_speed_rad_s"][k], np.deg2rad(d["pitch_deg"][k]), d["wind_m_s"][k])
+                            for k in rows])
+        via_model = np.array([model.torque(d["rotor_speed_rad_s"][k], np.deg2rad(d["pitch_deg"][k]), d["wind_m_s"][k])
+                              for k in rows])
+    finally:
+        fmu.close()
+    logged = d["aero_torque_n_m"][list(rows)]
+    # the CSV holds 10 significant digits; its inputs too
+    np.testing.assert_allclose(via_fmu, logged, rtol=1e-8)
+    assert np.max(np.abs(via_model / logged - 1.0)) > 1e-6
