@@ -259,8 +259,11 @@ pub struct StageCoupling {
     /// ψ_n at carrier angle 0 [rad].
     pub planet_angles_rad: Vec<f64>,
     pub teeth: Teeth,
-    /// Transverse pressure angle α_t and cos β_b.
-    pub alpha_t: f64,
+    /// Operating transverse pressure angles of the sun and ring meshes
+    /// [rad] (both α_t unshifted).
+    pub alpha_sun: f64,
+    pub alpha_ring: f64,
+    /// cos β_b.
     pub cos_base_helix: f64,
     /// Base radii of sun, planet, ring and the planet-circle radius [m].
     pub r_sun_base: f64,
@@ -308,7 +311,7 @@ impl StageCoupling {
         let angles = spec.planet_angles();
         let (beta, an) = (spec.helix_angle_rad, spec.normal_pressure_angle_rad);
         let mt = spec.normal_module_m / beta.cos();
-        let gear = |z: u32| Gear {
+        let gear = |z: u32, profile_shift: f64, tip_alteration: f64| Gear {
             node: 0,
             teeth: z,
             pitch_diameter_m: mt * z as f64,
@@ -317,12 +320,18 @@ impl StageCoupling {
             helix_angle_rad: beta,
             bore_diameter_m: 0.0,
             density_kg_m3: 7850.0,
+            profile_shift,
+            tip_alteration,
         };
-        let (sun, planet, ring) = (gear(teeth.sun), gear(teeth.planet), gear(teeth.ring));
+        let sun = gear(teeth.sun, spec.sun_profile_shift, spec.sun_tip_alteration);
+        let planet = gear(teeth.planet, spec.planet_profile_shift, spec.planet_tip_alteration);
+        let ring = gear(teeth.ring, spec.ring_profile_shift, spec.ring_tip_alteration);
         let sun_pair = PairGeometry::new(&sun, &planet);
         let ring_pair = PairGeometry::internal(&planet, &ring);
         let (sun_cai, ring_cai) = (CaiStiffness::new(&sun_pair), CaiStiffness::new(&ring_pair));
-        let alpha_t = sun_pair.transverse_pressure_angle;
+        // Each mesh's line of action at its operating pressure angle (they
+        // differ once the gears are shifted).
+        let (alpha_sun, alpha_ring) = (sun_pair.operating_pressure_angle, ring_pair.operating_pressure_angle);
         let (sun_phase, ring_phase) = teeth.mesh_phases(&angles);
         let eta_sun = eta_carrier * teeth.sun_over_carrier();
         // Ring held: the planet's absolute spin is ω_c (1 − z_r/z_p).
@@ -337,12 +346,14 @@ impl StageCoupling {
             ring: spec.ring_on_supports,
             planet_angles_rad: angles,
             teeth,
-            alpha_t,
+            alpha_sun,
+            alpha_ring,
             cos_base_helix: sun_pair.base_helix_angle.cos(),
             r_sun_base: sun_pair.base_radius1,
             r_planet_base: sun_pair.base_radius2,
             r_ring_base: ring_pair.base_radius2,
-            r_carrier: sun_pair.pitch_radius1 + sun_pair.pitch_radius2,
+            // The operating centre distance (validation: the ring mesh's too).
+            r_carrier: sun_pair.centre_distance,
             backlash_m: spec.backlash_m,
             k_sun_constant: spec.sun_mesh_constant_stiffness_n_m,
             k_ring_constant: spec.ring_mesh_constant_stiffness_n_m,
@@ -411,7 +422,8 @@ impl StageCoupling {
 
     /// [`StageCoupling::springs`] into `out` without allocating.
     pub fn springs_into(&self, phi_c: f64, s: f64, out: &mut [StageSpring]) {
-        let (sa, ca) = self.alpha_t.sin_cos();
+        let (sa, ca) = self.alpha_sun.sin_cos();
+        let (ra, rc) = self.alpha_ring.sin_cos();
         let cb = self.cos_base_helix;
         for n in 0..self.n_planets() {
             let psi = self.planet_angle(n, phi_c);
@@ -425,7 +437,7 @@ impl StageCoupling {
                 sp
             };
             // Sun mesh: line of action s(−sin(ψ − sα), cos(ψ − sα)).
-            let a = psi - s * self.alpha_t;
+            let a = psi - s * self.alpha_sun;
             let [sx, sy, sz] = self.sun_dofs;
             out[4 * n] = spring(
                 SpringKind::SunMesh,
@@ -439,8 +451,8 @@ impl StageCoupling {
                 ],
             );
             // Ring mesh: line of action s(−sin(ψ + sα), cos(ψ + sα)).
-            let a = psi + s * self.alpha_t;
-            let planet_terms = [(p(0), sa * cb), (p(1), -s * ca * cb), (p(2), -s * self.r_planet_base * cb)];
+            let a = psi + s * self.alpha_ring;
+            let planet_terms = [(p(0), ra * cb), (p(1), -s * rc * cb), (p(2), -s * self.r_planet_base * cb)];
             out[4 * n + 1] = match (self.ring_dof(0), self.ring_dof(1), self.ring_dof(2)) {
                 (Some(rx), Some(ry), Some(rz)) => {
                     let [a0, a1, a2] = planet_terms;
@@ -463,7 +475,7 @@ impl StageCoupling {
     /// the line of action times cos β_b (the ring's entries the held ring
     /// does not have). Summed with the mesh forces it is the ring's reaction.
     pub fn ring_reaction_direction(&self, n: usize, phi_c: f64, s: f64) -> (f64, f64) {
-        let a = self.planet_angle(n, phi_c) + s * self.alpha_t;
+        let a = self.planet_angle(n, phi_c) + s * self.alpha_ring;
         (-s * a.sin() * self.cos_base_helix, s * a.cos() * self.cos_base_helix)
     }
 

@@ -118,6 +118,22 @@ pub struct PlanetaryStageSpec {
     /// (see [`Mesh::backlash_m`]); absent, the planet meshes are linear.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub backlash_m: Option<f64>,
+    /// Profile shift coefficients of sun, planet and ring (ISO 21771: a
+    /// positive ring shift thickens its teeth); the two meshes then run at
+    /// their own operating pressure angles, at one operating centre distance.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub sun_profile_shift: f64,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub planet_profile_shift: f64,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub ring_profile_shift: f64,
+    /// Tip alteration coefficients (k·m_n shortens the addendum).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub sun_tip_alteration: f64,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub planet_tip_alteration: f64,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub ring_tip_alteration: f64,
 }
 
 /// A ring gear on supports to ground.
@@ -214,6 +230,19 @@ pub struct Gear {
     pub helix_angle_rad: f64,
     pub bore_diameter_m: f64,
     pub density_kg_m3: f64,
+    /// Profile shift coefficient x (ISO 21771; × m_n): the operating
+    /// pressure angle and centre distance follow from the pair's shifts.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub profile_shift: f64,
+    /// Tip alteration coefficient k (k·m_n, usually negative, shortens the addendum).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub tip_alteration: f64,
+}
+
+/// Serde's skip test for shift-like fields: absent means 0, and a model
+/// without them serialises (and digests) as before they existed.
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// A radial bearing on one node; the force on the shaft is `-K q - C q'`

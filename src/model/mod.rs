@@ -3,6 +3,7 @@
 
 pub mod drive;
 pub mod format;
+pub mod involute;
 pub mod planetary;
 pub mod validate;
 

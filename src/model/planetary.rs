@@ -35,17 +35,24 @@ pub struct Teeth {
 }
 
 impl Teeth {
-    /// Refuses tooth counts that do not make a stage with `n_planets`
-    /// equally spaced planets: the ring must have sun + 2 × planet teeth
-    /// (coaxial, same module), and (z_s + z_r)/N must be an integer, or the
-    /// planets cannot all mesh at equal spacing. The message names the numbers.
+    /// Refuses tooth counts that do not make a stage of unshifted gears with
+    /// `n_planets` equally spaced planets: the ring must have sun + 2 × planet
+    /// teeth (coaxial, same module), and (z_s + z_r)/N must be an integer, or
+    /// the planets cannot all mesh at equal spacing. The message names the numbers.
     pub fn check(&self, n_planets: usize) -> Result<(), String> {
+        let Teeth { sun, planet, ring } = *self;
+        if ring != sun + 2 * planet {
+            return Err(format!("ring teeth {ring}: a coaxial stage needs sun + 2 × planet = {sun} + 2 × {planet} = {}", sun + 2 * planet));
+        }
+        self.assembles(n_planets)
+    }
+
+    /// The assembly rule alone, for profile-shifted teeth (whose coaxiality
+    /// is equal operating centre distances, `Model::validate`).
+    pub fn assembles(&self, n_planets: usize) -> Result<(), String> {
         let Teeth { sun, planet, ring } = *self;
         if sun == 0 || planet == 0 || n_planets == 0 {
             return Err(format!("teeth sun {sun}, planet {planet} and {n_planets} planets: all must be > 0"));
-        }
-        if ring != sun + 2 * planet {
-            return Err(format!("ring teeth {ring}: a coaxial stage needs sun + 2 × planet = {sun} + 2 × {planet} = {}", sun + 2 * planet));
         }
         if (sun + ring) % n_planets as u32 != 0 {
             return Err(format!(

@@ -7,6 +7,7 @@
 //! and every shaft's speed ratio follows from the meshes without contradiction.
 
 use super::format::{Gear, Model, PlanetaryStageSpec};
+use super::involute;
 use std::collections::HashMap;
 use std::fmt;
 
@@ -25,6 +26,78 @@ impl fmt::Display for ModelError {
 }
 
 impl std::error::Error for ModelError {}
+
+/// A profile shift coefficient: finite, within ±3 (beyond, no involute tooth).
+fn shift_ok(field: &str, x: f64) -> Result<(), ModelError> {
+    if x.is_finite() && x.abs() <= 3.0 {
+        Ok(())
+    } else {
+        Err(err(field, x, "a profile shift coefficient must be finite and within ±3 (× normal module)"))
+    }
+}
+
+/// A tip alteration coefficient: finite, in [−1, 0.5].
+fn tip_alteration_ok(field: &str, k: f64) -> Result<(), ModelError> {
+    if k.is_finite() && (-1.0..=0.5).contains(&k) {
+        Ok(())
+    } else {
+        Err(err(field, k, "a tip alteration coefficient must be finite and in [−1, 0.5] (× normal module)"))
+    }
+}
+
+/// One gear's teeth on `rack`: not undercut (external, cut by the ISO 53 A
+/// rack), not pointed (tip thickness > 0), an internal gear's tip circle
+/// outside its base circle. `gear` names it in `stage` (or is a field path).
+fn tooth_ok(stage: &str, gear: &str, rack: &involute::Rack, t: &involute::Tooth) -> Result<(), ModelError> {
+    let field = |what: &str| if stage.is_empty() { format!("{gear}.{what}") } else { format!("{stage}.{gear}_{what}") };
+    if !t.internal {
+        let limit = rack.undercut_limit(t);
+        if t.shift < limit - 1e-9 {
+            return Err(err(
+                field("profile_shift"),
+                t.shift,
+                format!("{} teeth are undercut below a profile shift of {limit:.4} (ISO 53 A rack)", t.teeth),
+            ));
+        }
+    } else if rack.tip_radius(t) <= rack.base_radius(t) {
+        return Err(err(
+            field("profile_shift"),
+            t.shift,
+            format!(
+                "the internal gear's tip circle ({:.6} m) lies inside its base circle ({:.6} m): no involute there",
+                2.0 * rack.tip_radius(t),
+                2.0 * rack.base_radius(t)
+            ),
+        ));
+    }
+    let sa = rack.tip_thickness(t);
+    if sa <= 0.0 {
+        return Err(err(
+            field("profile_shift"),
+            t.shift,
+            format!(
+                "the tooth is pointed: transverse tip thickness {:.4} mm on the tip diameter {:.6} m (lower the shift or the tip alteration k = {})",
+                sa * 1e3,
+                2.0 * rack.tip_radius(t),
+                t.tip_alteration
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// A mesh in continuous contact: total contact ratio ε_α + ε_β ≥ 1.
+fn contact_ok(field: &str, o: &involute::Operating, helix: f64, face_width: f64, mn: f64) -> Result<(), ModelError> {
+    let eb = face_width * helix.sin() / (std::f64::consts::PI * mn);
+    if o.contact_ratio + eb < 1.0 {
+        return Err(err(
+            field,
+            format!("ε_α {:.4}, ε_β {eb:.4}", o.contact_ratio),
+            "the contact ratio ε_α + ε_β is below 1: the teeth lose contact between pairs",
+        ));
+    }
+    Ok(())
+}
 
 fn err(field: impl Into<String>, value: impl fmt::Display, reason: impl Into<String>) -> ModelError {
     ModelError { field: field.into(), value: value.to_string(), reason: reason.into() }
@@ -283,6 +356,8 @@ impl Model {
                 return Err(err(format!("{p}.bore_diameter_m"), g.bore_diameter_m, "must be smaller than pitch_diameter_m"));
             }
             positive(&format!("{p}.density_kg_m3"), g.density_kg_m3)?;
+            shift_ok(&format!("{p}.profile_shift"), g.profile_shift)?;
+            tip_alteration_ok(&format!("{p}.tip_alteration"), g.tip_alteration)?;
             if node_shaft[g.node - 1] >= self.shafts.len() {
                 return Err(err(format!("{p}.node"), g.node, "a gear of a parallel mesh needs a shaft node, not a lumped node"));
             }
@@ -399,14 +474,37 @@ impl Model {
             }
             let (a, b) = (&self.shafts[sa], &self.shafts[sb]);
             let dist = (b.axis_x_m - a.axis_x_m).hypot(b.axis_y_m - a.axis_y_m);
-            let centre = 0.5 * (ga.pitch_diameter_m + gb.pitch_diameter_m);
-            if (dist - centre).abs() > 1e-6 * centre.max(1e-3) {
-                return Err(err(
-                    format!("{p}.driven_node"),
-                    m.driven_node,
-                    format!("shaft axes are {dist} m apart but the pitch radii add to {centre} m"),
-                ));
+            // The teeth of both gears, and the operating centre distance
+            // (the pitch radii's sum unshifted) the shafts must sit at.
+            let rack = involute::Rack {
+                normal_module: mna,
+                transverse_module: ga.pitch_diameter_m / ga.teeth as f64,
+                normal_pressure_angle: ga.normal_pressure_angle_rad,
+                helix_angle: ga.helix_angle_rad,
+            };
+            let tooth = |g: &Gear| involute::Tooth {
+                teeth: g.teeth,
+                reference_radius: 0.5 * g.pitch_diameter_m,
+                shift: g.profile_shift,
+                tip_alteration: g.tip_alteration,
+                internal: false,
+            };
+            let (ta, tb) = (tooth(ga), tooth(gb));
+            for (node, t) in [(m.driver_node, &ta), (m.driven_node, &tb)] {
+                let i = self.gears.iter().position(|g| g.node == node).expect("looked up above");
+                tooth_ok("", &format!("gears[{i}]"), &rack, t)?;
             }
+            let op = involute::operating(&rack, &ta, &tb);
+            let centre = op.centre_distance;
+            if (dist - centre).abs() > 1e-6 * centre.max(1e-3) {
+                let how = if ga.profile_shift + gb.profile_shift == 0.0 {
+                    "the pitch radii add to".to_string()
+                } else {
+                    format!("the operating centre distance of the shifted pair (x {} + {}) is", ga.profile_shift, gb.profile_shift)
+                };
+                return Err(err(format!("{p}.driven_node"), m.driven_node, format!("shaft axes are {dist} m apart but {how} {centre} m")));
+            }
+            contact_ok(&p, &op, ga.helix_angle_rad, ga.face_width_m.min(gb.face_width_m), mna)?;
             let (za, zb) = (node_z[m.driver_node - 1], node_z[m.driven_node - 1]);
             if (za - zb).abs() > 0.5 * ga.face_width_m.min(gb.face_width_m) {
                 return Err(err(
@@ -590,12 +688,30 @@ impl Model {
             return Err(err(format!("{p}.sun_teeth"), format!("sun {} planet {}", st.sun_teeth, st.planet_teeth), "must be at least 6"));
         }
         let equally = st.planets.is_some();
-        if equally {
-            teeth.check(angles.len()).map_err(|r| err(format!("{p}.ring_teeth"), st.ring_teeth, r))?;
-        } else {
-            if st.ring_teeth != st.sun_teeth + 2 * st.planet_teeth {
-                teeth.check(1).map_err(|r| err(format!("{p}.ring_teeth"), st.ring_teeth, r))?;
-            }
+        let shifted = [st.sun_profile_shift, st.planet_profile_shift, st.ring_profile_shift].iter().any(|&x| x != 0.0);
+        for (name, x) in [
+            ("sun_profile_shift", st.sun_profile_shift),
+            ("planet_profile_shift", st.planet_profile_shift),
+            ("ring_profile_shift", st.ring_profile_shift),
+        ] {
+            shift_ok(&format!("{p}.{name}"), x)?;
+        }
+        for (name, k) in [
+            ("sun_tip_alteration", st.sun_tip_alteration),
+            ("planet_tip_alteration", st.planet_tip_alteration),
+            ("ring_tip_alteration", st.ring_tip_alteration),
+        ] {
+            tip_alteration_ok(&format!("{p}.{name}"), k)?;
+        }
+        // Unshifted, coaxial is sun + 2 × planet teeth; shifted, it is equal
+        // operating centre distances (checked with the tooth geometry below).
+        let n_check = if equally { angles.len() } else { 1 };
+        if shifted {
+            teeth.assembles(n_check).map_err(|r| err(format!("{p}.ring_teeth"), st.ring_teeth, r))?;
+        } else if equally || st.ring_teeth != st.sun_teeth + 2 * st.planet_teeth {
+            teeth.check(n_check).map_err(|r| err(format!("{p}.ring_teeth"), st.ring_teeth, r))?;
+        }
+        if !equally {
             // A planet meshes with sun and ring at ψ only if (z_s + z_r) ψ/2π is
             // an integer (the carrier turns the sun and ring teeth by that).
             let zsr = (st.sun_teeth + st.ring_teeth) as f64;
@@ -615,10 +731,48 @@ impl Model {
             }
         }
         positive(&format!("{p}.normal_module_m"), st.normal_module_m)?;
-        // Planets must not overlap: centre distance 2 r_c sin(Δψ/2) above the tip diameter.
-        let mt = st.normal_module_m / st.helix_angle_rad.cos();
-        let r_c = 0.5 * mt * (st.sun_teeth + st.planet_teeth) as f64;
-        let tip = mt * st.planet_teeth as f64 + 2.0 * st.normal_module_m;
+        let an = st.normal_pressure_angle_rad;
+        if !(an.is_finite() && an > 0.0 && an < 0.7) {
+            return Err(err(format!("{p}.normal_pressure_angle_rad"), an, "must lie in (0, 0.7) rad (radians, not degrees)"));
+        }
+        let b = st.helix_angle_rad;
+        if !(b.is_finite() && (0.0..0.8).contains(&b)) {
+            return Err(err(format!("{p}.helix_angle_rad"), b, "must lie in [0, 0.8) rad (radians, not degrees)"));
+        }
+        positive(&format!("{p}.face_width_m"), st.face_width_m)?;
+        // The teeth: each gear workable, each mesh in continuous contact, both
+        // meshes at one operating centre distance.
+        let rack = involute::Rack::of_module(st.normal_module_m, an, b);
+        let t_sun = rack.tooth(st.sun_teeth, st.sun_profile_shift, st.sun_tip_alteration, false);
+        let t_planet = rack.tooth(st.planet_teeth, st.planet_profile_shift, st.planet_tip_alteration, false);
+        let t_ring = rack.tooth(st.ring_teeth, st.ring_profile_shift, st.ring_tip_alteration, true);
+        for (name, t) in [("sun", &t_sun), ("planet", &t_planet), ("ring", &t_ring)] {
+            tooth_ok(&p, name, &rack, t)?;
+        }
+        let sp = involute::operating(&rack, &t_sun, &t_planet);
+        let pr = involute::operating(&rack, &t_planet, &t_ring);
+        if shifted && (sp.centre_distance - pr.centre_distance).abs() > 1e-6 * sp.centre_distance {
+            return Err(err(
+                format!("{p}.ring_profile_shift"),
+                st.ring_profile_shift,
+                format!(
+                    "the sun–planet and planet–ring operating centre distances differ: {:.6} mm and {:.6} mm (shifts sun {}, planet {}, ring {}; operating pressure angles {:.4}° and {:.4}°): a coaxial stage needs them equal",
+                    sp.centre_distance * 1e3,
+                    pr.centre_distance * 1e3,
+                    st.sun_profile_shift,
+                    st.planet_profile_shift,
+                    st.ring_profile_shift,
+                    sp.pressure_angle.to_degrees(),
+                    pr.pressure_angle.to_degrees()
+                ),
+            ));
+        }
+        for (mesh, o) in [("sun–planet", &sp), ("planet–ring", &pr)] {
+            contact_ok(&format!("{p} {mesh} mesh"), o, b, st.face_width_m, st.normal_module_m)?;
+        }
+        // Planets must not overlap: centre distance 2 a_w sin(Δψ/2) above the tip diameter.
+        let r_c = sp.centre_distance;
+        let tip = 2.0 * rack.tip_radius(&t_planet);
         for a in 0..angles.len() {
             for b in 0..a {
                 let gap = 2.0 * r_c * (0.5 * (angles[a] - angles[b])).sin().abs();
@@ -631,15 +785,6 @@ impl Model {
                 }
             }
         }
-        let an = st.normal_pressure_angle_rad;
-        if !(an.is_finite() && an > 0.0 && an < 0.7) {
-            return Err(err(format!("{p}.normal_pressure_angle_rad"), an, "must lie in (0, 0.7) rad (radians, not degrees)"));
-        }
-        let b = st.helix_angle_rad;
-        if !(b.is_finite() && (0.0..0.8).contains(&b)) {
-            return Err(err(format!("{p}.helix_angle_rad"), b, "must lie in [0, 0.8) rad (radians, not degrees)"));
-        }
-        positive(&format!("{p}.face_width_m"), st.face_width_m)?;
         positive(&format!("{p}.planet_mass_kg"), st.planet_mass_kg)?;
         positive(&format!("{p}.planet_polar_inertia_kg_m2"), st.planet_polar_inertia_kg_m2)?;
         positive(&format!("{p}.planet_bearing_stiffness_n_m"), st.planet_bearing_stiffness_n_m)?;

@@ -36,9 +36,12 @@ impl CaiStiffness {
         let c_a = 0.322 * (beta_deg - 5.0) + (0.23 * bh - 23.26);
         let c0 = 2.25 / ((-0.166 * bh + 0.08) * (beta_deg - 5.0) + 44.5);
         let (zv1, zv2) = (g.virtual_teeth1, g.virtual_teeth2);
-        // Unshifted gears: y = C_y = 0, so the c2, c4, c5 terms vanish; kept
-        // for the record of Eq. 19.
-        let (y1, y2, cy1, cy2) = (0.0, 0.0, 0.0, 0.0);
+        // y and C_y are the gears' profile shift coefficients x: Cai's c2,
+        // c4, c5 are ISO 6336-1's coefficients of x₁/z_n1, x₁ and x₁² in the
+        // single-tooth stiffness fit (its C5, C4, C8), applied to both
+        // gears alike. Unshifted, the terms vanish. A ring's y/z_v is 0.
+        let (y1, y2) = (g.profile_shift1, g.profile_shift2);
+        let (cy1, cy2) = (y1, y2);
         let denom = c0
             + C1 * (1.0 / zv1 + 1.0 / zv2)
             + C2 * (y1 / zv1 + y2 / zv2)

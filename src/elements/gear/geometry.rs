@@ -1,6 +1,8 @@
-//! Gear-pair geometry from the gear data alone (ISO 21771, standard
-//! full-depth teeth, no profile shift), SPEC §6.
+//! Gear-pair geometry from the gear data alone (ISO 21771, full-depth
+//! teeth of the ISO 53 A rack, with profile shift and tip alteration:
+//! [`crate::model::involute`]), SPEC §6.
 
+use crate::model::involute::{operating, Rack, Tooth};
 use crate::model::Gear;
 use std::f64::consts::PI;
 
@@ -16,6 +18,11 @@ pub struct PairGeometry {
     pub helix_angle: f64,
     /// α_t = atan(tan α_n / cos β)
     pub transverse_pressure_angle: f64,
+    /// Operating transverse pressure angle α_wt (α_t unshifted): the
+    /// line of action's angle.
+    pub operating_pressure_angle: f64,
+    pub profile_shift1: f64,
+    pub profile_shift2: f64,
     /// β_b = asin(sin β cos α_n)
     pub base_helix_angle: f64,
     pub pitch_radius1: f64,
@@ -24,8 +31,12 @@ pub struct PairGeometry {
     pub base_radius2: f64,
     pub tip_radius1: f64,
     pub tip_radius2: f64,
+    pub root_radius1: f64,
+    pub root_radius2: f64,
+    /// Operating centre distance a_w (r₁ + r₂, or r₂ − r₁ internal, unshifted).
     pub centre_distance: f64,
-    /// Tooth height h = 2.25 m_n.
+    /// Tooth height, the mean of the two gears' m_n (2.25 + k): 2.25 m_n
+    /// without tip alteration.
     pub tooth_height: f64,
     /// Common (smaller) face width b.
     pub face_width: f64,
@@ -40,22 +51,44 @@ pub struct PairGeometry {
 }
 
 impl PairGeometry {
-    /// Validation (`Model::validate`) guarantees equal module, pressure and
-    /// helix angles; the driver's values are used.
+    /// An external pair. Validation (`Model::validate`) guarantees equal
+    /// module, pressure and helix angles; the driver's values are used.
     pub fn new(driver: &Gear, driven: &Gear) -> PairGeometry {
+        PairGeometry::pair(driver, driven, false)
+    }
+
+    /// An internal pair (SPEC §12): the external `pinion` (gear 1, a
+    /// planet) inside the internal `ring` (gear 2). The centre distance is
+    /// (r₂ − r₁) cos α_t / cos α_wt, the ring's tip circle lies m_n (1 + x + k)
+    /// inside its pitch circle, and the transverse contact ratio is ISO
+    /// 21771's for an internal pair, (√(r_a1² − r_b1²) − √(r_a2² − r_b2²) +
+    /// a_w sin α_wt)/p_bt. Cai's fit (made for external pairs) takes the
+    /// ring's tooth as a rack's, 1/z_v2 = 0: an approximation, named in the README.
+    pub fn internal(pinion: &Gear, ring: &Gear) -> PairGeometry {
+        PairGeometry::pair(pinion, ring, true)
+    }
+
+    fn pair(driver: &Gear, driven: &Gear, internal: bool) -> PairGeometry {
         let beta = driver.helix_angle_rad;
         let an = driver.normal_pressure_angle_rad;
         let mn = driver.pitch_diameter_m * beta.cos() / driver.teeth as f64;
         let mt = driver.pitch_diameter_m / driver.teeth as f64;
+        let rack = Rack { normal_module: mn, transverse_module: mt, normal_pressure_angle: an, helix_angle: beta };
+        let tooth = |g: &Gear, internal| Tooth {
+            teeth: g.teeth,
+            reference_radius: g.pitch_diameter_m / 2.0,
+            shift: g.profile_shift,
+            tip_alteration: g.tip_alteration,
+            internal,
+        };
+        let (t1, t2) = (tooth(driver, false), tooth(driven, internal));
+        let op = operating(&rack, &t1, &t2);
         let at = (an.tan() / beta.cos()).atan();
         let bb = (beta.sin() * an.cos()).asin();
         let (r1, r2) = (driver.pitch_diameter_m / 2.0, driven.pitch_diameter_m / 2.0);
         let (rb1, rb2) = (r1 * at.cos(), r2 * at.cos());
-        let (ra1, ra2) = (r1 + mn, r2 + mn);
-        let a = r1 + r2;
         let pbt = PI * mt * at.cos();
         let b = driver.face_width_m.min(driven.face_width_m);
-        let ea = ((ra1 * ra1 - rb1 * rb1).sqrt() + (ra2 * ra2 - rb2 * rb2).sqrt() - a * at.sin()) / pbt;
         let eb = b * beta.sin() / (PI * mn);
         let c3 = beta.cos().powi(3);
         PairGeometry {
@@ -66,47 +99,28 @@ impl PairGeometry {
             normal_pressure_angle: an,
             helix_angle: beta,
             transverse_pressure_angle: at,
+            operating_pressure_angle: op.pressure_angle,
+            profile_shift1: t1.shift,
+            profile_shift2: t2.shift,
             base_helix_angle: bb,
             pitch_radius1: r1,
             pitch_radius2: r2,
             base_radius1: rb1,
             base_radius2: rb2,
-            tip_radius1: ra1,
-            tip_radius2: ra2,
-            centre_distance: a,
-            tooth_height: 2.25 * mn,
+            tip_radius1: rack.tip_radius(&t1),
+            tip_radius2: rack.tip_radius(&t2),
+            root_radius1: rack.root_radius(&t1),
+            root_radius2: rack.root_radius(&t2),
+            centre_distance: op.centre_distance,
+            tooth_height: 0.5 * (rack.tooth_height(&t1) + rack.tooth_height(&t2)),
             face_width: b,
             base_pitch: pbt,
-            contact_ratio_transverse: ea,
+            contact_ratio_transverse: op.contact_ratio,
             contact_ratio_overlap: eb,
-            contact_ratio_total: ea + eb,
+            contact_ratio_total: op.contact_ratio + eb,
             virtual_teeth1: driver.teeth as f64 / c3,
-            virtual_teeth2: driven.teeth as f64 / c3,
+            virtual_teeth2: if internal { f64::INFINITY } else { driven.teeth as f64 / c3 },
         }
-    }
-
-    /// An internal pair (SPEC §12): the external `pinion` (gear 1, a
-    /// planet) inside the internal `ring` (gear 2), unshifted. The centre
-    /// distance is r₂ − r₁, the ring's tip circle lies one module inside its
-    /// pitch circle, and the transverse contact ratio is ISO 21771's for an
-    /// internal pair, (√(r_a1² − r_b1²) − √(r_a2² − r_b2²) + a sin α_t)/p_bt.
-    /// Cai's fit (made for external pairs) takes the ring's tooth as a
-    /// rack's, 1/z_v2 = 0: an approximation, named in the README.
-    pub fn internal(pinion: &Gear, ring: &Gear) -> PairGeometry {
-        let mut g = PairGeometry::new(pinion, ring);
-        let (r1, r2) = (g.pitch_radius1, g.pitch_radius2);
-        let (rb1, rb2) = (g.base_radius1, g.base_radius2);
-        let ra1 = g.tip_radius1;
-        let ra2 = r2 - g.normal_module;
-        let a = r2 - r1;
-        let ea = ((ra1 * ra1 - rb1 * rb1).sqrt() - (ra2 * ra2 - rb2 * rb2).max(0.0).sqrt() + a * g.transverse_pressure_angle.sin())
-            / g.base_pitch;
-        g.tip_radius2 = ra2;
-        g.centre_distance = a;
-        g.contact_ratio_transverse = ea;
-        g.contact_ratio_total = ea + g.contact_ratio_overlap;
-        g.virtual_teeth2 = f64::INFINITY;
-        g
     }
 
     /// Mesh (tooth-pass) frequency [Hz] at driver speed `omega` [rad/s].

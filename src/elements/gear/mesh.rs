@@ -23,7 +23,7 @@ impl MeshVector {
     /// (positive torque), -1 for the other flank; `hand`: +1 for a right-hand
     /// driver, -1 left.
     pub fn new(g: &PairGeometry, sigma: f64, flank: f64, hand: f64) -> MeshVector {
-        let (at, bb) = (g.transverse_pressure_angle, g.base_helix_angle);
+        let (at, bb) = (g.operating_pressure_angle, g.base_helix_angle);
         let ec = [sigma.cos(), sigma.sin(), 0.0];
         let ep = [-sigma.sin(), sigma.cos(), 0.0];
         let s = flank;
@@ -45,7 +45,7 @@ impl MeshVector {
 
     /// The closed form of SPEC §5 (driver counter-clockwise, right hand).
     pub fn closed_form(g: &PairGeometry, sigma: f64) -> MeshVector {
-        let psi = g.transverse_pressure_angle - sigma;
+        let psi = g.operating_pressure_angle - sigma;
         let (cb, sb) = (g.base_helix_angle.cos(), g.base_helix_angle.sin());
         let (ri, rj) = (g.base_radius1, g.base_radius2);
         MeshVector {
