@@ -271,3 +271,33 @@ def test_fmu_states_are_refused(controller_fmu):
     with controller_fmu.new() as inst:
         raises_error(inst.slave.getFMUstate)
         inst.step(DT)
+
+
+def test_instantiate_free_cycles_leave_no_folder_and_bounded_memory(controller_fmu):
+    """120 cycles of instantiate, initialise, 10 steps, terminate, free: no
+    working folder stays behind, no copy of the library stays mapped, and the
+    resident set grows only by what the DISCON library allocates and never
+    frees when a copy is unloaded (ROSCO's parameter and table arrays):
+    measured 60 kB per cycle (two loads: the initialisation's check and the
+    run's copy). Medians over 20-cycle windows: single RSS samples are noisy."""
+    import glob
+    import tempfile
+
+    def rss_mb():
+        with open("/proc/self/statm") as fh:
+            return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
+
+    before = set(glob.glob(os.path.join(tempfile.gettempdir(), "turbine-controller-*")))
+    samples = []
+    for i in range(120):
+        with controller_fmu.new() as inst:
+            for _ in range(10):
+                inst.step(DT)
+            inst.slave.terminate()
+        samples.append(rss_mb())
+    after = set(glob.glob(os.path.join(tempfile.gettempdir(), "turbine-controller-*")))
+    assert after <= before, after - before
+    with open("/proc/self/maps") as fh:
+        assert not any("libdiscon" in line for line in fh)
+    growth_per_cycle = (np.median(samples[90:]) - np.median(samples[10:40])) / 80.0
+    assert growth_per_cycle < 0.1, f"{growth_per_cycle * 1e3:.1f} kB per cycle"
