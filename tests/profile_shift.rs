@@ -124,6 +124,88 @@ fn a_contact_ratio_below_one_is_refused() {
     assert!(e.reason.contains("below 1"), "{e} ({})", e.value);
 }
 
+/// A model with its last mesh's gears (driver, driven) shifted by `x`,
+/// tip-altered by `k`, and its driven shaft moved out to the pair's
+/// operating centre distance (nothing else meshes on that shaft in the 5 MW
+/// parallel example or the paper's default). Returns the model, the mesh's
+/// index, the operating geometry and the old axis distance.
+fn last_mesh_shifted(file: Option<&str>, x: [f64; 2], k: [f64; 2]) -> (Model, usize, drivetrain::model::involute::Operating, f64) {
+    use drivetrain::model::involute::{operating, Rack, Tooth};
+    let mut m = file.map_or_else(Model::paper_default, model);
+    let topo = m.validate().unwrap();
+    let last = m.meshes.len() - 1;
+    let mesh = m.meshes[last];
+    let gi = |node| m.gears.iter().position(|g| g.node == node).unwrap();
+    let (i, j) = (gi(mesh.driver_node), gi(mesh.driven_node));
+    for (g, x, k) in [(i, x[0], k[0]), (j, x[1], k[1])] {
+        m.gears[g].profile_shift = x;
+        m.gears[g].tip_alteration = k;
+    }
+    let g = m.gears[i];
+    let rack = Rack {
+        normal_module: drivetrain::model::normal_module(&g),
+        transverse_module: g.pitch_diameter_m / g.teeth as f64,
+        normal_pressure_angle: g.normal_pressure_angle_rad,
+        helix_angle: g.helix_angle_rad,
+    };
+    let tooth = |g: &drivetrain::model::Gear| Tooth {
+        teeth: g.teeth,
+        reference_radius: 0.5 * g.pitch_diameter_m,
+        shift: g.profile_shift,
+        tip_alteration: g.tip_alteration,
+        internal: false,
+    };
+    let op = operating(&rack, &tooth(&m.gears[i]), &tooth(&m.gears[j]));
+    let (sa, sb) = (topo.node_shaft[mesh.driver_node - 1], topo.node_shaft[mesh.driven_node - 1]);
+    let (ax, ay) = (m.shafts[sa].axis_x_m, m.shafts[sa].axis_y_m);
+    let (bx, by) = (m.shafts[sb].axis_x_m, m.shafts[sb].axis_y_m);
+    let d = (bx - ax).hypot(by - ay);
+    let scale = op.centre_distance / d;
+    m.shafts[sb].axis_x_m = ax + (bx - ax) * scale;
+    m.shafts[sb].axis_y_m = ay + (by - ay) * scale;
+    (m, last, op, d)
+}
+
+#[test]
+fn shifts_that_leave_no_operating_pressure_angle_are_refused() {
+    // the paper's 50/20 pair (β 30°): Σx = −2.7 over 70 teeth drives inv α_wt
+    // below 0 (each gear sound alone, above its undercut limit)
+    let (m, last, op, _) = last_mesh_shifted(None, [-2.0, -0.7], [0.0, 0.0]);
+    assert!(op.pressure_angle < 1e-3);
+    let e = m.validate().unwrap_err();
+    assert_eq!(e.field, format!("meshes[{last}]"));
+    assert!(e.reason.contains("operating pressure angle") && e.reason.contains("backlash"), "{e}");
+}
+
+#[test]
+fn a_tip_that_cuts_into_the_other_root_is_refused_and_a_tip_alteration_cures_it() {
+    // the 5 MW example's 133/23 high-speed pair shifted 3 and 1: at the
+    // spread-out centre distance the tips reach 0.23 m_n past the roots
+    let (m, last, _, _) = last_mesh_shifted(Some("nrel5mw_parallel.json"), [3.0, 1.0], [0.0, 0.0]);
+    let e = m.validate().unwrap_err();
+    assert_eq!(e.field, format!("meshes[{last}]"));
+    assert!(e.reason.contains("cuts") && e.reason.contains("into gear") && e.reason.contains("tip alteration"), "{e}");
+    last_mesh_shifted(Some("nrel5mw_parallel.json"), [3.0, 1.0], [-0.3, -0.3]).0.validate().unwrap();
+}
+
+#[test]
+fn involute_interference_at_the_ring_tip_is_refused() {
+    // an unshifted 18/18/54 stage: the ring's tip meets the line of action
+    // inside the planet's base circle (ε_α would count contact that cannot be)
+    let mut m = model("nrel5mw_planetary.json");
+    let st = &mut m.planetary_stages[0];
+    st.sun_teeth = 18;
+    st.planet_teeth = 18;
+    st.ring_teeth = 54;
+    st.helix_angle_rad = 0.0;
+    st.backlash_m = None;
+    let e = m.validate().unwrap_err();
+    assert_eq!(e.field, "planetary_stages[0] planet–ring mesh");
+    assert!(e.reason.contains("involute interference"), "{e}");
+    // the reference gearbox's ring shift of −0.5 is what avoids it
+    reference_stage_1().validate().unwrap();
+}
+
 #[test]
 fn a_shifted_parallel_pair_sits_at_its_operating_centre_distance() {
     // the last (high-speed) mesh: its driven shaft carries no other gear

@@ -233,7 +233,7 @@ def system_structure(fmus: dict, start: Start, t_end: float, dt: float, name: st
     for a, pa, b, pb in CONNECTIONS:
         lines.append(f'      <ssd:Connection startElement="{a}" startConnector="{pa}" endElement="{b}" endConnector="{pb}"/>')
     lines += ['    </ssd:Connections>', '  </ssd:System>',
-              f'  <ssd:DefaultExperiment startTime="0" stopTime="{t_end:g}"/>',
+              f'  <ssd:DefaultExperiment startTime="0" stopTime="{float(t_end)!r}"/>',
               '</ssd:SystemStructureDescription>', '']
     return "\n".join(lines)
 

@@ -123,6 +123,9 @@ impl Discon {
         // runtime's, run once for this private copy.
         let lib = unsafe { libloading::Library::new(&copy) }
             .map_err(|e| format!("cannot load the controller library {}: {e}", library.display()))?;
+        // Mapped now: the file can go (resets do not fill the folder; its
+        // inode lives until the copy is unloaded, so no later copy reuses it).
+        let _ = std::fs::remove_file(&copy);
         // SAFETY: the Bladed interface's signature (ROSCO's DISCON.F90, BIND(C)).
         let call: DisconFn = unsafe { lib.get::<DisconFn>(b"DISCON\0") }
             .map(|f| *f)
@@ -186,7 +189,10 @@ impl Discon {
         unsafe {
             (self.call)(self.avr.as_mut_ptr(), &mut fail, self.infile.as_ptr(), self.outname.as_ptr(), self.msg.as_mut_ptr() as *mut c_char)
         };
-        self.open = if status < 0 { None } else { Some(*m) };
+        // A failed call leaves no run to close (ROSCO opens its files only
+        // after a successful one, and a half-read parameter file must not
+        // be called again).
+        self.open = if status < 0 || fail < 0 { None } else { Some(*m) };
         let end = self.msg.iter().position(|&b| b == 0).unwrap_or(self.msg.len());
         (fail, String::from_utf8_lossy(&self.msg[..end]).trim().to_string())
     }

@@ -162,7 +162,7 @@ temporary folder (its output files go there), removed at fmi2FreeInstance. No FM
 </body></html>
 "#,
         esc(&manifest.name),
-        manifest.library,
+        esc(&manifest.library),
         manifest.dt_s,
         variable_rows(&table)
     );

@@ -76,9 +76,10 @@ fn tooth_ok(stage: &str, gear: &str, rack: &involute::Rack, t: &involute::Tooth)
             field("profile_shift"),
             t.shift,
             format!(
-                "the tooth is pointed: transverse tip thickness {:.4} mm on the tip diameter {:.6} m (lower the shift or the tip alteration k = {})",
+                "the tooth is pointed: transverse tip thickness {:.4} mm on the tip diameter {:.6} m ({} the shift, or shorten the tip: tip alteration k = {})",
                 sa * 1e3,
                 2.0 * rack.tip_radius(t),
+                if t.internal { "raise" } else { "lower" },
                 t.tip_alteration
             ),
         ));
@@ -86,9 +87,65 @@ fn tooth_ok(stage: &str, gear: &str, rack: &involute::Rack, t: &involute::Tooth)
     Ok(())
 }
 
-/// A mesh in continuous contact: total contact ratio ε_α + ε_β ≥ 1.
-fn contact_ok(field: &str, o: &involute::Operating, helix: f64, face_width: f64, mn: f64) -> Result<(), ModelError> {
-    let eb = face_width * helix.sin() / (std::f64::consts::PI * mn);
+/// A pair whose teeth work together on `rack`: a real operating pressure
+/// angle (the shifts' sum can drive inv α_wt to 0 or below: no centre
+/// distance closes the backlash), tip–root clearance on both sides (no tip
+/// cuts into the other root), for an internal pair no involute interference
+/// at the ring's tip (it must meet the line of action outside the pinion's
+/// base circle), and a total contact ratio ε_α + ε_β ≥ 1.
+fn mesh_ok(
+    field: &str,
+    rack: &involute::Rack,
+    t1: &involute::Tooth,
+    t2: &involute::Tooth,
+    o: &involute::Operating,
+    face_width: f64,
+) -> Result<(), ModelError> {
+    let shifts = format!("shifts {} and {}", t1.shift, t2.shift);
+    if o.pressure_angle < 5f64.to_radians() {
+        return Err(err(
+            field,
+            &shifts,
+            format!(
+                "the shifts leave an operating pressure angle of {:.3}° (inv α_wt = inv α_t + 2 tan α_n (x₁ + x₂)/(z₁ ± z₂) at or below inv 5°): no centre distance makes these teeth mesh without backlash",
+                o.pressure_angle.to_degrees()
+            ),
+        ));
+    }
+    let (ra1, rf1, ra2, rf2) = (rack.tip_radius(t1), rack.root_radius(t1), rack.tip_radius(t2), rack.root_radius(t2));
+    let aw = o.centre_distance;
+    // tip of 1 against root of 2, tip of 2 against root of 1 [m]
+    let (c12, c21) = if t2.internal { (rf2 - (aw + ra1), ra2 - (aw + rf1)) } else { (aw - ra1 - rf2, aw - ra2 - rf1) };
+    for (c, tip, root) in [(c12, 1, 2), (c21, 2, 1)] {
+        if c < 0.0 {
+            return Err(err(
+                field,
+                &shifts,
+                format!(
+                    "gear {tip}'s tip cuts {:.3} mm into gear {root}'s root (tip–root clearance {:.3} mm at a_w = {:.6} m): shorten the tips with a tip alteration",
+                    -c * 1e3,
+                    c * 1e3,
+                    aw
+                ),
+            ));
+        }
+    }
+    if t2.internal {
+        let (rb2, reach) = (rack.base_radius(t2), aw * o.pressure_angle.sin());
+        let ring_tip = (ra2 * ra2 - rb2 * rb2).max(0.0).sqrt();
+        if ring_tip < reach {
+            return Err(err(
+                field,
+                &shifts,
+                format!(
+                    "involute interference: the ring's tip meets the line of action inside the pinion's base circle (√(r_a2² − r_b2²) = {:.3} mm < a_w sin α_wt = {:.3} mm); a negative ring shift or a pinion shift moves it out",
+                    ring_tip * 1e3,
+                    reach * 1e3
+                ),
+            ));
+        }
+    }
+    let eb = face_width * rack.helix_angle.sin() / (std::f64::consts::PI * rack.normal_module);
     if o.contact_ratio + eb < 1.0 {
         return Err(err(
             field,
@@ -504,7 +561,7 @@ impl Model {
                 };
                 return Err(err(format!("{p}.driven_node"), m.driven_node, format!("shaft axes are {dist} m apart but {how} {centre} m")));
             }
-            contact_ok(&p, &op, ga.helix_angle_rad, ga.face_width_m.min(gb.face_width_m), mna)?;
+            mesh_ok(&p, &rack, &ta, &tb, &op, ga.face_width_m.min(gb.face_width_m))?;
             let (za, zb) = (node_z[m.driver_node - 1], node_z[m.driven_node - 1]);
             if (za - zb).abs() > 0.5 * ga.face_width_m.min(gb.face_width_m) {
                 return Err(err(
@@ -767,8 +824,8 @@ impl Model {
                 ),
             ));
         }
-        for (mesh, o) in [("sun–planet", &sp), ("planet–ring", &pr)] {
-            contact_ok(&format!("{p} {mesh} mesh"), o, b, st.face_width_m, st.normal_module_m)?;
+        for (mesh, (t1, t2), o) in [("sun–planet", (&t_sun, &t_planet), &sp), ("planet–ring", (&t_planet, &t_ring), &pr)] {
+            mesh_ok(&format!("{p} {mesh} mesh"), &rack, t1, t2, o, st.face_width_m)?;
         }
         // Planets must not overlap: centre distance 2 a_w sin(Δψ/2) above the tip diameter.
         let r_c = sp.centre_distance;

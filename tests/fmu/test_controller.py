@@ -175,6 +175,8 @@ def test_the_working_folder_holds_the_controllers_files_and_goes_with_the_instan
     inst.step(DT)
     files = os.listdir(folder)
     assert any(f.endswith(".dbg") for f in files), files
+    # the library's copies are unlinked once mapped
+    assert not any(f.startswith("libdiscon") for f in files), files
     inst.slave.terminate()
     inst.free()
     assert not os.path.exists(folder)
