@@ -141,21 +141,8 @@ fn last_mesh_shifted(file: Option<&str>, x: [f64; 2], k: [f64; 2]) -> (Model, us
         m.gears[g].profile_shift = x;
         m.gears[g].tip_alteration = k;
     }
-    let g = m.gears[i];
-    let rack = Rack {
-        normal_module: drivetrain::model::normal_module(&g),
-        transverse_module: g.pitch_diameter_m / g.teeth as f64,
-        normal_pressure_angle: g.normal_pressure_angle_rad,
-        helix_angle: g.helix_angle_rad,
-    };
-    let tooth = |g: &drivetrain::model::Gear| Tooth {
-        teeth: g.teeth,
-        reference_radius: 0.5 * g.pitch_diameter_m,
-        shift: g.profile_shift,
-        tip_alteration: g.tip_alteration,
-        internal: false,
-    };
-    let op = operating(&rack, &tooth(&m.gears[i]), &tooth(&m.gears[j]));
+    let rack = Rack::of_gear(&m.gears[i]);
+    let op = operating(&rack, &Tooth::of_gear(&m.gears[i], false), &Tooth::of_gear(&m.gears[j], false));
     let (sa, sb) = (topo.node_shaft[mesh.driver_node - 1], topo.node_shaft[mesh.driven_node - 1]);
     let (ax, ay) = (m.shafts[sa].axis_x_m, m.shafts[sa].axis_y_m);
     let (bx, by) = (m.shafts[sb].axis_x_m, m.shafts[sb].axis_y_m);
@@ -220,35 +207,15 @@ fn a_shifted_parallel_pair_sits_at_its_operating_centre_distance() {
     m.gears[j].profile_shift = -0.3;
     m.validate().unwrap();
     // a net shift moves it: the axes are refused with the operating distance named
-    let mut m = base.clone();
-    m.gears[i].profile_shift = 0.3;
-    m.gears[j].profile_shift = 0.2;
-    let e = m.validate().unwrap_err();
+    let mut shifted = base.clone();
+    shifted.gears[i].profile_shift = 0.3;
+    shifted.gears[j].profile_shift = 0.2;
+    let e = shifted.validate().unwrap_err();
     assert_eq!(e.field, format!("meshes[{last}].driven_node"));
     assert!(e.reason.contains("operating centre distance of the shifted pair"), "{e}");
     // ... and accepted once the driven shaft is moved out to it
-    let rack = drivetrain::model::involute::Rack {
-        normal_module: drivetrain::model::normal_module(&m.gears[i]),
-        transverse_module: m.gears[i].pitch_diameter_m / m.gears[i].teeth as f64,
-        normal_pressure_angle: m.gears[i].normal_pressure_angle_rad,
-        helix_angle: m.gears[i].helix_angle_rad,
-    };
-    let tooth = |g: &drivetrain::model::Gear| drivetrain::model::involute::Tooth {
-        teeth: g.teeth,
-        reference_radius: 0.5 * g.pitch_diameter_m,
-        shift: g.profile_shift,
-        tip_alteration: 0.0,
-        internal: false,
-    };
-    let op = drivetrain::model::involute::operating(&rack, &tooth(&m.gears[i]), &tooth(&m.gears[j]));
-    let topo = base.validate().unwrap();
-    let (sa, sb) = (topo.node_shaft[mesh.driver_node - 1], topo.node_shaft[mesh.driven_node - 1]);
-    let (ax, ay) = (m.shafts[sa].axis_x_m, m.shafts[sa].axis_y_m);
-    let (bx, by) = (m.shafts[sb].axis_x_m, m.shafts[sb].axis_y_m);
-    let d = (bx - ax).hypot(by - ay);
-    let scale = op.centre_distance / d;
-    m.shafts[sb].axis_x_m = ax + (bx - ax) * scale;
-    m.shafts[sb].axis_y_m = ay + (by - ay) * scale;
+    let (m, _, op, d) = last_mesh_shifted(Some("nrel5mw_parallel.json"), [0.3, 0.2], [0.0, 0.0]);
+    let rack = drivetrain::model::involute::Rack::of_gear(&m.gears[i]);
     m.validate().unwrap();
     assert!(op.centre_distance > d && op.pressure_angle > rack.transverse_pressure_angle());
     // the mesh term's geometry is the operating one

@@ -27,7 +27,7 @@
 //! removed with the instance. No FMU state can be saved.
 
 use super::logging::Status;
-use super::slave::{check_settable, Ctx, Slave, StepError};
+use super::slave::{check_settable, resource_json, Ctx, Slave, StepError};
 use super::variables::{Causality, ControllerManifest, ControllerRole, Role, StartValue, VariableTable, CONTROLLER_RESOURCE};
 use std::ffi::{c_char, CString};
 use std::path::{Path, PathBuf};
@@ -341,10 +341,7 @@ impl ControllerSlave {
     }
 
     fn variable(&self, vr: u32, ty: &str) -> Result<(ControllerRole, String, Causality), String> {
-        let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
-        if v.type_name() != ty {
-            return Err(format!("value reference {vr} ({}) is not a{} {ty}", v.name, if ty == "Integer" { "n" } else { "" }));
-        }
+        let v = self.table.typed(vr, ty)?;
         let Role::Controller(r) = v.role else { unreachable!("a controller table holds controller roles") };
         Ok((r, v.name.clone(), v.causality))
     }
@@ -352,12 +349,7 @@ impl ControllerSlave {
 
 /// Reads the manifest from `resources/controller.json` under the resource URI.
 fn packaged_manifest(resource_location: Option<&str>) -> Result<(ControllerManifest, PathBuf), String> {
-    let uri = resource_location.filter(|u| !u.is_empty()).ok_or("a controller FMU needs its resource location")?;
-    let dir = PathBuf::from(super::drivetrain::file_uri_path(uri).map_err(|e| format!("resource location: {e}"))?);
-    let file = dir.join(CONTROLLER_RESOURCE);
-    let text = std::fs::read_to_string(&file).map_err(|e| format!("{} (from resource location {uri:?}): {e}", file.display()))?;
-    let m: ControllerManifest = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))?;
-    Ok((m, dir))
+    resource_json(resource_location, CONTROLLER_RESOURCE, "controller")
 }
 
 impl Slave for ControllerSlave {

@@ -664,10 +664,7 @@ impl Drivetrain {
 
     /// The variable behind `vr` if it has the FMI type `ty`.
     fn variable(&self, vr: u32, ty: &str) -> Result<Arc<VariableTable>, String> {
-        let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
-        if v.type_name() != ty {
-            return Err(format!("value reference {vr} ({}) is not a{} {ty}", v.name, if ty == "Integer" { "n" } else { "" }));
-        }
+        self.table.typed(vr, ty)?;
         Ok(Arc::clone(&self.table))
     }
 }

@@ -5,7 +5,7 @@
 //! the points outside the table. The physics is the library's.
 
 use super::logging::Status;
-use super::slave::{check_settable, Ctx, Slave, StepError};
+use super::slave::{check_settable, resource_json, Ctx, Slave, StepError};
 use super::variables::{Causality, Role, RotorRole, VariableTable, ROTOR_RESOURCE};
 use crate::rotor::{Aero, RotorTable, WindRecord};
 use serde::{Deserialize, Serialize};
@@ -83,10 +83,7 @@ impl RotorSlave {
     }
 
     fn variable(&self, vr: u32, ty: &str) -> Result<(RotorRole, String, Causality), String> {
-        let v = self.table.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
-        if v.type_name() != ty {
-            return Err(format!("value reference {vr} ({}) is not a{} {ty}", v.name, if ty == "Integer" { "n" } else { "" }));
-        }
+        let v = self.table.typed(vr, ty)?;
         let Role::Rotor(r) = v.role else { unreachable!("a rotor table holds rotor roles") };
         Ok((r, v.name.clone(), v.causality))
     }
@@ -94,12 +91,8 @@ impl RotorSlave {
 
 /// Reads the rotor table from `resources/rotor.json` under the resource URI.
 fn packaged_rotor(resource_location: Option<&str>) -> Result<(RotorTable, PathBuf), String> {
-    let uri = resource_location.filter(|u| !u.is_empty()).ok_or("a rotor FMU needs its resource location")?;
-    let dir = PathBuf::from(super::drivetrain::file_uri_path(uri).map_err(|e| format!("resource location: {e}"))?);
-    let file = dir.join(ROTOR_RESOURCE);
-    let text = std::fs::read_to_string(&file).map_err(|e| format!("{} (from resource location {uri:?}): {e}", file.display()))?;
-    let rotor: RotorTable = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))?;
-    rotor.validate().map_err(|e| format!("{}: {e}", file.display()))?;
+    let (rotor, dir): (RotorTable, PathBuf) = resource_json(resource_location, ROTOR_RESOURCE, "rotor")?;
+    rotor.validate().map_err(|e| format!("{}: {e}", dir.join(ROTOR_RESOURCE).display()))?;
     Ok((rotor, dir))
 }
 

@@ -34,6 +34,22 @@ pub fn check_settable(name: &str, c: super::variables::Causality, state: FmiStat
     }
 }
 
+/// Reads resource `file` (JSON) of the FMU whose resource location is
+/// `resource_location` (a file URI), for a `kind` FMU; returns it and the
+/// resources folder. The errors name the file and the location.
+pub fn resource_json<T: DeserializeOwned>(
+    resource_location: Option<&str>,
+    file: &str,
+    kind: &str,
+) -> Result<(T, std::path::PathBuf), String> {
+    let uri = resource_location.filter(|u| !u.is_empty()).ok_or_else(|| format!("a {kind} FMU needs its resource location"))?;
+    let dir = std::path::PathBuf::from(super::drivetrain::file_uri_path(uri).map_err(|e| format!("resource location: {e}"))?);
+    let path = dir.join(file);
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{} (from resource location {uri:?}): {e}", path.display()))?;
+    let value = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok((value, dir))
+}
+
 /// Why a communication step did not complete.
 #[derive(Debug)]
 pub enum StepError {

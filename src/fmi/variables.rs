@@ -701,25 +701,11 @@ impl VariableTable {
             ("wind_speed_hub", "The wind speed used (wind_speed, or wind_file at the communication time)", Output, Some("m/s"), StartValue::Real(0.0), WindSpeedHub),
             ("clamped_samples", "Communication points whose (lambda, pitch) lay outside the table (its edge values held)", Output, None, StartValue::Integer(0), ClampedSamples),
         ];
-        let variables = rows
-            .into_iter()
-            .enumerate()
-            .map(|(vr, (name, d, causality, unit, start, role))| Variable {
-                vr: vr as u32,
-                name: name.into(),
-                description: d.into(),
-                causality,
-                unit,
-                start,
-                role: Role::Rotor(role),
-            })
-            .collect();
-        VariableTable {
-            kind: FmuKind::Rotor,
-            drive: Drive::Speed,
-            variables,
-            model_json: serde_json::to_string(rotor).expect("a rotor table serialises"),
-        }
+        VariableTable::fixed(
+            FmuKind::Rotor,
+            rows.map(|(n, d, c, u, s, r)| (n, d, c, u, s, Role::Rotor(r))),
+            serde_json::to_string(rotor).expect("a rotor table serialises"),
+        )
     }
 
     /// The controller FMU's table for `m` (its defaults are the
@@ -740,27 +726,13 @@ impl VariableTable {
             ("generator_torque", "Generator torque command, computed from the inputs at the previous communication point (one step of computation delay)", Output, Some("N.m"), StartValue::Real(0.0), GeneratorTorque),
             ("blade_pitch", "Collective blade pitch command, computed from the inputs at the previous communication point", Output, Some("rad"), StartValue::Real(0.0), BladePitch),
             ("measured_power", "The electrical power of the last call's measurement (avrSWAP(15))", Output, Some("W"), StartValue::Real(0.0), MeasuredPower),
-            ("controller_calls", "Calls of the controller so far (the initialisation call included)", Output, None, StartValue::Integer(0), Calls),
+            ("controller_calls", "Calls of the running controller so far (its first call, status 0, included)", Output, None, StartValue::Integer(0), Calls),
         ];
-        let variables = rows
-            .into_iter()
-            .enumerate()
-            .map(|(vr, (name, d, causality, unit, start, role))| Variable {
-                vr: vr as u32,
-                name: name.into(),
-                description: d.into(),
-                causality,
-                unit,
-                start,
-                role: Role::Controller(role),
-            })
-            .collect();
-        VariableTable {
-            kind: FmuKind::Controller,
-            drive: Drive::Speed,
-            variables,
-            model_json: serde_json::to_string(m).expect("a manifest serialises"),
-        }
+        VariableTable::fixed(
+            FmuKind::Controller,
+            rows.map(|(n, d, c, u, s, r)| (n, d, c, u, s, Role::Controller(r))),
+            serde_json::to_string(m).expect("a manifest serialises"),
+        )
     }
 
     /// The FMU's modelIdentifier (and binary name).
@@ -774,6 +746,39 @@ impl VariableTable {
 
     pub fn get(&self, vr: u32) -> Option<&Variable> {
         self.variables.get(vr as usize)
+    }
+
+    /// The variable behind `vr` if it has the FMI type `ty` (what every
+    /// getter and setter of every slave checks first).
+    pub fn typed(&self, vr: u32, ty: &str) -> Result<&Variable, String> {
+        let v = self.get(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
+        if v.type_name() != ty {
+            return Err(format!("value reference {vr} ({}) is not a{} {ty}", v.name, if ty == "Integer" { "n" } else { "" }));
+        }
+        Ok(v)
+    }
+
+    /// A fixed interface (the rotor's, the controller's): `rows` in value
+    /// reference order, each (name, description, causality, unit, start, role).
+    fn fixed(
+        kind: FmuKind,
+        rows: impl IntoIterator<Item = (&'static str, &'static str, Causality, Option<&'static str>, StartValue, Role)>,
+        model_json: String,
+    ) -> VariableTable {
+        let variables = rows
+            .into_iter()
+            .enumerate()
+            .map(|(vr, (name, d, causality, unit, start, role))| Variable {
+                vr: vr as u32,
+                name: name.into(),
+                description: d.into(),
+                causality,
+                unit,
+                start,
+                role,
+            })
+            .collect();
+        VariableTable { kind, drive: Drive::Speed, variables, model_json }
     }
 
     /// The start value of the first variable with one of `roles` (the

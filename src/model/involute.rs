@@ -16,6 +16,7 @@
 //! addendum: d_a = d + 2 m_n (1 + x + k) external, d − 2 m_n (1 + x + k)
 //! internal.
 
+use super::format::Gear;
 use std::f64::consts::PI;
 
 /// Basic rack (ISO 53 profile A) in units of the normal module.
@@ -61,6 +62,19 @@ pub struct Tooth {
     pub internal: bool,
 }
 
+impl Tooth {
+    /// A model gear's teeth (`internal` for a ring).
+    pub fn of_gear(g: &Gear, internal: bool) -> Tooth {
+        Tooth {
+            teeth: g.teeth,
+            reference_radius: 0.5 * g.pitch_diameter_m,
+            shift: g.profile_shift,
+            tip_alteration: g.tip_alteration,
+            internal,
+        }
+    }
+}
+
 /// The common data of a pair: normal and transverse module [m] (m_n / cos β,
 /// as the model's diameters give it), normal pressure angle and helix angle [rad].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -75,6 +89,18 @@ impl Rack {
     /// The rack of normal module `mn` [m]: m_t = m_n / cos β.
     pub fn of_module(mn: f64, normal_pressure_angle: f64, helix_angle: f64) -> Rack {
         Rack { normal_module: mn, transverse_module: mn / helix_angle.cos(), normal_pressure_angle, helix_angle }
+    }
+
+    /// The rack of a model gear: its module from the pitch diameter and
+    /// teeth, as the gear gives them.
+    pub fn of_gear(g: &Gear) -> Rack {
+        let mt = g.pitch_diameter_m / g.teeth as f64;
+        Rack {
+            normal_module: g.pitch_diameter_m * g.helix_angle_rad.cos() / g.teeth as f64,
+            transverse_module: mt,
+            normal_pressure_angle: g.normal_pressure_angle_rad,
+            helix_angle: g.helix_angle_rad,
+        }
     }
 
     /// The tooth of `teeth` on this rack.

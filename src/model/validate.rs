@@ -533,20 +533,8 @@ impl Model {
             let dist = (b.axis_x_m - a.axis_x_m).hypot(b.axis_y_m - a.axis_y_m);
             // The teeth of both gears, and the operating centre distance
             // (the pitch radii's sum unshifted) the shafts must sit at.
-            let rack = involute::Rack {
-                normal_module: mna,
-                transverse_module: ga.pitch_diameter_m / ga.teeth as f64,
-                normal_pressure_angle: ga.normal_pressure_angle_rad,
-                helix_angle: ga.helix_angle_rad,
-            };
-            let tooth = |g: &Gear| involute::Tooth {
-                teeth: g.teeth,
-                reference_radius: 0.5 * g.pitch_diameter_m,
-                shift: g.profile_shift,
-                tip_alteration: g.tip_alteration,
-                internal: false,
-            };
-            let (ta, tb) = (tooth(ga), tooth(gb));
+            let rack = involute::Rack::of_gear(ga);
+            let (ta, tb) = (involute::Tooth::of_gear(ga, false), involute::Tooth::of_gear(gb, false));
             for (node, t) in [(m.driver_node, &ta), (m.driven_node, &tb)] {
                 let i = self.gears.iter().position(|g| g.node == node).expect("looked up above");
                 tooth_ok("", &format!("gears[{i}]"), &rack, t)?;

@@ -71,17 +71,9 @@ impl PairGeometry {
     fn pair(driver: &Gear, driven: &Gear, internal: bool) -> PairGeometry {
         let beta = driver.helix_angle_rad;
         let an = driver.normal_pressure_angle_rad;
-        let mn = driver.pitch_diameter_m * beta.cos() / driver.teeth as f64;
-        let mt = driver.pitch_diameter_m / driver.teeth as f64;
-        let rack = Rack { normal_module: mn, transverse_module: mt, normal_pressure_angle: an, helix_angle: beta };
-        let tooth = |g: &Gear, internal| Tooth {
-            teeth: g.teeth,
-            reference_radius: g.pitch_diameter_m / 2.0,
-            shift: g.profile_shift,
-            tip_alteration: g.tip_alteration,
-            internal,
-        };
-        let (t1, t2) = (tooth(driver, false), tooth(driven, internal));
+        let rack = Rack::of_gear(driver);
+        let (mn, mt) = (rack.normal_module, rack.transverse_module);
+        let (t1, t2) = (Tooth::of_gear(driver, false), Tooth::of_gear(driven, internal));
         let op = operating(&rack, &t1, &t2);
         let at = (an.tan() / beta.cos()).atan();
         let bb = (beta.sin() * an.cos()).asin();
